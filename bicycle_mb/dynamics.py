@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dgesv, dgetrs
+from scipy.linalg.lapack import dgesv
 
+from . import kernels
 from .contact import (
     PITCH_TOLERANCE,
     constraint_matrix,
@@ -39,7 +40,6 @@ from .contact import (
     point_jacobian,
     solve_pitch,
     velocity_product_terms,
-    wheel_geometries,
 )
 from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from .errors import ConfigurationError
@@ -56,7 +56,7 @@ _DEPENDENT = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
 _I_DEP = np.array([INDEX[n] for n in _DEPENDENT])
 _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_PITCH = INDEX["pitch"]
-_I_X, _I_Y = INDEX["x"], INDEX["y"]
+_I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
 _I_REAR_WHEEL = INDEX["rear_wheel"]
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
@@ -385,24 +385,17 @@ def _solve_dependent(A: np.ndarray, q: np.ndarray):
     return lu, piv, X
 
 
-@dataclass(frozen=True, slots=True)
-class _Reduced:
-    """Intermediate results of :meth:`ReducedODE._reduced` at one state (SI, coordinate order)."""
+def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Coordinate indices of the joints supporting ``joint``'s body, from the root down."""
+    model = tree.model
+    return np.array([model.joints[j].idx_v for j in model.supports[tree.joint_ids[joint]] if j > 0], dtype=np.int64)
 
-    q: np.ndarray
-    qdot: np.ndarray
-    udot: np.ndarray  # independent accelerations
-    s: np.ndarray  # particular acceleration (A s = -zeta, independent entries 0)
-    T: np.ndarray  # q' = T u
-    M: np.ndarray
-    h: np.ndarray  # bias forces (Coriolis, centrifugal, gravity)
-    tau: np.ndarray  # generalized applied forces
-    drag: np.ndarray  # drag force, ground axes
-    A: np.ndarray  # rolling-constraint rows
-    lu: np.ndarray  # LU factors of the dependent block of A
-    piv: np.ndarray
-    loads: Loads
-    geometries: tuple
+
+_PITCH_FAILURES = {
+    kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
+    kernels.PITCH_UNPHYSICAL: "the iteration found the unphysical root (frame turned over backwards)",
+    kernels.PITCH_FLAT: "a wheel lies flat on the ground (axle vertical)",
+}
 
 
 @dataclass
@@ -415,6 +408,10 @@ class ReducedODE:
     :attr:`rear_wheel_rate`).  At each evaluation the pitch is solved from the front contact condition
     (Newton, warm-started from the last value) and the dependent rates from the no-slip conditions, so
     every evaluated state satisfies all constraints to round-off: no drift, no stabilization needed.
+
+    The arithmetic between Pinocchio's calls runs in the compiled kernels of
+    :mod:`bicycle_mb.kernels` on buffers owned by this object (one instance per thread); the same
+    equations as :meth:`Bicycle.evaluate`, which the tests check it against.
     """
 
     bicycle: Bicycle
@@ -431,22 +428,42 @@ class ReducedODE:
         self.names = self.coordinates + tuple(f"{n}_rate" for n in self.speeds)
         self.index = {n: i for i, n in enumerate(self.names)}
         self._iq = np.array([INDEX[n] for n in self.coordinates])
-        self._iu = np.array([INDEX[n] for n in self.speeds])
         self._nq = len(self.coordinates)
         self._nu = len(self.speeds)
-        # Work arrays of the right-hand side.
-        self._q = np.zeros(N_COORDINATES)
-        self._qdot = np.zeros(N_COORDINATES)
+        tree, p = self.bicycle.tree, self.bicycle.parameters
+        self._front_joint = tree.wheel_joint("front")
+        self._radii = (p.rR, p.rF)
+        self._rear_mask = np.array(tree.support_mask("rear_wheel"))
+        self._front_mask = np.array(tree.support_mask("front_wheel"))
+        self._rear_chain = _chain(tree, "rear_wheel")
+        self._front_chain = _chain(tree, "front_wheel")
+        self._dep = _I_DEP.astype(np.int64)
+        self._ind = _I_IND.astype(np.int64)
+        # Work buffers of the kernels.
+        n, m = N_COORDINATES, len(_I_DEP)
+        self._q = np.zeros(n)
+        self._qdot = np.zeros(n)
         self._u = np.array([0.0, 0.0, self.rear_wheel_rate])  # lean, steer, rear-wheel rates
-        self._s = np.zeros(N_COORDINATES)
-        self._T = np.zeros((N_COORDINATES, self._nu))
-        self._T[self._iu, np.arange(self._nu)] = 1.0
+        self._geo = np.zeros(kernels.GEO_SIZE)
+        self._A = np.zeros((m, n))
+        self._LU = np.zeros((m, m))
+        self._piv = np.zeros(m, dtype=np.int64)
+        self._X = np.zeros((m, len(_I_IND)))
+        self._zeta = np.zeros(m)
+        self._s = np.zeros(n)
+        self._udot = np.zeros(self._nu)
+        self._qddot = np.zeros(n)
+        self._no_tau = np.zeros(n)
+        self._work = np.zeros(64)
+        self._M = self._h = self._tau = self._no_tau
+        self._drag = _NO_FORCE
+        self._loads = NO_LOADS
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
 
     def y_from_state(self, state: State) -> np.ndarray:
-        return np.concatenate([state.q[self._iq], state.qdot[self._iu]])
+        return np.concatenate([state.q[self._iq], state.qdot[self._ind[: self._nu]]])
 
     @property
     def pitch_guess(self) -> float:
@@ -458,61 +475,93 @@ class ReducedODE:
     def pitch_guess(self, value: float) -> None:
         self._pitch = float(value)
 
-    def _reduced(self, t: float, y: np.ndarray):
-        """The reduced (null-space) form of the constrained equations at ``(t, y)``.
+    # the pipeline (see bicycle_mb.kernels) ------------------------------------------------------
+    def _configure(self, y: np.ndarray) -> None:
+        """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
+        the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
+        and the contact geometry in ``_geo``.  Raises ConfigurationError where the front wheel cannot
+        touch the ground."""
+        bike = self.bicycle
+        model, data, q = bike.model, bike.data, self._q
+        q[self._iq] = y[: self._nq]
+        q[_I_X] = q[_I_Y] = 0.0
+        q[_I_PITCH] = self._pitch
+        if not abs(q[_I_LEAN]) < 0.5 * math.pi:
+            raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies on the ground")
+        pin.forwardKinematics(model, data, q)
+        status, slope = kernels.pitch_solve(q, data.oMi[self._front_joint].homogeneous, _I_YAW, _I_LEAN, _I_PITCH,
+                                            self._radii[0], self._radii[1], self._geo, 40)
+        if status != kernels.PITCH_OK:
+            raise ConfigurationError(f"the front wheel cannot touch the ground at {_describe(q)}: "
+                                     f"{_PITCH_FAILURES[status]}")
+        self._pitch = q[_I_PITCH]
+        height = self._geo[kernels.GEO_BLOCK + kernels.GEO_HEIGHT]
+        if not abs(height) <= PITCH_TOLERANCE:
+            raise ConfigurationError(f"the front contact residual {height:.3g} m at {_describe(q)} is above "
+                                     f"{PITCH_TOLERANCE:g} m after the pitch iteration")
+        pin.computeJointJacobians(model, data, q)
+
+    def _rates(self, y: np.ndarray) -> float:
+        """Dependent rates from the independent speeds of ``y`` (after :meth:`_configure`); returns
+        the sign of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
+        u = self._u
+        u[: self._nu] = y[self._nq:]
+        ratio, det_sign = kernels.dependent_rates(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
+                                                  self._dep, self._ind, u, self._A, self._LU, self._piv, self._X,
+                                                  self._qdot, self._work)
+        if not ratio > SINGULAR_RCOND:
+            raise ConfigurationError(
+                f"the rolling constraints are singular at {_describe(self._q)} (pivot ratio {ratio:.2g}): the "
+                f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
+                f"degrees or more from straight ahead?)")
+        return det_sign
+
+    def _reduced(self, t: float, y: np.ndarray) -> None:
+        """The reduced (null-space) form of the constrained equations at ``(t, y)``, into the buffers.
 
         With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
         (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
         :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
-        Returns everything :meth:`evaluate` needs to recover them.
         """
+        self._configure(y)
+        self._rates(y)
         bike = self.bicycle
-        model, data, tree = bike.model, bike.data, bike.tree
-        q, qdot = self._q, self._qdot
-        q[self._iq] = y[: self._nq]
-        q[_I_X] = q[_I_Y] = 0.0  # as in _at_origin: the motion does not depend on x and y
-        q[_I_PITCH] = self._pitch
-        solve_pitch(tree, data, q, check=False)
-        self._pitch = q[_I_PITCH]
-        pin.computeJointJacobians(model, data, q)
-        geometries = wheel_geometries(tree, data, q)
-        if not abs(geometries[1].height) <= PITCH_TOLERANCE:
-            raise ConfigurationError(f"the front contact residual {geometries[1].height:.3g} m at {_describe(q)} is "
-                                     f"above {PITCH_TOLERANCE:g} m after the pitch iteration")
-        A = constraint_rows(tree, data, geometries)
-        lu, piv, X = _solve_dependent(A, q)
-        u = self._u
-        u[: self._nu] = y[self._nq:]
-        qdot[_I_IND] = u
-        qdot[_I_DEP] = -(X @ u)
-        pin.computeJointJacobiansTimeVariation(model, data, q, qdot)
-        zeta = velocity_product_terms(tree, data, qdot, geometries)
+        model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
         loads = self.loads(t) if callable(self.loads) else self.loads
-        if self.mode == CONSTANT_SPEED and loads.drive_torque:
-            raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-        tau, drag = bike.generalized_loads(q, qdot, loads)
         M = pin.crba(model, data, q)
-        if bike.mass_matrix_upper_only:
-            M = _full_mass_matrix(M)
         h = pin.nonLinearEffects(model, data, q, qdot)
-        s = self._s
-        s[_I_DEP] = -dgetrs(lu, piv, zeta)[0]
-        T = self._T
-        T[_I_DEP] = -X[:, : self._nu]
-        MT = M @ T
-        _, _, udot, info = dgesv(T.T @ MT, T.T @ (tau - h - M @ s))
-        if info != 0:
+        if loads is NO_LOADS or not (loads.lean_torque or loads.steer_torque or loads.drive_torque
+                                     or loads.drag_area):
+            tau, drag = self._no_tau, _NO_FORCE
+        else:
+            if self.mode == CONSTANT_SPEED and loads.drive_torque:
+                raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
+            tau, drag = bike.generalized_loads(q, qdot, loads)
+        if not kernels.accelerations(data.J, M, h, tau, qdot, self._geo, self._rear_chain, self._front_chain,
+                                     self._dep, self._ind, self._nu, self._LU, self._piv, self._X, self._zeta,
+                                     self._s, self._udot, self._qddot, self._work):
             raise ConfigurationError(f"the reduced mass matrix is singular at {_describe(q)}")
-        return _Reduced(q, qdot, udot, s, T, M, h, tau, drag, A, lu, piv, loads, geometries)
+        self._M, self._h, self._tau, self._drag, self._loads = M, h, tau, drag, loads
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
         self.n_evaluations += 1
-        r = self._reduced(t, y)
+        self._reduced(t, y)
         out = np.empty(self._nq + self._nu)
-        out[: self._nq] = r.qdot[self._iq]
-        out[self._nq:] = r.udot
+        out[: self._nq] = self._qdot[self._iq]
+        out[self._nq:] = self._udot
         return out
+
+    def constraint_check(self, y: np.ndarray) -> tuple[float, float, float]:
+        """Pitch, sign of ``det A_d`` and reciprocal condition number (2-norm) of ``A_d`` at ``y``'s
+        configuration, ``A_d`` the dependent-rate block of the constraint rows (what a simulation
+        checks at each accepted step for singular configurations).  The pitch iteration starts from
+        :attr:`pitch_guess` and leaves it at the solution."""
+        self._configure(y)
+        pitch = self._pitch
+        sign, rcond = kernels.singularity(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
+                                          self._dep, self._A, self._LU)
+        return pitch, sign, rcond
 
     def evaluate(self, t: float, y: np.ndarray) -> Evaluation:
         """The full :class:`Evaluation` at an ODE state, from the same reduced equations the
@@ -521,32 +570,33 @@ class ReducedODE:
         The multipliers follow from the dependent rows of ``M q'' + h - tau = A^T lambda``:
         ``lambda = A_d^-T (M q'' + h - tau)_d``; in constant-speed mode the drive torque is what is
         left over in the rear-wheel row.  The rear normal force comes from the vertical momentum
-        balance, as in :meth:`Bicycle.evaluate`.
+        balance, as in :meth:`Bicycle.evaluate`.  The holonomic residual is measured on Pinocchio's
+        placements, independently of the kernels' contact geometry.
         """
-        r = self._reduced(t, y)
+        self._reduced(t, y)
         bike, data = self.bicycle, self.bicycle.data
-        q, qdot, M, A = r.q.copy(), r.qdot.copy(), r.M, r.A
-        ground = np.array([y[self.index["x"]], y[self.index["y"]], 0.0])
-        qddot = r.T @ r.udot + r.s
-        residual = M @ qddot + r.h - r.tau
-        lam = dgetrs(r.lu, r.piv, residual[_I_DEP], trans=1)[0]
-        if self.mode == CONSTANT_SPEED:
-            drive = float(residual[_I_REAR_WHEEL] - A[:, _I_REAR_WHEEL] @ lam)
-        else:
-            drive = r.loads.drive_torque
+        q, qdot, qddot, A = self._q.copy(), self._qdot.copy(), self._qddot.copy(), self._A
+        lam, residual = np.empty(len(_I_DEP)), np.empty(N_COORDINATES)
+        drive = kernels.multipliers(self._M, self._h, self._tau, qddot, self._dep, self._LU, self._piv, A,
+                                    _I_REAR_WHEEL, lam, residual, self._work)
+        if self.mode != CONSTANT_SPEED:
+            drive = self._loads.drive_torque
         pin.centerOfMass(bike.model, data, q, qdot, qddot)
         mass, g = bike.parameters.total_mass, bike.parameters.g
-        rear_z = mass * (float(data.acom[0][2]) - g) - lam[4] - r.drag[2]
+        rear_z = mass * (float(data.acom[0][2]) - g) - lam[4] - self._drag[2]
         potential = -mass * g * float(data.com[0][2])
         heights = holonomic_residuals(bike.tree, data)
-        power = float(r.tau @ qdot) + (drive * qdot[_I_REAR_WHEEL] if self.mode == CONSTANT_SPEED else 0.0)
-        geometries = r.geometries
+        power = float(self._tau @ qdot) + (drive * qdot[_I_REAR_WHEEL] if self.mode == CONSTANT_SPEED else 0.0)
+        ground = np.array([y[self.index["x"]], y[self.index["y"]], 0.0])
         position = q.copy()
         position[_I_X], position[_I_Y] = ground[0], ground[1]
+        geo, k = self._geo, kernels.GEO_BLOCK
+        points = {"rear": geo[9:12] + ground, "front": geo[k + 9:k + 12] + ground}
+        M = _full_mass_matrix(self._M) if bike.mass_matrix_upper_only else self._M
         return Evaluation(state=State(q=position, qdot=qdot), mode=self.mode, qddot=qddot,
                           contact_forces={"rear": np.array([lam[0], lam[1], rear_z]), "front": lam[2:5].copy()},
-                          drive_torque=drive, kinetic_energy=0.5 * float(qdot @ M @ qdot), potential_energy=potential,
+                          drive_torque=float(drive), kinetic_energy=0.5 * float(qdot @ M @ qdot),
+                          potential_energy=potential,
                           holonomic_residual=max(abs(v) for v in heights.values()),
                           nonholonomic_residual=float(np.max(np.abs(A @ qdot))), applied_power=power,
-                          contact_points={w: np.array(g.P) + ground for w, g in zip(("rear", "front"), geometries)})
-
+                          contact_points=points)

@@ -58,11 +58,9 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
 import numpy as np
-import pinocchio as pin
 from scipy import integrate
 from scipy.optimize import brentq
 
-from .contact import constraint_rows
 from .conventions import (
     COORDINATE_NAMES,
     COORDINATES,
@@ -583,19 +581,13 @@ class _Stepper:
 
     def _step_end(self, y: np.ndarray) -> tuple[float, float, float]:
         """Pitch, sign of ``det A_d`` and reciprocal condition number of ``A_d`` at an accepted step's
-        end, ``A_d`` the dependent-rate block of the constraint matrix (no side effects)."""
-        bike = self.bicycle
-        q = np.empty(len(COORDINATE_NAMES))
-        q[self._iq] = y[: self._nq]
-        q[INDEX["pitch"]] = self._pitch
+        end, ``A_d`` the dependent-rate block of the constraint matrix (the pitch iteration
+        warm-started from the latest solved state)."""
+        self.ode.pitch_guess = self._pitch
         try:
-            q = bike.solve_configuration(q)
+            return self.ode.constraint_check(y)
         except ConfigurationError as exc:
             raise _SampleFailure(f"the accepted state cannot be evaluated: {exc}") from None
-        pin.computeJointJacobians(bike.model, bike.data, q)
-        Ad = constraint_rows(bike.tree, bike.data)[:, self._i_dep]
-        sv = np.linalg.svd(Ad, compute_uv=False)
-        return float(q[INDEX["pitch"]]), float(np.sign(np.linalg.det(Ad))), float(sv[-1] / sv[0])
 
     def _accept(self, pitch: float, sign: float, rcond: float) -> None:
         self._pitch = self._pitch_accepted = pitch

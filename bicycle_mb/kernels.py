@@ -1,0 +1,447 @@
+"""Compiled kernels of the right-hand side: the glue between Pinocchio's calls, in numba.
+
+Why compiled: profiling the right-hand side (``scripts/benchmark.py``, README "Performance") showed
+Pinocchio's own work at about 4 us per evaluation and the Python glue around it (contact geometry,
+constraint rows, the dependent rates, the velocity-product terms, the reduced mass matrix, each a
+handful of operations on 3-vectors and 8x8 matrices) at about 45 us: interpreter and small-array
+overhead, not arithmetic.  These kernels do the same arithmetic in machine code on preallocated
+buffers.  They are the fast path of :class:`bicycle_mb.dynamics.ReducedODE`; the readable reference
+of the same equations is :mod:`bicycle_mb.contact` with :meth:`bicycle_mb.dynamics.Bicycle.evaluate`
+(a KKT solve), and the tests check that both agree to round-off at generic states.
+
+Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs::
+
+    pin.forwardKinematics(q at the pitch guess)      -> front wheel placement
+    pitch_solve                                       -> pitch, both contact geometries
+    pin.computeJointJacobians(q)                      -> J (world frame, at the origin)
+    pin.crba(q)                                       -> M
+    dependent_rates                                   -> A, LU of A_d, X = A_d^-1 A_i, q'
+    pin.nonLinearEffects(q, q')                       -> h
+    accelerations                                     -> zeta, s, u'
+
+Conventions: paper axes (x forward, y right, z down), the rear contact at the origin (the motion does
+not depend on x and y); coordinate indices those of :mod:`bicycle_mb.conventions`, passed in as
+arrays, never assumed.  Formulas: :mod:`bicycle_mb.contact` (geometry, rows, zeta) and
+:class:`bicycle_mb.dynamics.ReducedODE` (null-space form).
+
+Geometry buffer ``geo`` (float64, :data:`GEO_SIZE`), one block of :data:`GEO_BLOCK` per wheel
+(rear at 0, front at ``GEO_BLOCK``): centre (3), unit axle (3), unit contact direction ``d`` (3),
+contact point (3), ``horizontal = |e_z - a_z a|``, height residual, radius.
+
+The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``;
+the first run after installing takes a few seconds, later processes load the cache in well under a
+second).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT",
+           "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity"]
+
+GEO_BLOCK = 15
+GEO_SIZE = 2 * GEO_BLOCK
+_C, _A, _D, _P, _HOR, _HEIGHT, _R = 0, 3, 6, 9, 12, 13, 14
+#: Offset of the height residual in a wheel's block of ``geo``.
+GEO_HEIGHT = _HEIGHT
+
+#: Status codes of :func:`pitch_solve`.
+PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT = 0, 1, 2, 3
+
+#: Newton on the pitch stops once its step is below this (rad); as in :mod:`bicycle_mb.contact`.
+_NEWTON_STEP_DONE = 1e-9
+_FLAT_AXLE = 1e-9
+
+_CACHE = True
+
+
+@njit(cache=_CACHE)
+def _set_geometry(geo, k, cx, cy, cz, ax, ay, az, r):
+    """Contact geometry of one wheel into ``geo[k:k + GEO_BLOCK]`` (see :class:`contact._Geometry`).
+    Returns False if the wheel lies flat (axle vertical)."""
+    horizontal = math.sqrt(max(0.0, 1.0 - az * az))
+    if horizontal < _FLAT_AXLE:
+        return False
+    dx, dy, dz = -az * ax / horizontal, -az * ay / horizontal, horizontal
+    geo[k + 0], geo[k + 1], geo[k + 2] = cx, cy, cz
+    geo[k + 3], geo[k + 4], geo[k + 5] = ax, ay, az
+    geo[k + 6], geo[k + 7], geo[k + 8] = dx, dy, dz
+    geo[k + 9], geo[k + 10], geo[k + 11] = cx + r * dx, cy + r * dy, cz + r * dz
+    geo[k + _HOR] = horizontal
+    geo[k + _HEIGHT] = cz + r * horizontal
+    geo[k + _R] = r
+    return True
+
+
+@njit(cache=_CACHE)
+def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
+    """Solve the front contact condition for the pitch, in place on ``q``; fill ``geo``.
+
+    ``H`` is the front wheel joint's placement (4x4, origin = wheel centre, y axis = axle) computed
+    at ``q`` with its current pitch ``p0``, the guess.  Pitching turns the front wheel about the rear
+    axle ``e`` through the rear wheel centre ``o`` (neither moves with the pitch), so at ``p0 + delta``
+    the centre and axle are Rodrigues rotations of those of ``H``: exact for any ``delta``, and the
+    Newton iteration on the height residual ``c_z + rF sqrt(1 - a_z^2)`` needs no further kinematics.
+    The rear geometry is the closed form of :func:`bicycle_mb.contact._rear_axle` (x = y = 0).
+
+    Returns (status, slope): :data:`PITCH_OK` or the reason it failed, and d(height)/d(pitch) at the
+    root (negative on the physical branch).
+    """
+    sy, cy = math.sin(q[i_yaw]), math.cos(q[i_yaw])
+    sl, cl = math.sin(q[i_lean]), math.cos(q[i_lean])
+    ex, ey, ez = -sy * cl, cy * cl, sl
+    ox, oy, oz = -rR * sy * sl, rR * cy * sl, -rR * cl
+    if not _set_geometry(geo, 0, ox, oy, oz, ex, ey, ez, rR):
+        return PITCH_FLAT, 0.0
+    vx, vy, vz = H[0, 3] - ox, H[1, 3] - oy, H[2, 3] - oz
+    ax0, ay0, az0 = H[0, 1], H[1, 1], H[2, 1]
+    ev = ex * vx + ey * vy + ez * vz
+    ea = ex * ax0 + ey * ay0 + ez * az0
+    exv_z = ex * vy - ey * vx
+    exa_z = ex * ay0 - ey * ax0
+    delta, slope = 0.0, 0.0
+    converged = False
+    for _ in range(max_iter):
+        cd, sd = math.cos(delta), math.sin(delta)
+        cz = oz + vz * cd + exv_z * sd + ez * ev * (1.0 - cd)
+        az = az0 * cd + exa_z * sd + ez * ea * (1.0 - cd)
+        horizontal = math.sqrt(max(0.0, 1.0 - az * az))
+        if horizontal < _FLAT_AXLE:
+            return PITCH_FLAT, 0.0
+        height = cz + rF * horizontal
+        dcz = -vz * sd + exv_z * cd + ez * ev * sd
+        daz = -az0 * sd + exa_z * cd + ez * ea * sd
+        slope = dcz - rF * az * daz / horizontal
+        if slope == 0.0 or not math.isfinite(height):
+            break
+        step = height / slope
+        delta -= step
+        if abs(step) <= _NEWTON_STEP_DONE:
+            converged = True
+            break
+    if not converged:
+        return PITCH_NO_CONVERGENCE, slope
+    q[i_pitch] += delta
+    # Front centre and axle at the root (Rodrigues: R v = v cos + (e x v) sin + e (e.v)(1 - cos)).
+    cd, sd = math.cos(delta), math.sin(delta)
+    k = 1.0 - cd
+    cx = ox + vx * cd + (ey * vz - ez * vy) * sd + ex * ev * k
+    cy_ = oy + vy * cd + (ez * vx - ex * vz) * sd + ey * ev * k
+    cz = oz + vz * cd + exv_z * sd + ez * ev * k
+    ax = ax0 * cd + (ey * az0 - ez * ay0) * sd + ex * ea * k
+    ay = ay0 * cd + (ez * ax0 - ex * az0) * sd + ey * ea * k
+    az = az0 * cd + exa_z * sd + ez * ea * k
+    if not _set_geometry(geo, GEO_BLOCK, cx, cy_, cz, ax, ay, az, rF):
+        return PITCH_FLAT, slope
+    if slope > 0.0 or not abs(q[i_pitch]) < 0.5 * math.pi:
+        return PITCH_UNPHYSICAL, slope
+    return PITCH_OK, slope
+
+
+@njit(cache=_CACHE)
+def _constraint_rows(J, geo, rear_mask, front_mask, A):
+    """``A`` (5, 8), rows rear x, rear y, front x, y, z: the material contact-point velocity
+    ``v_O + omega x P`` per unit rate, ``[I, -skew(P)] J``, on each wheel's supporting joints."""
+    n = J.shape[1]
+    for w in range(2):
+        k = w * GEO_BLOCK
+        Px, Py, Pz = geo[k + _P], geo[k + _P + 1], geo[k + _P + 2]
+        row = 0 if w == 0 else 2
+        mask = rear_mask if w == 0 else front_mask
+        for j in range(n):
+            if mask[j] == 0.0:
+                A[row, j] = A[row + 1, j] = 0.0
+                if w == 1:
+                    A[4, j] = 0.0
+                continue
+            wx, wy, wz = J[3, j], J[4, j], J[5, j]
+            A[row, j] = J[0, j] + Pz * wy - Py * wz
+            A[row + 1, j] = J[1, j] + Px * wz - Pz * wx
+            if w == 1:
+                A[4, j] = J[2, j] + Py * wx - Px * wy
+
+
+@njit(cache=_CACHE)
+def _lu(Ad, piv):
+    """LU factorization with partial pivoting, in place (``Ad = P L U``).  Returns the ratio of the
+    smallest to the largest pivot magnitude (0 if a pivot is exactly zero) and the permutation's sign."""
+    n = Ad.shape[0]
+    sign = 1.0
+    for i in range(n):
+        piv[i] = i
+    for k in range(n):
+        p = k
+        best = abs(Ad[k, k])
+        for i in range(k + 1, n):
+            if abs(Ad[i, k]) > best:
+                best = abs(Ad[i, k])
+                p = i
+        if p != k:
+            sign = -sign
+            for j in range(n):
+                Ad[k, j], Ad[p, j] = Ad[p, j], Ad[k, j]
+            piv[k], piv[p] = piv[p], piv[k]
+        if Ad[k, k] == 0.0:
+            return 0.0, sign
+        inv = 1.0 / Ad[k, k]
+        for i in range(k + 1, n):
+            Ad[i, k] *= inv
+            f = Ad[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    Ad[i, j] -= f * Ad[k, j]
+    lo, hi = abs(Ad[0, 0]), abs(Ad[0, 0])
+    for k in range(1, n):
+        a = abs(Ad[k, k])
+        lo, hi = min(lo, a), max(hi, a)
+    return lo / hi, sign
+
+
+@njit(cache=_CACHE)
+def _lu_solve(LU, piv, b, x):
+    """Solve ``Ad x = b`` from :func:`_lu`'s factors (``x`` may not alias ``b``)."""
+    n = LU.shape[0]
+    for i in range(n):
+        x[i] = b[piv[i]]
+    for i in range(n):
+        s = x[i]
+        for j in range(i):
+            s -= LU[i, j] * x[j]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for j in range(i + 1, n):
+            s -= LU[i, j] * x[j]
+        x[i] = s / LU[i, i]
+
+
+@njit(cache=_CACHE)
+def _lu_solve_transposed(LU, piv, b, x, work):
+    """Solve ``Ad^T x = b`` from :func:`_lu`'s factors: ``U^T L^T (P^T x) = b``."""
+    n = LU.shape[0]
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= LU[j, i] * work[j]
+        work[i] = s / LU[i, i]
+    for i in range(n - 1, -1, -1):
+        s = work[i]
+        for j in range(i + 1, n):
+            s -= LU[j, i] * work[j]
+        work[i] = s
+    for i in range(n):
+        x[piv[i]] = work[i]
+
+
+@njit(cache=_CACHE)
+def dependent_rates(J, geo, rear_mask, front_mask, dep, ind, u, A, LU, piv, X, qdot, work):
+    """Constraint rows ``A``, the LU factors of their dependent block ``A_d`` (columns ``dep``),
+    ``X = A_d^-1 A_i`` (columns ``ind``) and the rates ``q'``: independent entries ``u``, dependent
+    ``-X u``.  Returns (pivot ratio of ``A_d``, sign of ``det A_d``); a zero pivot ratio means
+    ``A_d`` is singular and ``X``, ``q'`` are not set."""
+    _constraint_rows(J, geo, rear_mask, front_mask, A)
+    m, ni = dep.shape[0], ind.shape[0]
+    for i in range(m):
+        for j in range(m):
+            LU[i, j] = A[i, dep[j]]
+    ratio, sign = _lu(LU, piv)
+    if ratio == 0.0:
+        return 0.0, 0.0
+    det_sign = sign
+    for k in range(m):
+        if LU[k, k] < 0.0:
+            det_sign = -det_sign
+    col = work[:m]
+    x = work[m:2 * m]
+    for c in range(ni):
+        for i in range(m):
+            col[i] = A[i, ind[c]]
+        _lu_solve(LU, piv, col, x)
+        for i in range(m):
+            X[i, c] = x[i]
+    for c in range(ni):
+        qdot[ind[c]] = u[c]
+    for i in range(m):
+        s = 0.0
+        for c in range(ni):
+            s += X[i, c] * u[c]
+        qdot[dep[i]] = -s
+    return ratio, det_sign
+
+
+@njit(cache=_CACHE)
+def _chain_terms(J, qdot, chain, out, k):
+    """World spatial velocity ``V = J q'`` of the body at the end of ``chain`` (its supporting joints
+    from the root) and ``dJ/dt q'``, into ``out[k:k + 12]``.  Column ``j`` of the world-frame Jacobian
+    is the joint's axis, carried by the body before it, so ``dJ_j/dt = V_before(j) x J_j`` (motion
+    cross product ``(v, w) x (v', w') = (w x v' + v x w', w x w')``) and
+    ``dJ/dt q' = sum_j (V_before(j) x J_j) q'_j``."""
+    vx = vy = vz = wx = wy = wz = 0.0
+    bx = by = bz = ax = ay = az = 0.0
+    for n in range(chain.shape[0]):
+        j = chain[n]
+        r = qdot[j]
+        sx, sy, sz, tx, ty, tz = J[0, j], J[1, j], J[2, j], J[3, j], J[4, j], J[5, j]
+        # (V x S) r with V = (v, w), S = (s, t): (w x s + v x t, w x t)
+        bx += (wy * sz - wz * sy + vy * tz - vz * ty) * r
+        by += (wz * sx - wx * sz + vz * tx - vx * tz) * r
+        bz += (wx * sy - wy * sx + vx * ty - vy * tx) * r
+        ax += (wy * tz - wz * ty) * r
+        ay += (wz * tx - wx * tz) * r
+        az += (wx * ty - wy * tx) * r
+        vx += sx * r
+        vy += sy * r
+        vz += sz * r
+        wx += tx * r
+        wy += ty * r
+        wz += tz * r
+    out[k + 0], out[k + 1], out[k + 2], out[k + 3], out[k + 4], out[k + 5] = vx, vy, vz, wx, wy, wz
+    out[k + 6], out[k + 7], out[k + 8], out[k + 9], out[k + 10], out[k + 11] = bx, by, bz, ax, ay, az
+
+
+@njit(cache=_CACHE)
+def _wheel_zeta(geo, k, t, i, zeta, first_row, rows):
+    """Velocity-product terms of one wheel (formula of :func:`bicycle_mb.contact._wheel_zeta`) from
+    its ``V`` and ``dJ/dt q'`` at ``t[i:i + 12]``; rows ``first_row .. first_row + rows - 1``."""
+    vx, vy, vz, wx, wy, wz = t[i], t[i + 1], t[i + 2], t[i + 3], t[i + 4], t[i + 5]
+    bx, by, bz, alx, aly, alz = t[i + 6], t[i + 7], t[i + 8], t[i + 9], t[i + 10], t[i + 11]
+    cx, cy, cz = geo[k + _C], geo[k + _C + 1], geo[k + _C + 2]
+    ax, ay, az = geo[k + _A], geo[k + _A + 1], geo[k + _A + 2]
+    dx, dy, dz = geo[k + _D], geo[k + _D + 1], geo[k + _D + 2]
+    Px, Py, Pz = geo[k + _P], geo[k + _P + 1], geo[k + _P + 2]
+    vcx, vcy, vcz = vx + wy * cz - wz * cy, vy + wz * cx - wx * cz, vz + wx * cy - wy * cx
+    adx, ady, adz = wy * az - wz * ay, wz * ax - wx * az, wx * ay - wy * ax
+    nx, ny, nz = -adz * ax - az * adx, -adz * ay - az * ady, -adz * az - az * adz
+    dn = dx * nx + dy * ny + dz * nz
+    r_h = geo[k + _R] / geo[k + _HOR]
+    Pdx, Pdy, Pdz = vcx + r_h * (nx - dx * dn), vcy + r_h * (ny - dy * dn), vcz + r_h * (nz - dz * dn)
+    zeta[first_row] = bx + aly * Pz - alz * Py + wy * Pdz - wz * Pdy
+    zeta[first_row + 1] = by + alz * Px - alx * Pz + wz * Pdx - wx * Pdz
+    if rows == 3:
+        zeta[first_row + 2] = bz + alx * Py - aly * Px + wx * Pdy - wy * Pdx
+
+
+@njit(cache=_CACHE)
+def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu, LU, piv, X,
+                  zeta, s, udot, qddot, work):
+    """Independent accelerations ``u'`` (first ``nu`` independent speeds; the others' rates held)
+    from the null-space form ``T^T M T u' = T^T (tau - h - M s)``, with ``T`` the rate map (``T_ind =
+    I``, ``T_dep = -X``) and ``s`` the particular acceleration (``A s = -zeta``, ``s_ind = 0``).
+    Also fills ``zeta`` (5), ``s`` and ``qddot = T u' + s`` (8).  Uses the upper triangle of ``M``.
+    Returns False if the reduced mass matrix is singular."""
+    n = M.shape[0]
+    m = dep.shape[0]
+    t = work[:24]
+    _chain_terms(J, qdot, rear_chain, t, 0)
+    _chain_terms(J, qdot, front_chain, t, 12)
+    _wheel_zeta(geo, 0, t, 0, zeta, 0, 2)
+    _wheel_zeta(geo, GEO_BLOCK, t, 12, zeta, 2, 3)
+    x = work[24:24 + m]
+    for i in range(m):
+        work[40 + i] = -zeta[i]
+    _lu_solve(LU, piv, work[40:40 + m], x)
+    for j in range(n):
+        s[j] = 0.0
+    for i in range(m):
+        s[dep[i]] = x[i]
+    # T (n, nu) and the force f = tau - h - M s
+    T = np.zeros((n, nu))
+    for c in range(nu):
+        T[ind[c], c] = 1.0
+        for i in range(m):
+            T[dep[i], c] = -X[i, c]
+    f = np.empty(n)
+    MT = np.empty((n, nu))
+    for i in range(n):
+        acc = tau[i] - h[i]
+        for j in range(n):
+            Mij = M[i, j] if i <= j else M[j, i]
+            acc -= Mij * s[j]
+        f[i] = acc
+        for c in range(nu):
+            a = 0.0
+            for j in range(n):
+                Mij = M[i, j] if i <= j else M[j, i]
+                a += Mij * T[j, c]
+            MT[i, c] = a
+    R = np.empty((nu, nu))
+    g = np.empty(nu)
+    for a in range(nu):
+        acc = 0.0
+        for i in range(n):
+            acc += T[i, a] * f[i]
+        g[a] = acc
+        for b in range(nu):
+            acc = 0.0
+            for i in range(n):
+                acc += T[i, a] * MT[i, b]
+            R[a, b] = acc
+    # Cholesky of the (symmetric positive definite) reduced mass matrix
+    for a in range(nu):
+        for b in range(a + 1):
+            acc = R[a, b]
+            for k in range(b):
+                acc -= R[a, k] * R[b, k]
+            if a == b:
+                if not acc > 0.0:
+                    return False
+                R[a, a] = math.sqrt(acc)
+            else:
+                R[a, b] = acc / R[b, b]
+    for a in range(nu):
+        acc = g[a]
+        for k in range(a):
+            acc -= R[a, k] * udot[k]
+        udot[a] = acc / R[a, a]
+    for a in range(nu - 1, -1, -1):
+        acc = udot[a]
+        for k in range(a + 1, nu):
+            acc -= R[k, a] * udot[k]
+        udot[a] = acc / R[a, a]
+    for i in range(n):
+        acc = s[i]
+        for c in range(nu):
+            acc += T[i, c] * udot[c]
+        qddot[i] = acc
+    return True
+
+
+@njit(cache=_CACHE)
+def multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, residual, work):
+    """Ground forces (multipliers of the five contact rows) from the dependent rows of
+    ``M q'' + h - tau = A^T lambda``: ``lambda = A_d^-T (M q'' + h - tau)_dep``.  Fills ``residual``
+    (``M q'' + h - tau``, 8) and ``lam`` (5); returns what is left in the rear-wheel row, the drive
+    torque the prescribed rate takes in constant-speed mode (zero to round-off otherwise)."""
+    n = M.shape[0]
+    m = dep.shape[0]
+    for i in range(n):
+        acc = h[i] - tau[i]
+        for j in range(n):
+            acc += (M[i, j] if i <= j else M[j, i]) * qddot[j]
+        residual[i] = acc
+    b = work[:m]
+    for i in range(m):
+        b[i] = residual[dep[i]]
+    _lu_solve_transposed(LU, piv, b, lam, work[m:2 * m])
+    drive = residual[i_rear_wheel]
+    for i in range(m):
+        drive -= A[i, i_rear_wheel] * lam[i]
+    return drive
+
+
+@njit(cache=_CACHE)
+def singularity(J, geo, rear_mask, front_mask, dep, A, Ad):
+    """Sign of ``det A_d`` and its reciprocal condition number (2-norm, smallest over largest
+    singular value) at the configuration of ``J`` and ``geo``."""
+    _constraint_rows(J, geo, rear_mask, front_mask, A)
+    m = dep.shape[0]
+    for i in range(m):
+        for j in range(m):
+            Ad[i, j] = A[i, dep[j]]
+    sv = np.linalg.svd(Ad)[1]
+    det = np.linalg.det(Ad)
+    return (1.0 if det > 0.0 else (-1.0 if det < 0.0 else 0.0)), sv[-1] / sv[0]
