@@ -391,6 +391,9 @@ def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
     return np.array([model.joints[j].idx_v for j in model.supports[tree.joint_ids[joint]] if j > 0], dtype=np.int64)
 
 
+_OUT_FRONT_X = kernels.OUTPUT_QUANTITIES.index("front_contact_x")
+_OUT_FRONT_Y = kernels.OUTPUT_QUANTITIES.index("front_contact_y")
+
 _PITCH_FAILURES = {
     kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
     kernels.PITCH_UNPHYSICAL: "the iteration found the unphysical root (frame turned over backwards)",
@@ -432,6 +435,8 @@ class ReducedODE:
         self._nu = len(self.speeds)
         tree, p = self.bicycle.tree, self.bicycle.parameters
         self._front_joint = tree.wheel_joint("front")
+        self._rear_joint = tree.wheel_joint("rear")
+        self._iy_x, self._iy_y = self.index["x"], self.index["y"]
         self._radii = (p.rR, p.rF)
         self._rear_mask = np.array(tree.support_mask("rear_wheel"))
         self._front_mask = np.array(tree.support_mask("front_wheel"))
@@ -560,43 +565,69 @@ class ReducedODE:
         self._configure(y)
         pitch = self._pitch
         sign, rcond = kernels.singularity(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
-                                          self._dep, self._A, self._LU)
+                                          self._dep, self._A, self._LU, self._piv, self._work)
         return pitch, sign, rcond
 
-    def evaluate(self, t: float, y: np.ndarray) -> Evaluation:
-        """The full :class:`Evaluation` at an ODE state, from the same reduced equations the
-        integration uses (for output sampling; several times cheaper than :meth:`Bicycle.evaluate`).
+    def outputs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The output quantities at an ODE state, the fast path of :meth:`evaluate` that the
+        simulations sample through: an array of :data:`bicycle_mb.kernels.OUTPUT_QUANTITIES` (SI;
+        front contact in ground axes), then the five multipliers (ground forces of
+        :data:`~bicycle_mb.contact.CONSTRAINT_ROWS`, N).  The configuration, rates and accelerations
+        are then in :attr:`q` (rear contact at the origin), :attr:`qdot` and :attr:`qddot`.
 
         The multipliers follow from the dependent rows of ``M q'' + h - tau = A^T lambda``:
         ``lambda = A_d^-T (M q'' + h - tau)_d``; in constant-speed mode the drive torque is what is
-        left over in the rear-wheel row.  The rear normal force comes from the vertical momentum
-        balance, as in :meth:`Bicycle.evaluate`.  The holonomic residual is measured on Pinocchio's
-        placements, independently of the kernels' contact geometry.
+        left over in the rear-wheel row.  See :func:`bicycle_mb.kernels.sample_outputs`.
         """
         self._reduced(t, y)
-        bike, data = self.bicycle, self.bicycle.data
-        q, qdot, qddot, A = self._q.copy(), self._qdot.copy(), self._qddot.copy(), self._A
-        lam, residual = np.empty(len(_I_DEP)), np.empty(N_COORDINATES)
-        drive = kernels.multipliers(self._M, self._h, self._tau, qddot, self._dep, self._LU, self._piv, A,
-                                    _I_REAR_WHEEL, lam, residual, self._work)
-        if self.mode != CONSTANT_SPEED:
-            drive = self._loads.drive_torque
-        pin.centerOfMass(bike.model, data, q, qdot, qddot)
-        mass, g = bike.parameters.total_mass, bike.parameters.g
-        rear_z = mass * (float(data.acom[0][2]) - g) - lam[4] - self._drag[2]
-        potential = -mass * g * float(data.com[0][2])
-        heights = holonomic_residuals(bike.tree, data)
-        power = float(self._tau @ qdot) + (drive * qdot[_I_REAR_WHEEL] if self.mode == CONSTANT_SPEED else 0.0)
-        ground = np.array([y[self.index["x"]], y[self.index["y"]], 0.0])
-        position = q.copy()
+        bike = self.bicycle
+        model, data, p = bike.model, bike.data, bike.parameters
+        q, qdot, qddot = self._q, self._qdot, self._qddot
+        pin.centerOfMass(model, data, q, qdot, qddot)  # (also the placements of the residual check)
+        out = np.empty(kernels.N_OUTPUTS)
+        kernels.sample_outputs(self._M, self._h, self._tau, qdot, qddot, self._dep, self._LU, self._piv, self._A,
+                               _I_REAR_WHEEL, self.mode == CONSTANT_SPEED, self._loads.drive_torque,
+                               data.oMi[self._rear_joint].homogeneous, data.oMi[self._front_joint].homogeneous,
+                               p.rR, p.rF, p.total_mass, p.g, data.com[0][2], data.acom[0][2], self._drag[2],
+                               self._geo, out, self._work)
+        out[_OUT_FRONT_X] += y[self._iy_x]
+        out[_OUT_FRONT_Y] += y[self._iy_y]
+        return out
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration of the last evaluation (rear contact at the origin), a view of a buffer."""
+        return self._q
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """Rates of the last evaluation, a view of a buffer."""
+        return self._qdot
+
+    @property
+    def qddot(self) -> np.ndarray:
+        """Accelerations of the last evaluation, a view of a buffer."""
+        return self._qddot
+
+    def evaluate(self, t: float, y: np.ndarray) -> Evaluation:
+        """The full :class:`Evaluation` at an ODE state, from the same reduced equations the
+        integration uses (:meth:`outputs`; several times cheaper than :meth:`Bicycle.evaluate`).
+
+        The rear normal force comes from the vertical momentum balance, as in
+        :meth:`Bicycle.evaluate`; the holonomic residual is measured on Pinocchio's placements,
+        independently of the kernels' contact geometry.
+        """
+        out = self.outputs(t, y)
+        v = dict(zip(kernels.OUTPUT_QUANTITIES, out.tolist()))
+        lam = out[len(kernels.OUTPUT_QUANTITIES):]
+        ground = np.array([y[self._iy_x], y[self._iy_y], 0.0])
+        position = self._q.copy()
         position[_I_X], position[_I_Y] = ground[0], ground[1]
         geo, k = self._geo, kernels.GEO_BLOCK
-        points = {"rear": geo[9:12] + ground, "front": geo[k + 9:k + 12] + ground}
-        M = _full_mass_matrix(self._M) if bike.mass_matrix_upper_only else self._M
-        return Evaluation(state=State(q=position, qdot=qdot), mode=self.mode, qddot=qddot,
-                          contact_forces={"rear": np.array([lam[0], lam[1], rear_z]), "front": lam[2:5].copy()},
-                          drive_torque=float(drive), kinetic_energy=0.5 * float(qdot @ M @ qdot),
-                          potential_energy=potential,
-                          holonomic_residual=max(abs(v) for v in heights.values()),
-                          nonholonomic_residual=float(np.max(np.abs(A @ qdot))), applied_power=power,
-                          contact_points=points)
+        return Evaluation(state=State(q=position, qdot=self._qdot.copy()), mode=self.mode, qddot=self._qddot.copy(),
+                          contact_forces={"rear": np.array([lam[0], lam[1], -v["rear_normal_force"]]),
+                                          "front": lam[2:5].copy()},
+                          drive_torque=v["drive_torque"], kinetic_energy=v["kinetic_energy"],
+                          potential_energy=v["potential_energy"], holonomic_residual=v["holonomic_residual"],
+                          nonholonomic_residual=v["nonholonomic_residual"], applied_power=v["applied_power"],
+                          contact_points={"rear": geo[9:12] + ground, "front": geo[k + 9:k + 12] + ground})

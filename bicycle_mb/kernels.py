@@ -41,7 +41,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT",
-           "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity"]
+           "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
+           "OUTPUT_QUANTITIES", "N_OUTPUTS", "sample_outputs"]
 
 GEO_BLOCK = 15
 GEO_SIZE = 2 * GEO_BLOCK
@@ -434,14 +435,116 @@ def multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, residual, 
 
 
 @njit(cache=_CACHE)
-def singularity(J, geo, rear_mask, front_mask, dep, A, Ad):
-    """Sign of ``det A_d`` and its reciprocal condition number (2-norm, smallest over largest
-    singular value) at the configuration of ``J`` and ``geo``."""
+def _singular_values(B, sv):
+    """Singular values of the square ``B`` (overwritten) into ``sv``, by one-sided Jacobi rotations
+    (Hestenes): orthogonalize the columns pairwise until every pair's cosine is below round-off; the
+    singular values are then the column norms, each to high relative accuracy."""
+    m = B.shape[1]
+    for _ in range(60):
+        worst = 0.0
+        for i in range(m - 1):
+            for j in range(i + 1, m):
+                alpha = beta = gamma = 0.0
+                for k in range(B.shape[0]):
+                    alpha += B[k, i] * B[k, i]
+                    beta += B[k, j] * B[k, j]
+                    gamma += B[k, i] * B[k, j]
+                if gamma == 0.0 or alpha == 0.0 or beta == 0.0:
+                    continue
+                worst = max(worst, abs(gamma) / math.sqrt(alpha * beta))
+                zeta = (beta - alpha) / (2.0 * gamma)
+                tan = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                cos = 1.0 / math.sqrt(1.0 + tan * tan)
+                sin = cos * tan
+                for k in range(B.shape[0]):
+                    bi, bj = B[k, i], B[k, j]
+                    B[k, i] = cos * bi - sin * bj
+                    B[k, j] = sin * bi + cos * bj
+        if worst <= 1e-15:
+            break
+    for i in range(m):
+        acc = 0.0
+        for k in range(B.shape[0]):
+            acc += B[k, i] * B[k, i]
+        sv[i] = math.sqrt(acc)
+
+
+@njit(cache=_CACHE)
+def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
+    """Sign of ``det A_d`` (from its LU factorization) and its reciprocal condition number in the
+    2-norm (smallest over largest singular value) at the configuration of ``J`` and ``geo``."""
     _constraint_rows(J, geo, rear_mask, front_mask, A)
     m = dep.shape[0]
     for i in range(m):
         for j in range(m):
             Ad[i, j] = A[i, dep[j]]
-    sv = np.linalg.svd(Ad)[1]
-    det = np.linalg.det(Ad)
-    return (1.0 if det > 0.0 else (-1.0 if det < 0.0 else 0.0)), sv[-1] / sv[0]
+    B = Ad.copy()
+    ratio, sign = _lu(Ad, piv)
+    if ratio == 0.0:
+        return 0.0, 0.0
+    for k in range(m):
+        if Ad[k, k] < 0.0:
+            sign = -sign
+    sv = work[:m]
+    _singular_values(B, sv)
+    return sign, sv.min() / sv.max()
+
+#: The quantities :func:`sample_outputs` writes, in order, then the five multipliers.
+OUTPUT_QUANTITIES = ("kinetic_energy", "potential_energy", "holonomic_residual", "nonholonomic_residual",
+                     "rear_normal_force", "front_normal_force", "drive_torque", "applied_power",
+                     "front_contact_x", "front_contact_y")
+N_OUTPUTS = len(OUTPUT_QUANTITIES) + 5
+
+
+@njit(cache=_CACHE)
+def _placement_height(H, r):
+    """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement (4x4)."""
+    az = H[2, 1]
+    return H[2, 3] + r * math.sqrt(max(0.0, 1.0 - az * az))
+
+
+@njit(cache=_CACHE)
+def sample_outputs(M, h, tau, qdot, qddot, dep, LU, piv, A, i_rear_wheel, constant_speed, applied_drive,
+                   Hr, Hf, rR, rF, mass, g, com_z, acom_z, drag_z, geo, out, work):
+    """The output quantities at an evaluated state (after :func:`accelerations`), into ``out``
+    (:data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows).
+
+    Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all mass on the ground plane).
+    The holonomic residual is measured on Pinocchio's wheel placements ``Hr``, ``Hf``, independently
+    of ``geo``.  The rear normal force follows from the vertical momentum balance of the whole
+    bicycle, ``m (a_com,z - g) = F_rear,z + F_front,z + F_drag,z`` (the tree holds the rear wheel on
+    the ground, so it is not a multiplier); normal forces are positive when pressing (``-F_z``).
+    Power: ``tau . q'``, plus the drive torque's in constant-speed mode.  Front contact x, y relative
+    to the rear contact.
+    """
+    n = M.shape[0]
+    lam = out[10:15]
+    drive = multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, work[:n], work[n:n + 16])
+    if not constant_speed:
+        drive = applied_drive
+    kinetic = 0.0
+    power = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += (M[i, j] if i <= j else M[j, i]) * qdot[j]
+        kinetic += qdot[i] * acc
+        power += tau[i] * qdot[i]
+    if constant_speed:
+        power += drive * qdot[i_rear_wheel]
+    worst = 0.0
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(n):
+            acc += A[i, j] * qdot[j]
+        worst = max(worst, abs(acc))
+    out[0] = 0.5 * kinetic
+    out[1] = -mass * g * com_z
+    out[2] = max(abs(_placement_height(Hr, rR)), abs(_placement_height(Hf, rF)))
+    out[3] = worst
+    out[4] = -(mass * (acom_z - g) - lam[4] - drag_z)
+    out[5] = -lam[4]
+    out[6] = drive
+    out[7] = power
+    out[8] = geo[GEO_BLOCK + _P]
+    out[9] = geo[GEO_BLOCK + _P + 1]

@@ -70,6 +70,7 @@ from .conventions import (
 )
 from .dynamics import CONSTANT_ENERGY, MODES, Bicycle, Loads, ReducedODE
 from .errors import ConfigurationError
+from .kernels import OUTPUT_QUANTITIES
 
 __all__ = [
     "METHODS",
@@ -146,6 +147,10 @@ ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
 #: crossed the singular configuration).  Near it the dependent rates grow like 1/rcond and their
 #: round-off residual with them (measured 5e-17 to 3e-16 m/s over rcond): 1e-5 keeps it below 1e-10.
 NEAR_SINGULAR_RCOND = 1e-5
+
+_I_X, _I_Y, _I_PITCH, _I_REAR_WHEEL = INDEX["x"], INDEX["y"], INDEX["pitch"], INDEX["rear_wheel"]
+# The sample row ends with what ReducedODE.outputs gives after the energies, in its order.
+assert COLUMNS[-8:] == OUTPUT_QUANTITIES[2:], (COLUMNS, OUTPUT_QUANTITIES)
 
 #: Largest constraint residuals accepted in the initial state (m, m/s).
 _START_TOLERANCE = 1e-10
@@ -561,23 +566,24 @@ class _Stepper:
         self._pitch = self._pitch_accepted = float(pitch0)
         self._i_dep = np.array([INDEX[n] for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS])
         self._det_sign, self._rcond = math.nan, math.nan
+        self._iy_x, self._iy_y = ode.index["x"], ode.index["y"]
+        self._rR = self.bicycle.parameters.rR
 
     # samples ------------------------------------------------------------------------------------
     def _row(self, t: float, y: np.ndarray) -> list[float]:
         """One output row (see :data:`COLUMNS`).  Raises ConfigurationError if the state is not one.
 
-        Evaluated through the integrated system itself (:meth:`ReducedODE.evaluate`), its pitch
+        Evaluated through the integrated system itself (:meth:`ReducedODE.outputs`), its pitch
         iteration warm-started from the latest solved state."""
         ode = self.ode
         ode.pitch_guess = self._pitch
-        ev = ode.evaluate(t, y)
-        q, qdot = ev.state.q, ev.state.qdot
-        self._pitch = float(q[INDEX["pitch"]])
-        front = ev.contact_points["front"]
-        speed = -self.bicycle.parameters.rR * (qdot[INDEX["pitch"]] + qdot[INDEX["rear_wheel"]])
-        return [t, *q, *qdot, speed, ev.kinetic_energy, ev.potential_energy, ev.total_energy,
-                ev.holonomic_residual, ev.nonholonomic_residual, ev.normal_force("rear"),
-                ev.normal_force("front"), ev.drive_torque, ev.applied_power, front[0], front[1]]
+        out = ode.outputs(t, y).tolist()
+        q, qdot = ode.q.tolist(), ode.qdot.tolist()
+        q[_I_X], q[_I_Y] = float(y[self._iy_x]), float(y[self._iy_y])
+        self._pitch = q[_I_PITCH]
+        speed = -self._rR * (qdot[_I_PITCH] + qdot[_I_REAR_WHEEL])
+        kinetic, potential = out[0], out[1]
+        return [t, *q, *qdot, speed, kinetic, potential, kinetic + potential, *out[2:10]]
 
     def _step_end(self, y: np.ndarray) -> tuple[float, float, float]:
         """Pitch, sign of ``det A_d`` and reciprocal condition number of ``A_d`` at an accepted step's
