@@ -391,6 +391,7 @@ def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
     return np.array([model.joints[j].idx_v for j in model.supports[tree.joint_ids[joint]] if j > 0], dtype=np.int64)
 
 
+_FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
 _OUT_FRONT_X = kernels.OUTPUT_QUANTITIES.index("front_contact_x")
 _OUT_FRONT_Y = kernels.OUTPUT_QUANTITIES.index("front_contact_y")
 
@@ -438,6 +439,7 @@ class ReducedODE:
         self._rear_joint = tree.wheel_joint("rear")
         self._iy_x, self._iy_y = self.index["x"], self.index["y"]
         self._radii = (p.rR, p.rF)
+        self._constants = (p.rR, p.rF, p.total_mass, p.g)
         self._rear_mask = np.array(tree.support_mask("rear_wheel"))
         self._front_mask = np.array(tree.support_mask("front_wheel"))
         self._rear_chain = _chain(tree, "rear_wheel")
@@ -460,6 +462,7 @@ class ReducedODE:
         self._qddot = np.zeros(n)
         self._no_tau = np.zeros(n)
         self._work = np.zeros(64)
+        self._ydot = np.zeros(self._nq + self._nu)
         self._M = self._h = self._tau = self._no_tau
         self._drag = _NO_FORCE
         self._loads = NO_LOADS
@@ -484,36 +487,33 @@ class ReducedODE:
     def _configure(self, y: np.ndarray) -> None:
         """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
-        and the contact geometry in ``_geo``.  Raises ConfigurationError where the front wheel cannot
-        touch the ground."""
+        and the contact geometry in ``_geo``; the independent speeds of ``y`` in ``_u``.  Raises
+        ConfigurationError where the front wheel cannot touch the ground."""
         bike = self.bicycle
         model, data, q = bike.model, bike.data, self._q
-        q[self._iq] = y[: self._nq]
-        q[_I_X] = q[_I_Y] = 0.0
-        q[_I_PITCH] = self._pitch
-        if not abs(q[_I_LEAN]) < 0.5 * math.pi:
-            raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies on the ground")
+        kernels.load_state(y, self._iq, _I_X, _I_Y, _I_PITCH, self._pitch, q, self._nu, self._u)
         pin.forwardKinematics(model, data, q)
-        status, slope = kernels.pitch_solve(q, data.oMi[self._front_joint].homogeneous, _I_YAW, _I_LEAN, _I_PITCH,
-                                            self._radii[0], self._radii[1], self._geo, 40)
+        status, _ = kernels.pitch_solve(q, data.oMi[self._front_joint].homogeneous, _I_YAW, _I_LEAN, _I_PITCH,
+                                        self._radii[0], self._radii[1], self._geo, 40)
         if status != kernels.PITCH_OK:
+            if status == kernels.PITCH_LEAN:
+                raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies "
+                                         f"on the ground")
             raise ConfigurationError(f"the front wheel cannot touch the ground at {_describe(q)}: "
                                      f"{_PITCH_FAILURES[status]}")
         self._pitch = q[_I_PITCH]
-        height = self._geo[kernels.GEO_BLOCK + kernels.GEO_HEIGHT]
+        height = self._geo[_FRONT_HEIGHT]
         if not abs(height) <= PITCH_TOLERANCE:
             raise ConfigurationError(f"the front contact residual {height:.3g} m at {_describe(q)} is above "
                                      f"{PITCH_TOLERANCE:g} m after the pitch iteration")
         pin.computeJointJacobians(model, data, q)
 
-    def _rates(self, y: np.ndarray) -> float:
-        """Dependent rates from the independent speeds of ``y`` (after :meth:`_configure`); returns
-        the sign of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
-        u = self._u
-        u[: self._nu] = y[self._nq:]
+    def _rates(self) -> float:
+        """Dependent rates from the independent speeds (after :meth:`_configure`); returns the sign
+        of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
         ratio, det_sign = kernels.dependent_rates(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
-                                                  self._dep, self._ind, u, self._A, self._LU, self._piv, self._X,
-                                                  self._qdot, self._work)
+                                                  self._dep, self._ind, self._u, self._A, self._LU, self._piv,
+                                                  self._X, self._qdot, self._work)
         if not ratio > SINGULAR_RCOND:
             raise ConfigurationError(
                 f"the rolling constraints are singular at {_describe(self._q)} (pivot ratio {ratio:.2g}): the "
@@ -521,15 +521,18 @@ class ReducedODE:
                 f"degrees or more from straight ahead?)")
         return det_sign
 
-    def _reduced(self, t: float, y: np.ndarray) -> None:
+    def _reduced(self, t: float, y: np.ndarray, ydot: np.ndarray | None = None) -> None:
         """The reduced (null-space) form of the constrained equations at ``(t, y)``, into the buffers.
 
         With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
         (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
         :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
+        The state derivative goes to ``ydot`` (a scratch buffer if not given).
         """
+        if ydot is None:
+            ydot = self._ydot
         self._configure(y)
-        self._rates(y)
+        self._rates()
         bike = self.bicycle
         model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
         loads = self.loads(t) if callable(self.loads) else self.loads
@@ -544,18 +547,16 @@ class ReducedODE:
             tau, drag = bike.generalized_loads(q, qdot, loads)
         if not kernels.accelerations(data.J, M, h, tau, qdot, self._geo, self._rear_chain, self._front_chain,
                                      self._dep, self._ind, self._nu, self._LU, self._piv, self._X, self._zeta,
-                                     self._s, self._udot, self._qddot, self._work):
+                                     self._s, self._udot, self._qddot, self._work, self._iq, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {_describe(q)}")
         self._M, self._h, self._tau, self._drag, self._loads = M, h, tau, drag, loads
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
         self.n_evaluations += 1
-        self._reduced(t, y)
-        out = np.empty(self._nq + self._nu)
-        out[: self._nq] = self._qdot[self._iq]
-        out[self._nq:] = self._udot
-        return out
+        ydot = np.empty(self._nq + self._nu)
+        self._reduced(t, y, ydot)
+        return ydot
 
     def constraint_check(self, y: np.ndarray) -> tuple[float, float, float]:
         """Pitch, sign of ``det A_d`` and reciprocal condition number (2-norm) of ``A_d`` at ``y``'s
@@ -581,15 +582,15 @@ class ReducedODE:
         """
         self._reduced(t, y)
         bike = self.bicycle
-        model, data, p = bike.model, bike.data, bike.parameters
-        q, qdot, qddot = self._q, self._qdot, self._qddot
-        pin.centerOfMass(model, data, q, qdot, qddot)  # (also the placements of the residual check)
+        data, qdot, qddot = bike.data, self._qdot, self._qddot
+        rR, rF, mass, g = self._constants
+        com = pin.centerOfMass(bike.model, data, self._q, qdot, qddot)  # (also the placements for the residuals)
         out = np.empty(kernels.N_OUTPUTS)
+        oMi = data.oMi
         kernels.sample_outputs(self._M, self._h, self._tau, qdot, qddot, self._dep, self._LU, self._piv, self._A,
                                _I_REAR_WHEEL, self.mode == CONSTANT_SPEED, self._loads.drive_torque,
-                               data.oMi[self._rear_joint].homogeneous, data.oMi[self._front_joint].homogeneous,
-                               p.rR, p.rF, p.total_mass, p.g, data.com[0][2], data.acom[0][2], self._drag[2],
-                               self._geo, out, self._work)
+                               oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous,
+                               rR, rF, mass, g, com[2], data.acom[0][2], self._drag[2], self._geo, out, self._work)
         out[_OUT_FRONT_X] += y[self._iy_x]
         out[_OUT_FRONT_Y] += y[self._iy_y]
         return out

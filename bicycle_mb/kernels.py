@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT",
+__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
            "OUTPUT_QUANTITIES", "N_OUTPUTS", "sample_outputs"]
 
@@ -51,7 +51,7 @@ _C, _A, _D, _P, _HOR, _HEIGHT, _R = 0, 3, 6, 9, 12, 13, 14
 GEO_HEIGHT = _HEIGHT
 
 #: Status codes of :func:`pitch_solve`.
-PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT = 0, 1, 2, 3
+PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN = 0, 1, 2, 3, 4
 
 #: Newton on the pitch stops once its step is below this (rad); as in :mod:`bicycle_mb.contact`.
 _NEWTON_STEP_DONE = 1e-9
@@ -79,6 +79,21 @@ def _set_geometry(geo, k, cx, cy, cz, ax, ay, az, r):
 
 
 @njit(cache=_CACHE)
+def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
+    """Coordinates ``q`` from the state vector ``y`` (its first ``len(iq)`` entries are the
+    coordinates ``iq``), the rear contact moved to the origin and the pitch set to the guess; the
+    first ``nu`` independent speeds ``u`` from the entries after them."""
+    nq = iq.shape[0]
+    for i in range(nq):
+        q[iq[i]] = y[i]
+    q[i_x] = 0.0
+    q[i_y] = 0.0
+    q[i_pitch] = pitch_guess
+    for c in range(nu):
+        u[c] = y[nq + c]
+
+
+@njit(cache=_CACHE)
 def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     """Solve the front contact condition for the pitch, in place on ``q``; fill ``geo``.
 
@@ -92,6 +107,8 @@ def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     Returns (status, slope): :data:`PITCH_OK` or the reason it failed, and d(height)/d(pitch) at the
     root (negative on the physical branch).
     """
+    if not abs(q[i_lean]) < 0.5 * math.pi:
+        return PITCH_LEAN, 0.0
     sy, cy = math.sin(q[i_yaw]), math.cos(q[i_yaw])
     sl, cl = math.sin(q[i_lean]), math.cos(q[i_lean])
     ex, ey, ez = -sy * cl, cy * cl, sl
@@ -328,12 +345,13 @@ def _wheel_zeta(geo, k, t, i, zeta, first_row, rows):
 
 @njit(cache=_CACHE)
 def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu, LU, piv, X,
-                  zeta, s, udot, qddot, work):
+                  zeta, s, udot, qddot, work, iq, ydot):
     """Independent accelerations ``u'`` (first ``nu`` independent speeds; the others' rates held)
     from the null-space form ``T^T M T u' = T^T (tau - h - M s)``, with ``T`` the rate map (``T_ind =
     I``, ``T_dep = -X``) and ``s`` the particular acceleration (``A s = -zeta``, ``s_ind = 0``).
-    Also fills ``zeta`` (5), ``s`` and ``qddot = T u' + s`` (8).  Uses the upper triangle of ``M``.
-    Returns False if the reduced mass matrix is singular."""
+    Also fills ``zeta`` (5), ``s``, ``qddot = T u' + s`` (8) and the state derivative ``ydot``: the
+    rates of the coordinates ``iq``, then ``u'``.  Uses the upper triangle of ``M``.  Returns False
+    if the reduced mass matrix is singular."""
     n = M.shape[0]
     m = dep.shape[0]
     t = work[:24]
@@ -408,6 +426,11 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
         for c in range(nu):
             acc += T[i, c] * udot[c]
         qddot[i] = acc
+    nq = iq.shape[0]
+    for i in range(nq):
+        ydot[i] = qdot[iq[i]]
+    for c in range(nu):
+        ydot[nq + c] = udot[c]
     return True
 
 

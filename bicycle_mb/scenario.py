@@ -68,7 +68,7 @@ METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 DEFAULTS: dict[str, Any] = {
     "description": "",
     "fall_lean": math.radians(80.0),
-    "method": "DOP853",
+    "method": "LSODA",
     "rtol": 1e-10,
     "atol": 1e-12,
     "max_step": math.inf,

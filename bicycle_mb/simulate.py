@@ -103,7 +103,7 @@ METHODS: dict[str, type] = {
 
 #: Defaults of the run settings.  The state is O(1) in SI units, so atol 1e-12 is ~100x below rtol.
 DEFAULTS: dict[str, object] = {
-    "method": "DOP853",
+    "method": "LSODA",
     "rtol": 1e-10,
     "atol": 1e-12,
     "max_step": math.inf,

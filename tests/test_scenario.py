@@ -78,7 +78,7 @@ def test_the_shipped_scenarios(tmp_path):
 
 def test_defaults(tmp_path):
     s = load_scenario(write(tmp_path, SHORT))
-    assert (s.method, s.rtol, s.atol, s.max_step) == ("DOP853", 1e-10, 1e-12, math.inf)
+    assert (s.method, s.rtol, s.atol, s.max_step) == ("LSODA", 1e-10, 1e-12, math.inf)
     assert (s.sample_interval, s.plots) == (0.01, True)
     assert s.fall_lean == 1.3962634015954636  # 80 degrees, in rad like every angle
     assert s.initial == {"lean": 0.0, "steer": 0.0, "yaw": 0.0, "lean_rate": 0.5, "steer_rate": 0.0}

@@ -42,7 +42,7 @@ def transients(bike):
 
 
 def test_defaults_are_the_documented_ones():
-    assert DEFAULTS == {"method": "DOP853", "rtol": 1e-10, "atol": 1e-12, "max_step": math.inf,
+    assert DEFAULTS == {"method": "LSODA", "rtol": 1e-10, "atol": 1e-12, "max_step": math.inf,
                         "sample_interval": 0.01, "fall_lean": 1.3962634015954636}
 
 
