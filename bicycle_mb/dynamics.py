@@ -392,8 +392,7 @@ def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
 
 
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
-_OUT_FRONT_X = kernels.OUTPUT_QUANTITIES.index("front_contact_x")
-_OUT_FRONT_Y = kernels.OUTPUT_QUANTITIES.index("front_contact_y")
+_OUTPUT_INDEX = np.array([_I_X, _I_Y, _I_PITCH, _I_REAR_WHEEL], dtype=np.int64)
 
 _PITCH_FAILURES = {
     kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
@@ -439,13 +438,17 @@ class ReducedODE:
         self._rear_joint = tree.wheel_joint("rear")
         self._iy_x, self._iy_y = self.index["x"], self.index["y"]
         self._radii = (p.rR, p.rF)
-        self._constants = (p.rR, p.rF, p.total_mass, p.g)
+        self._constants = np.array([p.rR, p.rF, p.total_mass, p.g, 0.0, 0.0])  # + the rear contact's x, y
         self._rear_mask = np.array(tree.support_mask("rear_wheel"))
         self._front_mask = np.array(tree.support_mask("front_wheel"))
         self._rear_chain = _chain(tree, "rear_wheel")
         self._front_chain = _chain(tree, "front_wheel")
         self._dep = _I_DEP.astype(np.int64)
         self._ind = _I_IND.astype(np.int64)
+        # Pinocchio's results, read through views of the Data arrays (they track every call: eigenpy
+        # maps the Eigen members without copying; a test checks it).
+        data = self.bicycle.data
+        self._J, self._M_view, self._h_view = data.J, data.M, data.nle
         # Work buffers of the kernels.
         n, m = N_COORDINATES, len(_I_DEP)
         self._q = np.zeros(n)
@@ -454,6 +457,8 @@ class ReducedODE:
         self._geo = np.zeros(kernels.GEO_SIZE)
         self._A = np.zeros((m, n))
         self._LU = np.zeros((m, m))
+        self._Ad = np.zeros((m, m))
+        self._piv_scratch = np.zeros(m, dtype=np.int64)
         self._piv = np.zeros(m, dtype=np.int64)
         self._X = np.zeros((m, len(_I_IND)))
         self._zeta = np.zeros(m)
@@ -466,6 +471,8 @@ class ReducedODE:
         self._M = self._h = self._tau = self._no_tau
         self._drag = _NO_FORCE
         self._loads = NO_LOADS
+        #: Time of the last complete evaluation whose results the buffers hold (nan: none).
+        self.last_t = math.nan
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
@@ -511,7 +518,7 @@ class ReducedODE:
     def _rates(self) -> float:
         """Dependent rates from the independent speeds (after :meth:`_configure`); returns the sign
         of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
-        ratio, det_sign = kernels.dependent_rates(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
+        ratio, det_sign = kernels.dependent_rates(self._J, self._geo, self._rear_mask, self._front_mask,
                                                   self._dep, self._ind, self._u, self._A, self._LU, self._piv,
                                                   self._X, self._qdot, self._work)
         if not ratio > SINGULAR_RCOND:
@@ -531,13 +538,15 @@ class ReducedODE:
         """
         if ydot is None:
             ydot = self._ydot
+        self.last_t = math.nan
         self._configure(y)
         self._rates()
         bike = self.bicycle
         model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
         loads = self.loads(t) if callable(self.loads) else self.loads
-        M = pin.crba(model, data, q)
-        h = pin.nonLinearEffects(model, data, q, qdot)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, qdot)
+        M, h = self._M_view, self._h_view
         if loads is NO_LOADS or not (loads.lean_torque or loads.steer_torque or loads.drive_torque
                                      or loads.drag_area):
             tau, drag = self._no_tau, _NO_FORCE
@@ -545,11 +554,12 @@ class ReducedODE:
             if self.mode == CONSTANT_SPEED and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
             tau, drag = bike.generalized_loads(q, qdot, loads)
-        if not kernels.accelerations(data.J, M, h, tau, qdot, self._geo, self._rear_chain, self._front_chain,
+        if not kernels.accelerations(self._J, M, h, tau, qdot, self._geo, self._rear_chain, self._front_chain,
                                      self._dep, self._ind, self._nu, self._LU, self._piv, self._X, self._zeta,
                                      self._s, self._udot, self._qddot, self._work, self._iq, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {_describe(q)}")
         self._M, self._h, self._tau, self._drag, self._loads = M, h, tau, drag, loads
+        self.last_t = t
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
@@ -565,34 +575,51 @@ class ReducedODE:
         :attr:`pitch_guess` and leaves it at the solution."""
         self._configure(y)
         pitch = self._pitch
-        sign, rcond = kernels.singularity(self.bicycle.data.J, self._geo, self._rear_mask, self._front_mask,
+        sign, rcond = kernels.singularity(self._J, self._geo, self._rear_mask, self._front_mask,
                                           self._dep, self._A, self._LU, self._piv, self._work)
+        self.last_t = math.nan  # the buffers no longer hold a complete evaluation
         return pitch, sign, rcond
 
-    def outputs(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The output quantities at an ODE state, the fast path of :meth:`evaluate` that the
-        simulations sample through: an array of :data:`bicycle_mb.kernels.OUTPUT_QUANTITIES` (SI;
-        front contact in ground axes), then the five multipliers (ground forces of
-        :data:`~bicycle_mb.contact.CONSTRAINT_ROWS`, N).  The configuration, rates and accelerations
-        are then in :attr:`q` (rear contact at the origin), :attr:`qdot` and :attr:`qddot`.
+    def last_constraint_check(self, t: float, y: np.ndarray, tol: float = 1e-8) -> tuple[float, float, float] | None:
+        """:meth:`constraint_check` from the last evaluation's constraint rows, if it was at time
+        ``t`` and its configuration within ``tol`` (rad, m) of ``y``'s; else None.
+
+        The integrators evaluate the right-hand side at the end of every accepted step (the explicit
+        Runge-Kutta methods exactly there, first stage of the next step; LSODA, BDF and Radau at the
+        last corrector iterate, within the local error tolerance of it), so a simulation checks for
+        singular configurations there without another evaluation.  A ``tol`` of 1e-8 moves the
+        reciprocal condition number by about that much, far below the 1e-5 the check acts on.
+        """
+        if t != self.last_t or not kernels.same_configuration(y, self._iq, _I_X, _I_Y, self._q, tol):
+            return None
+        sign, rcond = kernels.singularity_of_rows(self._A, self._dep, self._Ad, self._piv_scratch, self._work)
+        return self._pitch, sign, rcond
+
+    def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The output row at an ODE state, the fast path of :meth:`evaluate` that the simulations
+        sample through (see :func:`bicycle_mb.kernels.sample_outputs`): the coordinates and their
+        rates (coordinate order, SI), :data:`bicycle_mb.kernels.OUTPUT_QUANTITIES`, then the five
+        multipliers (ground forces of :data:`~bicycle_mb.contact.CONSTRAINT_ROWS`, N); written to
+        ``out`` (contiguous, :data:`~bicycle_mb.kernels.N_OUTPUTS` long) if given.  The accelerations
+        are then in :attr:`qddot`.
 
         The multipliers follow from the dependent rows of ``M q'' + h - tau = A^T lambda``:
         ``lambda = A_d^-T (M q'' + h - tau)_d``; in constant-speed mode the drive torque is what is
-        left over in the rear-wheel row.  See :func:`bicycle_mb.kernels.sample_outputs`.
+        left over in the rear-wheel row.
         """
         self._reduced(t, y)
         bike = self.bicycle
         data, qdot, qddot = bike.data, self._qdot, self._qddot
-        rR, rF, mass, g = self._constants
+        constants = self._constants
+        constants[4], constants[5] = y[self._iy_x], y[self._iy_y]
         com = pin.centerOfMass(bike.model, data, self._q, qdot, qddot)  # (also the placements for the residuals)
-        out = np.empty(kernels.N_OUTPUTS)
+        if out is None:
+            out = np.empty(kernels.N_OUTPUTS)
         oMi = data.oMi
-        kernels.sample_outputs(self._M, self._h, self._tau, qdot, qddot, self._dep, self._LU, self._piv, self._A,
-                               _I_REAR_WHEEL, self.mode == CONSTANT_SPEED, self._loads.drive_torque,
-                               oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous,
-                               rR, rF, mass, g, com[2], data.acom[0][2], self._drag[2], self._geo, out, self._work)
-        out[_OUT_FRONT_X] += y[self._iy_x]
-        out[_OUT_FRONT_Y] += y[self._iy_y]
+        kernels.sample_outputs(self._M, self._h, self._tau, self._q, qdot, qddot, self._dep, self._LU, self._piv,
+                               self._A, _OUTPUT_INDEX, self.mode == CONSTANT_SPEED, self._loads.drive_torque,
+                               oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous, constants,
+                               com[2], data.acom[0][2], self._drag[2], self._geo, out, self._work)
         return out
 
     @property
@@ -619,13 +646,13 @@ class ReducedODE:
         independently of the kernels' contact geometry.
         """
         out = self.outputs(t, y)
-        v = dict(zip(kernels.OUTPUT_QUANTITIES, out.tolist()))
-        lam = out[len(kernels.OUTPUT_QUANTITIES):]
+        n = N_COORDINATES
+        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[2 * n:kernels.MULTIPLIERS_AT].tolist()))
+        lam = out[kernels.MULTIPLIERS_AT:]
         ground = np.array([y[self._iy_x], y[self._iy_y], 0.0])
-        position = self._q.copy()
-        position[_I_X], position[_I_Y] = ground[0], ground[1]
         geo, k = self._geo, kernels.GEO_BLOCK
-        return Evaluation(state=State(q=position, qdot=self._qdot.copy()), mode=self.mode, qddot=self._qddot.copy(),
+        return Evaluation(state=State(q=out[:n].copy(), qdot=out[n:2 * n].copy()), mode=self.mode,
+                          qddot=self._qddot.copy(),
                           contact_forces={"rear": np.array([lam[0], lam[1], -v["rear_normal_force"]]),
                                           "front": lam[2:5].copy()},
                           drive_torque=v["drive_torque"], kinetic_energy=v["kinetic_energy"],

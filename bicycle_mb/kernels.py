@@ -42,7 +42,8 @@ from numba import njit
 
 __all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
-           "OUTPUT_QUANTITIES", "N_OUTPUTS", "sample_outputs"]
+           "singularity_of_rows", "same_configuration",
+           "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
 
 GEO_BLOCK = 15
 GEO_SIZE = 2 * GEO_BLOCK
@@ -497,6 +498,23 @@ def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
     """Sign of ``det A_d`` (from its LU factorization) and its reciprocal condition number in the
     2-norm (smallest over largest singular value) at the configuration of ``J`` and ``geo``."""
     _constraint_rows(J, geo, rear_mask, front_mask, A)
+    return singularity_of_rows(A, dep, Ad, piv, work)
+
+
+@njit(cache=_CACHE)
+def same_configuration(y, iq, i_x, i_y, q, tol):
+    """Whether the coordinates of the state vector ``y`` (other than x and y, which the evaluations
+    move to the origin) are within ``tol`` of the configuration ``q`` an evaluation used."""
+    for i in range(iq.shape[0]):
+        j = iq[i]
+        if j != i_x and j != i_y and not abs(y[i] - q[j]) <= tol:
+            return False
+    return True
+
+
+@njit(cache=_CACHE)
+def singularity_of_rows(A, dep, Ad, piv, work):
+    """:func:`singularity` from constraint rows ``A`` already computed."""
     m = dep.shape[0]
     for i in range(m):
         for j in range(m):
@@ -512,11 +530,14 @@ def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
     _singular_values(B, sv)
     return sign, sv.min() / sv.max()
 
-#: The quantities :func:`sample_outputs` writes, in order, then the five multipliers.
-OUTPUT_QUANTITIES = ("kinetic_energy", "potential_energy", "holonomic_residual", "nonholonomic_residual",
-                     "rear_normal_force", "front_normal_force", "drive_torque", "applied_power",
-                     "front_contact_x", "front_contact_y")
-N_OUTPUTS = len(OUTPUT_QUANTITIES) + 5
+#: The quantities :func:`sample_outputs` writes after the coordinates and their rates, in order.
+OUTPUT_QUANTITIES = ("speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
+                     "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
+                     "applied_power", "front_contact_x", "front_contact_y")
+#: Length of :func:`sample_outputs`' row: 8 coordinates, 8 rates, the quantities, 5 multipliers.
+N_OUTPUTS = 16 + len(OUTPUT_QUANTITIES) + 5
+#: Where the multipliers start in that row.
+MULTIPLIERS_AT = 16 + len(OUTPUT_QUANTITIES)
 
 
 @njit(cache=_CACHE)
@@ -527,21 +548,26 @@ def _placement_height(H, r):
 
 
 @njit(cache=_CACHE)
-def sample_outputs(M, h, tau, qdot, qddot, dep, LU, piv, A, i_rear_wheel, constant_speed, applied_drive,
-                   Hr, Hf, rR, rF, mass, g, com_z, acom_z, drag_z, geo, out, work):
-    """The output quantities at an evaluated state (after :func:`accelerations`), into ``out``
-    (:data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows).
+def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, index, constant_speed, applied_drive,
+                   Hr, Hf, constants, com_z, acom_z, drag_z, geo, out, work):
+    """One output row at an evaluated state (after :func:`accelerations`), into ``out``
+    (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``constants[4:6]``, the x and
+    y of the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five
+    contact rows (ground forces, N).
 
-    Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all mass on the ground plane).
-    The holonomic residual is measured on Pinocchio's wheel placements ``Hr``, ``Hf``, independently
-    of ``geo``.  The rear normal force follows from the vertical momentum balance of the whole
-    bicycle, ``m (a_com,z - g) = F_rear,z + F_front,z + F_drag,z`` (the tree holds the rear wheel on
-    the ground, so it is not a multiplier); normal forces are positive when pressing (``-F_z``).
-    Power: ``tau . q'``, plus the drive torque's in constant-speed mode.  Front contact x, y relative
-    to the rear contact.
+    ``index`` holds the coordinate indices of x, y, pitch and rear_wheel; ``constants`` rR, rF, the
+    total mass, g, and the rear contact's x and y.  Speed: ``-rR (pitch' + rear_wheel')``, the rear
+    contact's along the ground.  Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all
+    mass on the ground plane).  The holonomic residual is measured on Pinocchio's wheel placements
+    ``Hr``, ``Hf``, independently of ``geo``.  The rear normal force follows from the vertical
+    momentum balance of the whole bicycle, ``m (a_com,z - g) = F_rear,z + F_front,z + F_drag,z`` (the
+    tree holds the rear wheel on the ground, so it is not a multiplier); normal forces are positive
+    when pressing (``-F_z``).  Power: ``tau . q'``, plus the drive torque's in constant-speed mode.
     """
     n = M.shape[0]
-    lam = out[10:15]
+    i_x, i_y, i_pitch, i_rear_wheel = index[0], index[1], index[2], index[3]
+    rR, rF, mass, g, x0, y0 = constants[0], constants[1], constants[2], constants[3], constants[4], constants[5]
+    lam = out[MULTIPLIERS_AT:MULTIPLIERS_AT + 5]
     drive = multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, work[:n], work[n:n + 16])
     if not constant_speed:
         drive = applied_drive
@@ -553,6 +579,10 @@ def sample_outputs(M, h, tau, qdot, qddot, dep, LU, piv, A, i_rear_wheel, consta
             acc += (M[i, j] if i <= j else M[j, i]) * qdot[j]
         kinetic += qdot[i] * acc
         power += tau[i] * qdot[i]
+        out[i] = q[i]
+        out[n + i] = qdot[i]
+    out[i_x] = x0
+    out[i_y] = y0
     if constant_speed:
         power += drive * qdot[i_rear_wheel]
     worst = 0.0
@@ -561,13 +591,16 @@ def sample_outputs(M, h, tau, qdot, qddot, dep, LU, piv, A, i_rear_wheel, consta
         for j in range(n):
             acc += A[i, j] * qdot[j]
         worst = max(worst, abs(acc))
-    out[0] = 0.5 * kinetic
-    out[1] = -mass * g * com_z
-    out[2] = max(abs(_placement_height(Hr, rR)), abs(_placement_height(Hf, rF)))
-    out[3] = worst
-    out[4] = -(mass * (acom_z - g) - lam[4] - drag_z)
-    out[5] = -lam[4]
-    out[6] = drive
-    out[7] = power
-    out[8] = geo[GEO_BLOCK + _P]
-    out[9] = geo[GEO_BLOCK + _P + 1]
+    k = 2 * n
+    out[k] = -rR * (qdot[i_pitch] + qdot[i_rear_wheel])
+    out[k + 1] = 0.5 * kinetic
+    out[k + 2] = -mass * g * com_z
+    out[k + 3] = out[k + 1] + out[k + 2]
+    out[k + 4] = max(abs(_placement_height(Hr, rR)), abs(_placement_height(Hf, rF)))
+    out[k + 5] = worst
+    out[k + 6] = -(mass * (acom_z - g) - lam[4] - drag_z)
+    out[k + 7] = -lam[4]
+    out[k + 8] = drive
+    out[k + 9] = power
+    out[k + 10] = geo[GEO_BLOCK + _P] + x0
+    out[k + 11] = geo[GEO_BLOCK + _P + 1] + y0

@@ -70,7 +70,7 @@ from .conventions import (
 )
 from .dynamics import CONSTANT_ENERGY, MODES, Bicycle, Loads, ReducedODE
 from .errors import ConfigurationError
-from .kernels import OUTPUT_QUANTITIES
+from .kernels import N_OUTPUTS, OUTPUT_QUANTITIES
 
 __all__ = [
     "METHODS",
@@ -148,9 +148,9 @@ ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
 #: round-off residual with them (measured 5e-17 to 3e-16 m/s over rcond): 1e-5 keeps it below 1e-10.
 NEAR_SINGULAR_RCOND = 1e-5
 
-_I_X, _I_Y, _I_PITCH, _I_REAR_WHEEL = INDEX["x"], INDEX["y"], INDEX["pitch"], INDEX["rear_wheel"]
-# The sample row ends with what ReducedODE.outputs gives after the energies, in its order.
-assert COLUMNS[-8:] == OUTPUT_QUANTITIES[2:], (COLUMNS, OUTPUT_QUANTITIES)
+_I_PITCH = INDEX["pitch"]
+# A sample row is the time, then the leading entries of ReducedODE.outputs' row.
+assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES), COLUMNS
 
 #: Largest constraint residuals accepted in the initial state (m, m/s).
 _START_TOLERANCE = 1e-10
@@ -558,7 +558,9 @@ class _Stepper:
         self._iq = np.array([INDEX[n] for n in ode.coordinates])
         self._nq = len(ode.coordinates)
         self.n_steps = 0
-        self.rows: list[list[float]] = []
+        # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
+        self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
+        self._n = 0
         self._next_k = 1
         # Pitch of the latest state solved here (Newton warm start for the next one, so that every
         # sample stays on the branch of the pitch solution the motion is on), and at the last
@@ -566,25 +568,8 @@ class _Stepper:
         self._pitch = self._pitch_accepted = float(pitch0)
         self._i_dep = np.array([INDEX[n] for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS])
         self._det_sign, self._rcond = math.nan, math.nan
-        self._iy_x, self._iy_y = ode.index["x"], ode.index["y"]
-        self._rR = self.bicycle.parameters.rR
 
     # samples ------------------------------------------------------------------------------------
-    def _row(self, t: float, y: np.ndarray) -> list[float]:
-        """One output row (see :data:`COLUMNS`).  Raises ConfigurationError if the state is not one.
-
-        Evaluated through the integrated system itself (:meth:`ReducedODE.outputs`), its pitch
-        iteration warm-started from the latest solved state."""
-        ode = self.ode
-        ode.pitch_guess = self._pitch
-        out = ode.outputs(t, y).tolist()
-        q, qdot = ode.q.tolist(), ode.qdot.tolist()
-        q[_I_X], q[_I_Y] = float(y[self._iy_x]), float(y[self._iy_y])
-        self._pitch = q[_I_PITCH]
-        speed = -self._rR * (qdot[_I_PITCH] + qdot[_I_REAR_WHEEL])
-        kinetic, potential = out[0], out[1]
-        return [t, *q, *qdot, speed, kinetic, potential, kinetic + potential, *out[2:10]]
-
     def _step_end(self, y: np.ndarray) -> tuple[float, float, float]:
         """Pitch, sign of ``det A_d`` and reciprocal condition number of ``A_d`` at an accepted step's
         end, ``A_d`` the dependent-rate block of the constraint matrix (the pitch iteration
@@ -607,14 +592,29 @@ class _Stepper:
         self._pitch = self._pitch_accepted
 
     def _record(self, t: float, y: np.ndarray) -> None:
-        """Append the sample (t, y), replacing a last sample at the same time."""
+        """Append the sample (t, y), replacing a last sample at the same time.
+
+        The row (see :data:`COLUMNS`) is written in place by :meth:`ReducedODE.outputs`, the
+        integrated system itself, its pitch iteration warm-started from the latest solved state."""
+        n, buf = self._n, self._buf
+        if n == len(buf):
+            self._buf = buf = np.concatenate([buf, np.empty_like(buf)])
+        ode = self.ode
+        ode.pitch_guess = self._pitch
         try:
-            row = self._row(t, y)
+            ode.outputs(t, y, buf[n, 1:])
         except ConfigurationError as exc:
             raise _SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
-        if self.rows and abs(self.rows[-1][0] - t) <= 1e-12 * max(1.0, t):
-            self.rows.pop()
-        self.rows.append(row)
+        buf[n, 0] = t
+        self._pitch = float(buf[n, 1 + _I_PITCH])
+        if n and abs(buf[n - 1, 0] - t) <= 1e-12 * max(1.0, t):
+            buf[n - 1] = buf[n]
+        else:
+            self._n = n + 1
+
+    @property
+    def _last_row(self) -> np.ndarray:
+        return self._buf[self._n - 1, : len(COLUMNS)]
 
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output."""
@@ -627,7 +627,7 @@ class _Stepper:
             self._next_k += 1
 
     def columns(self) -> tuple[np.ndarray, dict]:
-        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(COLUMNS))
+        data = self._buf[: self._n, : len(COLUMNS)]
         columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
         return columns["t"], columns
 
@@ -659,7 +659,7 @@ class _Stepper:
         try:
             return self._run(np.array(y0, dtype=float))
         except _SampleFailure as failure:
-            t_last = self.rows[-1][0] if self.rows else 0.0
+            t_last = float(self._last_row[0]) if self._n else 0.0
             return FAILED, f"{failure}; the output ends at the last good sample, t = {t_last:.6g} s"
         finally:
             self.ode.loads = self.loads
@@ -708,7 +708,7 @@ class _Stepper:
                 self.n_steps += 1
                 t_old, y_old = t, y
                 t, y = float(solver.t), np.array(solver.y, dtype=float)
-                end = self._step_end(y)
+                end = self.ode.last_constraint_check(t, y) or self._step_end(y)
                 if end[1] != self._det_sign or end[2] < NEAR_SINGULAR_RCOND:
                     return self._singular(t_old, y_old, t, end[2], crossed=end[1] != self._det_sign)
                 if abs(y[self.i_lean]) >= self.fall_lean:
@@ -735,7 +735,7 @@ class _Stepper:
         configuration where the dependent-rate block of the constraints is singular: the motion is not
         determined by the independent speeds there, and a step across it is meaningless.  Stop at t_old."""
         self._record(t_old, y_old)
-        row = dict(zip(COLUMNS, self.rows[-1]))
+        row = dict(zip(COLUMNS, self._last_row.tolist()))
         how = ("turned singular" if crossed else "became nearly singular")
         why = ("the determinant of the dependent-rate block changed sign" if crossed else
                f"the reciprocal condition number of the dependent-rate block fell below {NEAR_SINGULAR_RCOND:g}")
