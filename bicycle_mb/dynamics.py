@@ -473,6 +473,8 @@ class ReducedODE:
         self._loads = NO_LOADS
         #: Time of the last complete evaluation whose results the buffers hold (nan: none).
         self.last_t = math.nan
+        #: Time of the last evaluation that raised ConfigurationError (nan: none).
+        self.failed_t = math.nan
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
@@ -565,7 +567,11 @@ class ReducedODE:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
         self.n_evaluations += 1
         ydot = np.empty(self._nq + self._nu)
-        self._reduced(t, y, ydot)
+        try:
+            self._reduced(t, y, ydot)
+        except ConfigurationError:
+            self.failed_t = t
+            raise
         return ydot
 
     def constraint_check(self, y: np.ndarray) -> tuple[float, float, float]:
@@ -590,10 +596,11 @@ class ReducedODE:
         singular configurations there without another evaluation.  A ``tol`` of 1e-8 moves the
         reciprocal condition number by about that much, far below the 1e-5 the check acts on.
         """
-        if t != self.last_t or not kernels.same_configuration(y, self._iq, _I_X, _I_Y, self._q, tol):
+        if t != self.last_t:
             return None
-        sign, rcond = kernels.singularity_of_rows(self._A, self._dep, self._Ad, self._piv_scratch, self._work)
-        return self._pitch, sign, rcond
+        sign, rcond = kernels.singularity_near(y, self._iq, _I_X, _I_Y, self._q, tol, self._A, self._dep, self._Ad,
+                                               self._piv_scratch, self._work)
+        return None if sign != sign else (self._pitch, sign, rcond)
 
     def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The output row at an ODE state, the fast path of :meth:`evaluate` that the simulations

@@ -42,7 +42,7 @@ from numba import njit
 
 __all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
-           "singularity_of_rows", "same_configuration",
+           "singularity_of_rows", "singularity_near",
            "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
 
 GEO_BLOCK = 15
@@ -502,14 +502,15 @@ def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
 
 
 @njit(cache=_CACHE)
-def same_configuration(y, iq, i_x, i_y, q, tol):
-    """Whether the coordinates of the state vector ``y`` (other than x and y, which the evaluations
-    move to the origin) are within ``tol`` of the configuration ``q`` an evaluation used."""
+def singularity_near(y, iq, i_x, i_y, q, tol, A, dep, Ad, piv, work):
+    """:func:`singularity_of_rows` of the rows ``A`` an evaluation computed at the configuration
+    ``q``, if the coordinates of the state vector ``y`` (other than x and y, which the evaluations
+    move to the origin) are within ``tol`` of it; else (nan, nan)."""
     for i in range(iq.shape[0]):
         j = iq[i]
         if j != i_x and j != i_y and not abs(y[i] - q[j]) <= tol:
-            return False
-    return True
+            return math.nan, math.nan
+    return singularity_of_rows(A, dep, Ad, piv, work)
 
 
 @njit(cache=_CACHE)

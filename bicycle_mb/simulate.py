@@ -394,13 +394,6 @@ class SimulationResult:
 # The run
 
 
-class _RHSFailure(Exception):
-    def __init__(self, t: float, error: ConfigurationError):
-        super().__init__(str(error))
-        self.t = t
-        self.error = error
-
-
 def _check_settings(mode, duration, speed, method, rtol, atol, max_step, sample_interval, fall_lean) -> None:
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; the modes are {', '.join(MODES)}")
@@ -634,21 +627,15 @@ class _Stepper:
     # right-hand side per segment ------------------------------------------------------------------
     def _fun_for(self, a: float, b: float):
         """Right-hand side for the segment [a, b]: loads taken from inside the segment (right-continuous
-        schedule, so at ``b`` the value just before it), failures tagged with their time."""
+        schedule, so at ``b`` the value just before it).  A failing evaluation raises
+        ConfigurationError and leaves its time in ``ode.failed_t``."""
         ode, loads = self.ode, self.loads
         if callable(loads) and len(self.bounds) > 1:
             b_in = math.nextafter(b, -math.inf)
             ode.loads = lambda t: loads(min(max(t, a), b_in))
         else:
             ode.loads = loads
-
-        def fun(t, y):
-            try:
-                return ode(t, y)
-            except ConfigurationError as exc:
-                raise _RHSFailure(t, exc) from None
-
-        return fun
+        return ode
 
     def _solver(self, fun, t, y, t_bound, max_step, first_step=None):
         return self.solver_class(fun, t, y, t_bound, rtol=self.rtol, atol=self.atol, max_step=max_step,
@@ -682,19 +669,20 @@ class _Stepper:
                     if solver.status != "running":
                         break
                     message = solver.step()
-                except _RHSFailure as failure:
+                except ConfigurationError as failure:  # raised in the right-hand side
+                    failure_t = self.ode.failed_t
                     if retries == _RETRIES:
                         self._restore_warm_start()
                         self._record(t, y)
                         return FAILED, (
-                            f"{failure} (at t = {failure.t:.6g} s, in a step from t = {t:.6g} s, also after "
+                            f"{failure} (at t = {failure_t:.6g} s, in a step from t = {t:.6g} s, also after "
                             f"{_RETRIES} retries with smaller steps). The run stopped at t = {t:.6g} s, the last "
                             f"accepted step: the bicycle cannot roll on from there")
                     # Retry from the last accepted state with steps well short of the failing stage.
                     self._restore_warm_start()
                     retries += 1
-                    retry_until = failure.t
-                    h = failure.t - t if failure.t > t else 1e-3 * (b - t)
+                    retry_until = failure_t
+                    h = failure_t - t if failure_t > t else 1e-3 * (b - t)
                     limit = min(self.max_step, h / _RETRY_SHRINK)
                     first = min(limit, b - t)
                     solver = None
