@@ -392,7 +392,6 @@ def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
 
 
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
-_OUTPUT_INDEX = np.array([_I_X, _I_Y, _I_PITCH, _I_REAR_WHEEL], dtype=np.int64)
 
 _PITCH_FAILURES = {
     kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
@@ -422,7 +421,6 @@ class ReducedODE:
     loads: object = NO_LOADS  # a Loads, or a callable t -> Loads
     rear_wheel_rate: float = 0.0
     n_evaluations: int = field(default=0, init=False)
-    _pitch: float = field(default=0.0, init=False)
 
     def __post_init__(self):
         check_mode(self.mode)
@@ -437,36 +435,22 @@ class ReducedODE:
         self._front_joint = tree.wheel_joint("front")
         self._rear_joint = tree.wheel_joint("rear")
         self._iy_x, self._iy_y = self.index["x"], self.index["y"]
-        self._radii = (p.rR, p.rF)
-        self._constants = np.array([p.rR, p.rF, p.total_mass, p.g, 0.0, 0.0])  # + the rear contact's x, y
-        self._rear_mask = np.array(tree.support_mask("rear_wheel"))
-        self._front_mask = np.array(tree.support_mask("front_wheel"))
-        self._rear_chain = _chain(tree, "rear_wheel")
-        self._front_chain = _chain(tree, "front_wheel")
-        self._dep = _I_DEP.astype(np.int64)
-        self._ind = _I_IND.astype(np.int64)
         # Pinocchio's results, read through views of the Data arrays (they track every call: eigenpy
         # maps the Eigen members without copying; a test checks it).
         data = self.bicycle.data
         self._J, self._M_view, self._h_view = data.J, data.M, data.nle
-        # Work buffers of the kernels.
-        n, m = N_COORDINATES, len(_I_DEP)
-        self._q = np.zeros(n)
-        self._qdot = np.zeros(n)
-        self._u = np.array([0.0, 0.0, self.rear_wheel_rate])  # lean, steer, rear-wheel rates
-        self._geo = np.zeros(kernels.GEO_SIZE)
-        self._A = np.zeros((m, n))
-        self._LU = np.zeros((m, m))
-        self._Ad = np.zeros((m, m))
-        self._piv_scratch = np.zeros(m, dtype=np.int64)
-        self._piv = np.zeros(m, dtype=np.int64)
-        self._X = np.zeros((m, len(_I_IND)))
-        self._zeta = np.zeros(m)
-        self._s = np.zeros(n)
-        self._udot = np.zeros(self._nu)
-        self._qddot = np.zeros(n)
+        # The kernels' workspace (bicycle_mb.kernels.make_workspace) and views of its buffers.
+        ws = kernels.make_workspace(
+            iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
+            front_chain=_chain(tree, "front_wheel"), rear_mask=tree.support_mask("rear_wheel"),
+            front_mask=tree.support_mask("front_wheel"), i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
+            i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
+        self._ws = ws
+        self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
+        self._geo, self._A = ws["geo"][0], ws["A"][0]
+        ws["u"][0][2] = self.rear_wheel_rate  # held in constant-speed mode
+        n = N_COORDINATES
         self._no_tau = np.zeros(n)
-        self._work = np.zeros(64)
         self._ydot = np.zeros(self._nq + self._nu)
         self._M = self._h = self._tau = self._no_tau
         self._drag = _NO_FORCE
@@ -480,37 +464,35 @@ class ReducedODE:
         return self.loads(t) if callable(self.loads) else self.loads
 
     def y_from_state(self, state: State) -> np.ndarray:
-        return np.concatenate([state.q[self._iq], state.qdot[self._ind[: self._nu]]])
+        return np.concatenate([state.q[self._iq], state.qdot[_I_IND[: self._nu]]])
 
     @property
     def pitch_guess(self) -> float:
         """Start of the next pitch Newton iteration (rad): the last solved pitch.  Set it to restart
         from a known state, e.g. after a rejected trial step that strayed from the motion's branch."""
-        return self._pitch
+        return float(self._ws["pitch"][0])
 
     @pitch_guess.setter
     def pitch_guess(self, value: float) -> None:
-        self._pitch = float(value)
+        self._ws["pitch"] = value
 
     # the pipeline (see bicycle_mb.kernels) ------------------------------------------------------
     def _configure(self, y: np.ndarray) -> None:
         """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
-        and the contact geometry in ``_geo``; the independent speeds of ``y`` in ``_u``.  Raises
-        ConfigurationError where the front wheel cannot touch the ground."""
-        bike = self.bicycle
+        and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
+        Raises ConfigurationError where the front wheel cannot touch the ground."""
+        bike, ws = self.bicycle, self._ws
         model, data, q = bike.model, bike.data, self._q
-        kernels.load_state(y, self._iq, _I_X, _I_Y, _I_PITCH, self._pitch, q, self._nu, self._u)
+        kernels.stage_load(ws, y)
         pin.forwardKinematics(model, data, q)
-        status, _ = kernels.pitch_solve(q, data.oMi[self._front_joint].homogeneous, _I_YAW, _I_LEAN, _I_PITCH,
-                                        self._radii[0], self._radii[1], self._geo, 40)
+        status = kernels.stage_pitch(ws, data.oMi[self._front_joint].homogeneous)
         if status != kernels.PITCH_OK:
             if status == kernels.PITCH_LEAN:
                 raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies "
                                          f"on the ground")
             raise ConfigurationError(f"the front wheel cannot touch the ground at {_describe(q)}: "
                                      f"{_PITCH_FAILURES[status]}")
-        self._pitch = q[_I_PITCH]
         height = self._geo[_FRONT_HEIGHT]
         if not abs(height) <= PITCH_TOLERANCE:
             raise ConfigurationError(f"the front contact residual {height:.3g} m at {_describe(q)} is above "
@@ -520,9 +502,7 @@ class ReducedODE:
     def _rates(self) -> float:
         """Dependent rates from the independent speeds (after :meth:`_configure`); returns the sign
         of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
-        ratio, det_sign = kernels.dependent_rates(self._J, self._geo, self._rear_mask, self._front_mask,
-                                                  self._dep, self._ind, self._u, self._A, self._LU, self._piv,
-                                                  self._X, self._qdot, self._work)
+        ratio, det_sign = kernels.stage_rates(self._ws, self._J)
         if not ratio > SINGULAR_RCOND:
             raise ConfigurationError(
                 f"the rolling constraints are singular at {_describe(self._q)} (pivot ratio {ratio:.2g}): the "
@@ -556,9 +536,7 @@ class ReducedODE:
             if self.mode == CONSTANT_SPEED and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
             tau, drag = bike.generalized_loads(q, qdot, loads)
-        if not kernels.accelerations(self._J, M, h, tau, qdot, self._geo, self._rear_chain, self._front_chain,
-                                     self._dep, self._ind, self._nu, self._LU, self._piv, self._X, self._zeta,
-                                     self._s, self._udot, self._qddot, self._work, self._iq, ydot):
+        if not kernels.stage_accelerations(self._ws, self._J, M, h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {_describe(q)}")
         self._M, self._h, self._tau, self._drag, self._loads = M, h, tau, drag, loads
         self.last_t = t
@@ -580,9 +558,8 @@ class ReducedODE:
         checks at each accepted step for singular configurations).  The pitch iteration starts from
         :attr:`pitch_guess` and leaves it at the solution."""
         self._configure(y)
-        pitch = self._pitch
-        sign, rcond = kernels.singularity(self._J, self._geo, self._rear_mask, self._front_mask,
-                                          self._dep, self._A, self._LU, self._piv, self._work)
+        sign, rcond = kernels.stage_singularity(self._ws, self._J)
+        pitch = self.pitch_guess
         self.last_t = math.nan  # the buffers no longer hold a complete evaluation
         return pitch, sign, rcond
 
@@ -598,9 +575,8 @@ class ReducedODE:
         """
         if t != self.last_t:
             return None
-        sign, rcond = kernels.singularity_near(y, self._iq, _I_X, _I_Y, self._q, tol, self._A, self._dep, self._Ad,
-                                               self._piv_scratch, self._work)
-        return None if sign != sign else (self._pitch, sign, rcond)
+        sign, rcond = kernels.stage_singularity_near(self._ws, y, tol)
+        return None if sign != sign else (self.pitch_guess, sign, rcond)
 
     def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The output row at an ODE state, the fast path of :meth:`evaluate` that the simulations
@@ -616,17 +592,14 @@ class ReducedODE:
         """
         self._reduced(t, y)
         bike = self.bicycle
-        data, qdot, qddot = bike.data, self._qdot, self._qddot
-        constants = self._constants
-        constants[4], constants[5] = y[self._iy_x], y[self._iy_y]
-        com = pin.centerOfMass(bike.model, data, self._q, qdot, qddot)  # (also the placements for the residuals)
+        data = bike.data
+        com = pin.centerOfMass(bike.model, data, self._q, self._qdot, self._qddot)  # (and the placements checked)
         if out is None:
             out = np.empty(kernels.N_OUTPUTS)
         oMi = data.oMi
-        kernels.sample_outputs(self._M, self._h, self._tau, self._q, qdot, qddot, self._dep, self._LU, self._piv,
-                               self._A, _OUTPUT_INDEX, self.mode == CONSTANT_SPEED, self._loads.drive_torque,
-                               oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous, constants,
-                               com[2], data.acom[0][2], self._drag[2], self._geo, out, self._work)
+        kernels.stage_outputs(self._ws, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
+                              oMi[self._front_joint].homogeneous, com[2], data.acom[0][2], self._drag[2],
+                              self.mode == CONSTANT_SPEED, self._loads.drive_torque, out)
         return out
 
     @property

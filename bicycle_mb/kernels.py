@@ -35,6 +35,7 @@ second).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -549,15 +550,14 @@ def _placement_height(H, r):
 
 
 @njit(cache=_CACHE)
-def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, index, constant_speed, applied_drive,
-                   Hr, Hf, constants, com_z, acom_z, drag_z, geo, out, work):
+def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch, i_rear_wheel, constant_speed,
+                   applied_drive, Hr, Hf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
     """One output row at an evaluated state (after :func:`accelerations`), into ``out``
-    (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``constants[4:6]``, the x and
-    y of the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five
-    contact rows (ground forces, N).
+    (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``(x0, y0)``, the x and y of
+    the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows
+    (ground forces, N).
 
-    ``index`` holds the coordinate indices of x, y, pitch and rear_wheel; ``constants`` rR, rF, the
-    total mass, g, and the rear contact's x and y.  Speed: ``-rR (pitch' + rear_wheel')``, the rear
+    ``rR``, ``rF`` are the wheel radii, ``mass`` the total mass.  Speed: ``-rR (pitch' + rear_wheel')``, the rear
     contact's along the ground.  Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all
     mass on the ground plane).  The holonomic residual is measured on Pinocchio's wheel placements
     ``Hr``, ``Hf``, independently of ``geo``.  The rear normal force follows from the vertical
@@ -566,8 +566,6 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, index, constant_s
     when pressing (``-F_z``).  Power: ``tau . q'``, plus the drive torque's in constant-speed mode.
     """
     n = M.shape[0]
-    i_x, i_y, i_pitch, i_rear_wheel = index[0], index[1], index[2], index[3]
-    rR, rF, mass, g, x0, y0 = constants[0], constants[1], constants[2], constants[3], constants[4], constants[5]
     lam = out[MULTIPLIERS_AT:MULTIPLIERS_AT + 5]
     drive = multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, work[:n], work[n:n + 16])
     if not constant_speed:
@@ -605,3 +603,115 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, index, constant_s
     out[k + 9] = power
     out[k + 10] = geo[GEO_BLOCK + _P] + x0
     out[k + 11] = geo[GEO_BLOCK + _P + 1] + y0
+
+
+# ------------------------------------------------------------------------------------------------
+# The workspace and the stage entry points called from Python
+#
+# Every call from Python into a compiled function pays for checking the type of each argument
+# (about 40 ns per array): the stages below take one workspace record holding every buffer and index
+# array by name, so each costs a few arguments instead of twenty.
+
+@functools.cache
+def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int) -> np.dtype:
+    """The workspace's structured dtype, one object per set of sizes: numba's dispatcher recognizes
+    a dtype it has seen by identity (0.4 us a call); an equal but new dtype object would take its
+    slow path on every call (2.3 us, measured)."""
+    ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front), ("piv", m),
+            ("piv2", m)]
+    scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu"]
+    scalars_f = ["rR", "rF", "mass", "g", "pitch", "x0", "y0"]
+    buffers = [("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
+               ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
+               ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,))]
+    return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64) for k in scalars_i]
+                    + [(k, np.float64) for k in scalars_f] + [(k, np.float64, shape) for k, shape in buffers])
+
+
+def make_workspace(*, iq, dep, ind, rear_chain, front_chain, rear_mask, front_mask, i_x, i_y, i_yaw, i_lean,
+                   i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
+    """A one-element structured array: the workspace of one :class:`bicycle_mb.dynamics.ReducedODE`.
+
+    Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
+    dependent/independent coordinates, the wheels' supporting ``*_chain`` and ``*_mask``), the
+    coordinate indices ``i_*``, ``nu`` independent speeds integrated, the constants (radii, total
+    mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
+    evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
+    ``LU``, ``piv``, ``X``, ``zeta`` and scratch.  Read them from Python as ``ws[name][0]`` (views).
+    """
+    ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain)]
+    scalars_i = [("i_x", i_x), ("i_y", i_y), ("i_yaw", i_yaw), ("i_lean", i_lean), ("i_pitch", i_pitch),
+                 ("i_rear_wheel", i_rear_wheel), ("nu", nu)]
+    scalars_f = [("rR", rR), ("rF", rF), ("mass", mass), ("g", g), ("pitch", 0.0), ("x0", 0.0), ("y0", 0.0)]
+    ws = np.zeros(1, dtype=_workspace_dtype(len(rear_mask), len(dep), len(ind), len(iq), len(rear_chain),
+                                            len(front_chain)))
+    for k, v in ints:
+        ws[k][0] = v
+    for k, v in scalars_i + scalars_f:
+        ws[k] = v
+    ws["rear_mask"][0], ws["front_mask"][0] = rear_mask, front_mask
+    return ws
+
+
+@njit(cache=_CACHE)
+def stage_load(ws, y):
+    """:func:`load_state` of ``y`` into the workspace (pitch at its warm start, rear contact at the
+    origin, its x and y kept in ``x0``, ``y0``)."""
+    w = ws[0]
+    load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
+    for i in range(w.iq.shape[0]):
+        if w.iq[i] == w.i_x:
+            w.x0 = y[i]
+        elif w.iq[i] == w.i_y:
+            w.y0 = y[i]
+
+
+@njit(cache=_CACHE)
+def stage_pitch(ws, H):
+    """:func:`pitch_solve` on the workspace's ``q`` from the front wheel placement ``H`` at the
+    guess; the solved pitch becomes the next warm start.  Returns the status."""
+    w = ws[0]
+    status, _ = pitch_solve(w.q, H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
+    if status == PITCH_OK:
+        w.pitch = w.q[w.i_pitch]
+    return status
+
+
+@njit(cache=_CACHE)
+def stage_rates(ws, J):
+    """:func:`dependent_rates` on the workspace.  Returns (pivot ratio, sign of ``det A_d``)."""
+    w = ws[0]
+    return dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X, w.qdot,
+                           w.work)
+
+
+@njit(cache=_CACHE)
+def stage_accelerations(ws, J, M, h, tau, ydot):
+    """:func:`accelerations` on the workspace; the state derivative into ``ydot``."""
+    w = ws[0]
+    return accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
+                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot)
+
+
+@njit(cache=_CACHE)
+def stage_outputs(ws, M, h, tau, Hr, Hf, com_z, acom_z, drag_z, constant_speed, applied_drive, out):
+    """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``."""
+    w = ws[0]
+    sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch, w.i_rear_wheel,
+                   constant_speed, applied_drive, Hr, Hf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
+                   w.geo, out, w.work[:40])
+
+
+@njit(cache=_CACHE)
+def stage_singularity(ws, J):
+    """:func:`singularity` at the workspace's configuration (after :func:`stage_pitch` and the
+    Jacobian)."""
+    w = ws[0]
+    return singularity(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.A, w.Ad, w.piv2, w.work)
+
+
+@njit(cache=_CACHE)
+def stage_singularity_near(ws, y, tol):
+    """:func:`singularity_near` of the last evaluation's rows."""
+    w = ws[0]
+    return singularity_near(y, w.iq, w.i_x, w.i_y, w.q, tol, w.A, w.dep, w.Ad, w.piv2, w.work)

@@ -6,18 +6,22 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
 (min-max) over repeated runs of:
 
 * ``rhs``: one right-hand-side evaluation of the integrated system, each mode (s);
-* ``transient``: the 5 s transient at 4.6 m/s with lean rate 0.5 rad/s, DOP853, rtol 1e-10,
-  atol 1e-12, each mode (wall time s; evaluations, final residuals and energy drift alongside);
+* ``transient``: the 5 s transient at 4.6 m/s with lean rate 0.5 rad/s, rtol 1e-10, atol 1e-12, the
+  default integrator (LSODA) and output every 0.01 s (501 sampled rows with forces, energies and
+  residuals), each mode (wall time s; evaluations, steps, final residuals and energy drift
+  alongside, and the same run without the output samples and with DOP853 for comparison);
 * ``linearize``: one full finite-difference linearization, each mode (s);
 * ``eig_sweep_1000``: analytic eigenvalues at 1000 speeds (s);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
-  scenario, from a cold start (s).
+  scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; and once
+  with an empty cache (``simulate_process_empty_cache``: what the first run after installing costs).
 
     python scripts/benchmark.py [--json] [--repeat N]
 
 With ``--json`` it prints one object whose values are medians in seconds (``rhs``, ``transient``
 and ``linearize`` each with ``constant_energy`` and ``constant_speed``), plus ``spread`` (min, max
-per item), ``transient_details`` and ``machine``.
+per item), ``transient_details``, ``targets`` (the issue's targets, s, and whether each is met) and
+``machine``.
 """
 
 from __future__ import annotations
@@ -71,16 +75,25 @@ def time_rhs(bike: Bicycle, mode: str, repeat: int, n: int = 2000) -> list[float
     return out
 
 
-def time_transient(bike: Bicycle, mode: str, repeat: int):
+def _run_transient(bike: Bicycle, mode: str, repeat: int, **settings):
     out, last = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
         last = simulate(bike, mode=mode, duration=DURATION, speed=SPEED, initial={"lean_rate": LEAN_RATE},
-                        method="DOP853", rtol=1e-10, atol=1e-12)
+                        rtol=1e-10, atol=1e-12, **settings)
         out.append(time.perf_counter() - t0)
+    return out, last
+
+
+def time_transient(bike: Bicycle, mode: str, repeat: int):
+    out, last = _run_transient(bike, mode, repeat)
     s = last.summary()
-    details = {k: s[k] for k in ("status", "n_rhs", "max_holonomic_residual", "max_nonholonomic_residual",
-                                 "energy_drift_relative")}
+    details = {k: s[k] for k in ("status", "method", "n_rhs", "n_steps", "n_samples", "max_holonomic_residual",
+                                 "max_nonholonomic_residual", "energy_drift_relative")}
+    bare, run = _run_transient(bike, mode, repeat, sample_interval=DURATION)
+    details["without_samples_s"] = statistics.median(bare)
+    dop, run = _run_transient(bike, mode, repeat, method="DOP853")
+    details["dop853_s"], details["dop853_n_rhs"] = statistics.median(dop), run.n_rhs
     return out, details
 
 
@@ -105,9 +118,11 @@ def time_eig_sweep(repeat: int) -> list[float]:
     return out
 
 
-def time_simulate_process(repeat: int) -> list[float]:
+def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]:
     """A whole ``bicycle-mb simulate`` process on the transient scenario with plots off.  The shipped
-    scenario is copied with its model path made absolute and ``[output] plots = false``."""
+    scenario is copied with its model path made absolute and ``[output] plots = false``.  With
+    ``empty_cache`` each process gets a new empty numba cache folder (``NUMBA_CACHE_DIR``), so it
+    compiles the kernels first."""
     data = tomllib.loads(SCENARIO.read_text())
     model = (SCENARIO.parent / data["model"]).resolve()
     lines = [f"model = {json.dumps(model.as_posix())}"]
@@ -124,9 +139,12 @@ def time_simulate_process(repeat: int) -> list[float]:
         scenario = Path(tmp) / SCENARIO.name
         scenario.write_text("\n".join(lines) + "\n")
         for i in range(repeat):
+            env = dict(os.environ)
+            if empty_cache:
+                env["NUMBA_CACHE_DIR"] = str(Path(tmp) / f"numba-cache-{i}")
             t0 = time.perf_counter()
             proc = subprocess.run([sys.executable, "-m", "bicycle_mb", "simulate", str(scenario), "--out",
-                                   str(Path(tmp) / f"out{i}"), "--json"], capture_output=True, text=True)
+                                   str(Path(tmp) / f"out{i}"), "--json"], capture_output=True, text=True, env=env)
             out.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 raise SystemExit(f"simulate process failed: {proc.stderr}")
@@ -156,6 +174,9 @@ def main(argv=None) -> int:
     result["eig_sweep_1000"], result["spread"]["eig_sweep_1000"] = _stats(time_eig_sweep(args.repeat))
     say("simulate process")
     result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
+    say("simulate process, empty kernel cache")
+    result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
+    result["targets"] = _targets(result)
     result["machine"] = {"python": platform.python_version(), "processor": platform.machine(),
                          "cpus": os.cpu_count()}
     if args.json:
@@ -170,12 +191,30 @@ def main(argv=None) -> int:
     for label, median, key in rows:
         lo, hi = result["spread"][key]
         print(f"{label:<34} {_fmt(median):>12} {_fmt(lo):>12} {_fmt(hi):>12}")
+    print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}")
     for mode in MODES:
         d = result["transient_details"][_key(mode)]
-        print(f"transient {mode}: {d['status']}, {d['n_rhs']} evaluations, residuals "
-              f"{d['max_holonomic_residual']:.1e} m / {d['max_nonholonomic_residual']:.1e} m/s, "
-              f"energy drift {d['energy_drift_relative']:.1e}")
+        print(f"transient {mode}: {d['status']}, {d['method']}, {d['n_rhs']} evaluations, {d['n_steps']} steps, "
+              f"{d['n_samples']} samples, residuals {d['max_holonomic_residual']:.1e} m / "
+              f"{d['max_nonholonomic_residual']:.1e} m/s, energy drift {d['energy_drift_relative']:.1e}; "
+              f"{_fmt(d['without_samples_s'])} without the samples, {_fmt(d['dop853_s'])} with DOP853 "
+              f"({d['dop853_n_rhs']} evaluations)")
+    print("targets: " + ", ".join(f"{k} {'met' if v['met'] else 'MISSED'}" for k, v in result["targets"].items()))
     return 0
+
+
+#: The issue's targets on this machine (s): right-hand side, transient, linearization (each mode),
+#: 1000-speed eigen sweep, whole simulate process.
+TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5}
+
+
+def _targets(result: dict) -> dict:
+    out = {}
+    for item, limit in TARGETS.items():
+        value = result[item]
+        worst = max(value.values()) if isinstance(value, dict) else value
+        out[item] = {"target_s": limit, "worst_median_s": worst, "met": worst <= limit}
+    return out
 
 
 def _fmt(seconds: float) -> str:
