@@ -448,6 +448,7 @@ class ReducedODE:
         self._ws = ws
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
         self._geo, self._A = ws["geo"][0], ws["A"][0]
+        self._pitch_cell = ws["pitch"]  # (1,) view: the pitch warm start
         ws["u"][0][2] = self.rear_wheel_rate  # held in constant-speed mode
         n = N_COORDINATES
         self._no_tau = np.zeros(n)
@@ -470,11 +471,11 @@ class ReducedODE:
     def pitch_guess(self) -> float:
         """Start of the next pitch Newton iteration (rad): the last solved pitch.  Set it to restart
         from a known state, e.g. after a rejected trial step that strayed from the motion's branch."""
-        return float(self._ws["pitch"][0])
+        return float(self._pitch_cell[0])
 
     @pitch_guess.setter
     def pitch_guess(self, value: float) -> None:
-        self._ws["pitch"] = value
+        self._pitch_cell[0] = value
 
     # the pipeline (see bicycle_mb.kernels) ------------------------------------------------------
     def _configure(self, y: np.ndarray) -> None:

@@ -1,0 +1,209 @@
+"""Tests of the compiled kernels (:mod:`bicycle_mb.kernels`) against the readable reference path.
+
+The kernels re-derive, for speed, what :mod:`bicycle_mb.contact` and Pinocchio compute: the pitch by
+Newton on Rodrigues-rotated front wheel geometry, ``dJ/dt q'`` from the Jacobian's columns, LU
+pivots and singular values of the dependent block.  Each is compared with the reference at seeded
+large-angle states of every shipped bicycle (lean up to +-1.2 rad, steer up to +-1.4 rad, any yaw),
+to round-off: tolerances are a few hundred ulps of quantities of order 1 (1e-13), or are stated
+where they differ.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bicycle_mb import kernels
+from bicycle_mb.contact import constraint_rows, solve_pitch, wheel_geometries
+from bicycle_mb.conventions import INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from bicycle_mb.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, Bicycle, Loads, ReducedODE
+from bicycle_mb.errors import ConfigurationError
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+SHIPPED = sorted(p.name for p in MODELS.iterdir() if p.suffix in (".toml", ".txt"))
+DEP = [INDEX[n] for n in ("x", "y", "yaw", "pitch", "front_wheel")]
+
+
+def random_state(bike: Bicycle, rng: np.random.Generator):
+    return bike.state(lean=rng.uniform(-1.2, 1.2), steer=rng.uniform(-1.4, 1.4), yaw=rng.uniform(-3, 3),
+                      x=rng.normal(), y=rng.normal(), rear_wheel=rng.uniform(-3, 3), front_wheel=rng.uniform(-3, 3),
+                      lean_rate=rng.normal(), steer_rate=rng.normal(), rear_wheel_rate=rng.uniform(-30, -3))
+
+
+@pytest.mark.parametrize("model", SHIPPED)
+def test_pitch_and_geometry_match_the_reference(model):
+    """From a guess 0.2 rad off, the kernel's pitch equals contact.solve_pitch's (Newton on
+    Pinocchio's placements) to 1e-13 rad, and its contact geometry (centre, axle, contact direction
+    and point of both wheels) equals the reference's from Pinocchio's placements at that pitch to
+    1e-13 (m, unit vectors); the height residuals are below contact.PITCH_TOLERANCE."""
+    bike = Bicycle.from_file(MODELS / model)
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    rng = np.random.default_rng(5)
+    k = kernels.GEO_BLOCK
+    for _ in range(10):
+        state = random_state(bike, rng)
+        ode.pitch_guess = state.coordinate("pitch") + 0.2
+        ode._configure(ode.y_from_state(state))
+        q_ref = state.q.copy()
+        q_ref[INDEX["x"]] = q_ref[INDEX["y"]] = 0.0
+        q_ref[INDEX["pitch"]] += 0.2
+        solve_pitch(bike.tree, bike.data, q_ref)
+        assert ode.pitch_guess == pytest.approx(q_ref[INDEX["pitch"]], abs=1e-13)
+        data = bike.model.createData()
+        pin.forwardKinematics(bike.model, data, ode.q)
+        rear, front = wheel_geometries(bike.tree, data)
+        for g, block in ((rear, ode._geo[:k]), (front, ode._geo[k:])):
+            for attr, at in (("c", 0), ("a", 3), ("d", 6), ("P", 9)):
+                np.testing.assert_allclose(block[at:at + 3], getattr(g, attr), rtol=0, atol=1e-13)
+            assert abs(block[kernels.GEO_HEIGHT]) <= 1e-13
+
+
+@pytest.mark.parametrize("mode", (CONSTANT_ENERGY, CONSTANT_SPEED))
+def test_chain_terms_equal_pinocchio_time_variation(mode):
+    """V = J q' and dJ/dt q' of each wheel from the Jacobian's columns (kernels._chain_terms) equal
+    Pinocchio's computeJointJacobiansTimeVariation products on the wheel's joints, to 1e-12 of
+    terms of order 1-1000 (rates up to 30 rad/s, squared)."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, mode, rear_wheel_rate=-12.0)
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        state = random_state(bike, rng)
+        q = state.q.copy()
+        q[INDEX["x"]] = q[INDEX["y"]] = 0.0
+        data = bike.model.createData()
+        pin.computeJointJacobiansTimeVariation(bike.model, data, q, state.qdot)
+        out = np.zeros(24)
+        chains = (ode._ws["rear_chain"][0], ode._ws["front_chain"][0])
+        for w, (wheel, chain) in enumerate(zip(("rear_wheel", "front_wheel"), chains)):
+            kernels._chain_terms(data.J, state.qdot, chain, out, 12 * w)
+            rates = state.qdot * bike.tree.support_mask(wheel)
+            scale = 1.0 + np.max(np.abs(data.dJ @ rates))
+            np.testing.assert_allclose(out[12 * w:12 * w + 6], data.J @ rates, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(out[12 * w + 6:12 * w + 12], data.dJ @ rates, rtol=0, atol=1e-12 * scale)
+
+
+def test_lu_pivots_and_determinant_sign_match_lapack():
+    """kernels._lu does partial pivoting as LAPACK's dgetrf: the same factors (1e-14) and pivot
+    ratio; with the permutation's sign it gives the sign of det (numpy's)."""
+    from scipy.linalg.lapack import dgetrf
+
+    rng = np.random.default_rng(3)
+    for i in range(50):
+        B = rng.normal(size=(5, 5))
+        LU, piv = B.copy(), np.zeros(5, dtype=np.int64)
+        ratio, sign = kernels._lu(LU, piv)
+        ref, _, _ = dgetrf(B)
+        np.testing.assert_allclose(LU, ref, rtol=0, atol=1e-13 * np.max(np.abs(B)))
+        d = np.abs(np.diag(ref))
+        assert ratio == pytest.approx(d.min() / d.max(), rel=1e-12)
+        assert sign * np.prod(np.sign(np.diag(LU))) == np.sign(np.linalg.det(B))
+
+
+def test_singular_values_match_lapack():
+    """One-sided Jacobi singular values equal LAPACK's to 1e-12 relative for well-conditioned
+    matrices, and the reciprocal condition number of nearly singular ones (1e-7) to 1e-6 relative
+    (the problem's own sensitivity there: a 1e-16 perturbation moves sigma_min by 1e-9 of itself)."""
+    rng = np.random.default_rng(4)
+    for i in range(60):
+        B = rng.normal(size=(5, 5))
+        near = i % 3 == 0
+        if near:
+            B[:, 4] = B[:, 3] + 1e-7 * rng.normal(size=5)
+        sv = np.zeros(5)
+        kernels._singular_values(B.copy(), sv)
+        ref = np.linalg.svd(B, compute_uv=False)
+        if near:
+            assert sv.min() / sv.max() == pytest.approx(ref[-1] / ref[0], rel=1e-6)
+        else:
+            np.testing.assert_allclose(np.sort(sv)[::-1], ref, rtol=1e-12)
+
+
+def test_constraint_check_matches_the_reference_rows():
+    """ReducedODE.constraint_check's det sign and 2-norm reciprocal condition number are those of
+    the dependent block of contact.constraint_rows (numpy), to 1e-12 relative; at a state the last
+    evaluation used, last_constraint_check gives the same, and None at another time or state."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        state = random_state(bike, rng)
+        y = ode.y_from_state(state)
+        ode.pitch_guess = state.coordinate("pitch")
+        pitch, sign, rcond = ode.constraint_check(y)
+        q = state.q.copy()
+        q[INDEX["x"]] = q[INDEX["y"]] = 0.0
+        data = bike.model.createData()
+        pin.computeJointJacobians(bike.model, data, q)
+        Ad = constraint_rows(bike.tree, data)[:, DEP]
+        sv = np.linalg.svd(Ad, compute_uv=False)
+        assert pitch == pytest.approx(state.coordinate("pitch"), abs=1e-13)
+        assert sign == np.sign(np.linalg.det(Ad))
+        assert rcond == pytest.approx(sv[-1] / sv[0], rel=1e-12)
+        ode(0.5, y)
+        assert ode.last_constraint_check(0.5, y) == pytest.approx((pitch, sign, rcond), rel=1e-12)
+        assert ode.last_constraint_check(0.6, y) is None
+        moved = y.copy()
+        moved[ode.index["lean"]] += 1e-6
+        assert ode.last_constraint_check(0.5, moved) is None
+
+
+def test_workspaces_share_one_dtype_object():
+    """numba's dispatcher recognizes a structured dtype it has seen by identity; ReducedODEs of any
+    bicycle and mode must share one dtype object, or every kernel call takes the slow path."""
+    a = ReducedODE(Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml"), CONSTANT_ENERGY)
+    b = ReducedODE(Bicycle.from_file(MODELS / "CrescendoBenchmark.txt"), CONSTANT_SPEED, rear_wheel_rate=-5.0)
+    assert a._ws.dtype is b._ws.dtype
+
+
+def test_pinocchio_views_stay_valid_when_data_is_used_in_between():
+    """ReducedODE reads J, M and the bias forces through views of Pinocchio's Data arrays: after
+    other computations on the same Data (Bicycle.evaluate at another state), its right-hand side
+    is still exactly what a fresh ODE on a fresh Bicycle gives."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, CONSTANT_ENERGY, loads=Loads(lean_torque=0.3))
+    rng = np.random.default_rng(12)
+    state, other = random_state(bike, rng), random_state(bike, rng)
+    y = ode.y_from_state(state)
+    ode.pitch_guess = state.coordinate("pitch")
+    first = ode(0.0, y)
+    bike.evaluate(other, Loads(steer_torque=2.0))
+    ode(0.0, ode.y_from_state(other))
+    ode.pitch_guess = state.coordinate("pitch")
+    again = ode(0.0, y)
+    fresh_bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    fresh = ReducedODE(fresh_bike, CONSTANT_ENERGY, loads=Loads(lean_torque=0.3))
+    fresh.pitch_guess = state.coordinate("pitch")
+    np.testing.assert_array_equal(again, first)
+    np.testing.assert_array_equal(fresh(0.0, y), first)
+
+
+def test_failures_name_their_cause():
+    """The kernel path refuses what the reference refuses, with its words: the lean at 90 degrees,
+    the unphysical pitch root (from a guess 2 rad nose-up, as in test_contact), and it records the
+    time of a failing evaluation for the simulation's retry."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    y = ode.y_from_state(bike.state())
+    lying = y.copy()
+    lying[ode.index["lean"]] = math.pi / 2
+    with pytest.raises(ConfigurationError, match="at or past 90 degrees"):
+        ode(1.25, lying)
+    assert ode.failed_t == 1.25
+    ode.pitch_guess = 2.0
+    with pytest.raises(ConfigurationError, match="unphysical root"):
+        ode(0.0, y)
+    ode.pitch_guess = 0.0
+    assert np.all(np.isfinite(ode(0.0, y)))
+
+
+def test_independent_speed_layout():
+    """The state vector ends with the independent speeds in the conventions' order."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    for mode, n in ((CONSTANT_ENERGY, 3), (CONSTANT_SPEED, 2)):
+        ode = ReducedODE(bike, mode)
+        assert ode.speeds == INDEPENDENT_SPEEDS[:n]
+        assert len(ode.names) == N_COORDINATES - 1 + n
