@@ -438,7 +438,7 @@ class ReducedODE:
         # Pinocchio's results, read through views of the Data arrays (they track every call: eigenpy
         # maps the Eigen members without copying; a test checks it).
         data = self.bicycle.data
-        self._J, self._M_view, self._h_view = data.J, data.M, data.nle
+        self._J, self._M, self._h = data.J, data.M, data.nle
         # The kernels' workspace (bicycle_mb.kernels.make_workspace) and views of its buffers.
         ws = kernels.make_workspace(
             iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
@@ -453,7 +453,7 @@ class ReducedODE:
         n = N_COORDINATES
         self._no_tau = np.zeros(n)
         self._ydot = np.zeros(self._nq + self._nu)
-        self._M = self._h = self._tau = self._no_tau
+        self._tau = self._no_tau
         self._drag = _NO_FORCE
         self._loads = NO_LOADS
         #: Time of the last complete evaluation whose results the buffers hold (nan: none).
@@ -523,13 +523,16 @@ class ReducedODE:
             ydot = self._ydot
         self.last_t = math.nan
         self._configure(y)
-        self._rates()
+        ratio, _ = kernels.stage_rates(self._ws, self._J)
+        if not ratio > SINGULAR_RCOND:
+            self._rates()  # (raises, naming the configuration)
         bike = self.bicycle
         model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
-        loads = self.loads(t) if callable(self.loads) else self.loads
+        loads = self.loads
+        if callable(loads):
+            loads = loads(t)
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, qdot)
-        M, h = self._M_view, self._h_view
         if loads is NO_LOADS or not (loads.lean_torque or loads.steer_torque or loads.drive_torque
                                      or loads.drag_area):
             tau, drag = self._no_tau, _NO_FORCE
@@ -537,9 +540,9 @@ class ReducedODE:
             if self.mode == CONSTANT_SPEED and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
             tau, drag = bike.generalized_loads(q, qdot, loads)
-        if not kernels.stage_accelerations(self._ws, self._J, M, h, tau, ydot):
+        if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {_describe(q)}")
-        self._M, self._h, self._tau, self._drag, self._loads = M, h, tau, drag, loads
+        self._tau, self._drag, self._loads = tau, drag, loads
         self.last_t = t
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
