@@ -59,10 +59,19 @@ PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN = 0, 1,
 _NEWTON_STEP_DONE = 1e-9
 _FLAT_AXLE = 1e-9
 
-_CACHE = True
 
 
-@njit(cache=_CACHE)
+def _kernel(function):
+    """Compile ``function`` with numba, cached on disk (next to this file, or in the user's cache
+    folder where the package folder is read-only); where no cache folder is writable at all, it is
+    compiled anew in each process instead of failing."""
+    try:
+        return njit(cache=True)(function)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return njit(cache=False)(function)
+
+
+@_kernel
 def _set_geometry(geo, k, cx, cy, cz, ax, ay, az, r):
     """Contact geometry of one wheel into ``geo[k:k + GEO_BLOCK]`` (see :class:`contact._Geometry`).
     Returns False if the wheel lies flat (axle vertical)."""
@@ -80,7 +89,7 @@ def _set_geometry(geo, k, cx, cy, cz, ax, ay, az, r):
     return True
 
 
-@njit(cache=_CACHE)
+@_kernel
 def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
     """Coordinates ``q`` from the state vector ``y`` (its first ``len(iq)`` entries are the
     coordinates ``iq``), the rear contact moved to the origin and the pitch set to the guess; the
@@ -95,7 +104,7 @@ def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
         u[c] = y[nq + c]
 
 
-@njit(cache=_CACHE)
+@_kernel
 def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     """Solve the front contact condition for the pitch, in place on ``q``; fill ``geo``.
 
@@ -162,7 +171,7 @@ def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     return PITCH_OK, slope
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _constraint_rows(J, geo, rear_mask, front_mask, A):
     """``A`` (5, 8), rows rear x, rear y, front x, y, z: the material contact-point velocity
     ``v_O + omega x P`` per unit rate, ``[I, -skew(P)] J``, on each wheel's supporting joints."""
@@ -185,7 +194,7 @@ def _constraint_rows(J, geo, rear_mask, front_mask, A):
                 A[4, j] = J[2, j] + Py * wx - Px * wy
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _lu(Ad, piv):
     """LU factorization with partial pivoting, in place (``Ad = P L U``).  Returns the ratio of the
     smallest to the largest pivot magnitude (0 if a pivot is exactly zero) and the permutation's sign."""
@@ -221,7 +230,7 @@ def _lu(Ad, piv):
     return lo / hi, sign
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _lu_solve(LU, piv, b, x):
     """Solve ``Ad x = b`` from :func:`_lu`'s factors (``x`` may not alias ``b``)."""
     n = LU.shape[0]
@@ -239,7 +248,7 @@ def _lu_solve(LU, piv, b, x):
         x[i] = s / LU[i, i]
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _lu_solve_transposed(LU, piv, b, x, work):
     """Solve ``Ad^T x = b`` from :func:`_lu`'s factors: ``U^T L^T (P^T x) = b``."""
     n = LU.shape[0]
@@ -257,7 +266,7 @@ def _lu_solve_transposed(LU, piv, b, x, work):
         x[piv[i]] = work[i]
 
 
-@njit(cache=_CACHE)
+@_kernel
 def dependent_rates(J, geo, rear_mask, front_mask, dep, ind, u, A, LU, piv, X, qdot, work):
     """Constraint rows ``A``, the LU factors of their dependent block ``A_d`` (columns ``dep``),
     ``X = A_d^-1 A_i`` (columns ``ind``) and the rates ``q'``: independent entries ``u``, dependent
@@ -293,7 +302,7 @@ def dependent_rates(J, geo, rear_mask, front_mask, dep, ind, u, A, LU, piv, X, q
     return ratio, det_sign
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _chain_terms(J, qdot, chain, out, k):
     """World spatial velocity ``V = J q'`` of the body at the end of ``chain`` (its supporting joints
     from the root) and ``dJ/dt q'``, into ``out[k:k + 12]``.  Column ``j`` of the world-frame Jacobian
@@ -323,7 +332,7 @@ def _chain_terms(J, qdot, chain, out, k):
     out[k + 6], out[k + 7], out[k + 8], out[k + 9], out[k + 10], out[k + 11] = bx, by, bz, ax, ay, az
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _wheel_zeta(geo, k, t, i, zeta, first_row, rows):
     """Velocity-product terms of one wheel (formula of :func:`bicycle_mb.contact._wheel_zeta`) from
     its ``V`` and ``dJ/dt q'`` at ``t[i:i + 12]``; rows ``first_row .. first_row + rows - 1``."""
@@ -345,7 +354,7 @@ def _wheel_zeta(geo, k, t, i, zeta, first_row, rows):
         zeta[first_row + 2] = bz + alx * Py - aly * Px + wx * Pdy - wy * Pdx
 
 
-@njit(cache=_CACHE)
+@_kernel
 def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu, LU, piv, X,
                   zeta, s, udot, qddot, work, iq, ydot):
     """Independent accelerations ``u'`` (first ``nu`` independent speeds; the others' rates held)
@@ -436,7 +445,7 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
     return True
 
 
-@njit(cache=_CACHE)
+@_kernel
 def multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, residual, work):
     """Ground forces (multipliers of the five contact rows) from the dependent rows of
     ``M q'' + h - tau = A^T lambda``: ``lambda = A_d^-T (M q'' + h - tau)_dep``.  Fills ``residual``
@@ -459,7 +468,7 @@ def multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, residual, 
     return drive
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _singular_values(B, sv):
     """Singular values of the square ``B`` (overwritten) into ``sv``, by one-sided Jacobi rotations
     (Hestenes): orthogonalize the columns pairwise until every pair's cosine is below round-off; the
@@ -494,7 +503,7 @@ def _singular_values(B, sv):
         sv[i] = math.sqrt(acc)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
     """Sign of ``det A_d`` (from its LU factorization) and its reciprocal condition number in the
     2-norm (smallest over largest singular value) at the configuration of ``J`` and ``geo``."""
@@ -502,7 +511,7 @@ def singularity(J, geo, rear_mask, front_mask, dep, A, Ad, piv, work):
     return singularity_of_rows(A, dep, Ad, piv, work)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def singularity_near(y, iq, i_x, i_y, q, tol, A, dep, Ad, piv, work):
     """:func:`singularity_of_rows` of the rows ``A`` an evaluation computed at the configuration
     ``q``, if the coordinates of the state vector ``y`` (other than x and y, which the evaluations
@@ -514,7 +523,7 @@ def singularity_near(y, iq, i_x, i_y, q, tol, A, dep, Ad, piv, work):
     return singularity_of_rows(A, dep, Ad, piv, work)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def singularity_of_rows(A, dep, Ad, piv, work):
     """:func:`singularity` from constraint rows ``A`` already computed."""
     m = dep.shape[0]
@@ -542,14 +551,14 @@ N_OUTPUTS = 16 + len(OUTPUT_QUANTITIES) + 5
 MULTIPLIERS_AT = 16 + len(OUTPUT_QUANTITIES)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def _placement_height(H, r):
     """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement (4x4)."""
     az = H[2, 1]
     return H[2, 3] + r * math.sqrt(max(0.0, 1.0 - az * az))
 
 
-@njit(cache=_CACHE)
+@_kernel
 def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch, i_rear_wheel, constant_speed,
                    applied_drive, Hr, Hf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
     """One output row at an evaluated state (after :func:`accelerations`), into ``out``
@@ -653,7 +662,7 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, rear_mask, front_ma
     return ws
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_load(ws, y):
     """:func:`load_state` of ``y`` into the workspace (pitch at its warm start, rear contact at the
     origin, its x and y kept in ``x0``, ``y0``)."""
@@ -666,7 +675,7 @@ def stage_load(ws, y):
             w.y0 = y[i]
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_pitch(ws, H):
     """:func:`pitch_solve` on the workspace's ``q`` from the front wheel placement ``H`` at the
     guess; the solved pitch becomes the next warm start.  Returns the status."""
@@ -677,7 +686,7 @@ def stage_pitch(ws, H):
     return status
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_rates(ws, J):
     """:func:`dependent_rates` on the workspace.  Returns (pivot ratio, sign of ``det A_d``)."""
     w = ws[0]
@@ -685,7 +694,7 @@ def stage_rates(ws, J):
                            w.work)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_accelerations(ws, J, M, h, tau, ydot):
     """:func:`accelerations` on the workspace; the state derivative into ``ydot``."""
     w = ws[0]
@@ -693,7 +702,7 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
                          w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_outputs(ws, M, h, tau, Hr, Hf, com_z, acom_z, drag_z, constant_speed, applied_drive, out):
     """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``."""
     w = ws[0]
@@ -702,7 +711,7 @@ def stage_outputs(ws, M, h, tau, Hr, Hf, com_z, acom_z, drag_z, constant_speed, 
                    w.geo, out, w.work[:40])
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_singularity(ws, J):
     """:func:`singularity` at the workspace's configuration (after :func:`stage_pitch` and the
     Jacobian)."""
@@ -710,7 +719,7 @@ def stage_singularity(ws, J):
     return singularity(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.A, w.Ad, w.piv2, w.work)
 
 
-@njit(cache=_CACHE)
+@_kernel
 def stage_singularity_near(ws, y, tol):
     """:func:`singularity_near` of the last evaluation's rows."""
     w = ws[0]

@@ -207,3 +207,20 @@ def test_independent_speed_layout():
         ode = ReducedODE(bike, mode)
         assert ode.speeds == INDEPENDENT_SPEEDS[:n]
         assert len(ode.names) == N_COORDINATES - 1 + n
+
+
+def test_kernels_compile_without_a_writable_cache(monkeypatch):
+    """Where numba finds no writable cache folder (read-only install, no home), decorating a kernel
+    must not fail: it is compiled in the process instead."""
+    import numba.core.caching
+
+    impl = getattr(numba.core.caching, "CacheImpl", None) or numba.core.caching._CacheImpl
+    monkeypatch.setattr(impl, "_locator_classes", [])
+    monkeypatch.delenv("NUMBA_CACHE_LOCATOR_CLASSES", raising=False)
+
+    def add_one(x):
+        return x + 1.0
+
+    compiled = kernels._kernel(add_one)
+    assert compiled(1.0) == 2.0
+    assert isinstance(compiled._cache, numba.core.caching.NullCache)
