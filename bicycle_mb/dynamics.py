@@ -391,6 +391,24 @@ def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
     return np.array([model.joints[j].idx_v for j in model.supports[tree.joint_ids[joint]] if j > 0], dtype=np.int64)
 
 
+def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
+    return [j for j in tree.model.supports[tree.joint_ids[joint]] if j > 0]
+
+
+def _chain_placements(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Each supporting joint's placement in its parent (4x4), from the root down."""
+    return np.array([tree.model.jointPlacements[j].homogeneous for j in _chain_joints(tree, joint)])
+
+
+def _chain_kinds(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Each supporting joint's kind (:data:`bicycle_mb.kernels.JOINT_KINDS`), from the root down."""
+    try:
+        return np.array([kernels.JOINT_KINDS[tree.model.joints[j].shortname()] for j in _chain_joints(tree, joint)],
+                        dtype=np.int64)
+    except KeyError as exc:
+        raise ValueError(f"the kernels handle one-degree-of-freedom prismatic and revolute joints, not {exc}") from None
+
+
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
 
 _PITCH_FAILURES = {
@@ -442,7 +460,8 @@ class ReducedODE:
         # The kernels' workspace (bicycle_mb.kernels.make_workspace) and views of its buffers.
         ws = kernels.make_workspace(
             iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
-            front_chain=_chain(tree, "front_wheel"), rear_mask=tree.support_mask("rear_wheel"),
+            front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
+            front_kinds=_chain_kinds(tree, "front_wheel"), rear_mask=tree.support_mask("rear_wheel"),
             front_mask=tree.support_mask("front_wheel"), i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
             i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
@@ -486,8 +505,7 @@ class ReducedODE:
         bike, ws = self.bicycle, self._ws
         model, data, q = bike.model, bike.data, self._q
         kernels.stage_load(ws, y)
-        pin.forwardKinematics(model, data, q)
-        status = kernels.stage_pitch(ws, data.oMi[self._front_joint].homogeneous)
+        status = kernels.stage_pitch(ws)
         if status != kernels.PITCH_OK:
             if status == kernels.PITCH_LEAN:
                 raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies "

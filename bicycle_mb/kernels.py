@@ -11,7 +11,7 @@ of the same equations is :mod:`bicycle_mb.contact` with :meth:`bicycle_mb.dynami
 
 Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs::
 
-    pin.forwardKinematics(q at the pitch guess)      -> front wheel placement
+    chain_placement(q at the pitch guess)            -> front wheel placement
     pitch_solve                                       -> pitch, both contact geometries
     pin.computeJointJacobians(q)                      -> J (world frame, at the origin)
     pin.crba(q)                                       -> M
@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state",
+__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state", "chain_placement", "JOINT_KINDS",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
            "singularity_of_rows", "singularity_near",
            "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
@@ -102,6 +102,50 @@ def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
     q[i_pitch] = pitch_guess
     for c in range(nu):
         u[c] = y[nq + c]
+
+
+#: Joint kinds of :func:`chain_placement` (Pinocchio's one-degree-of-freedom joints).
+JOINT_KINDS = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2,
+               "JointModelRX": 3, "JointModelRY": 4, "JointModelRZ": 5}
+
+
+@_kernel
+def chain_placement(q, chain, placements, kinds, H, work):
+    """Placement (4x4, world) of the body at the end of ``chain`` at configuration ``q``: the
+    product over the chain's joints, from the root, of the joint's placement in its parent
+    (``placements[k]``, Pinocchio's ``model.jointPlacements``) and its motion by ``q`` (a translation
+    or a rotation about the joint frame's axis, ``kinds[k]`` of :data:`JOINT_KINDS`).  The same
+    composition as Pinocchio's forward kinematics, for one body."""
+    for i in range(4):
+        for j in range(4):
+            H[i, j] = 1.0 if i == j else 0.0
+    G = work[:16].reshape(4, 4)
+    P = work[16:32].reshape(4, 4)
+    for n in range(chain.shape[0]):
+        v = q[chain[n]]
+        kind = kinds[n]
+        for i in range(4):
+            for j in range(4):
+                G[i, j] = 1.0 if i == j else 0.0
+        if kind < 3:
+            G[kind, 3] = v
+        else:
+            c, s = math.cos(v), math.sin(v)
+            a, b = (1, 2) if kind == 3 else ((2, 0) if kind == 4 else (0, 1))
+            G[a, a], G[a, b], G[b, a], G[b, b] = c, -s, s, c
+        # H <- H * placements[n] * G
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += H[i, m] * placements[n, m, j]
+                P[i, j] = acc
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += P[i, m] * G[m, j]
+                H[i, j] = acc
 
 
 @_kernel
@@ -626,29 +670,32 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
     """The workspace's structured dtype, one object per set of sizes: numba's dispatcher recognizes
     a dtype it has seen by identity (0.4 us a call); an equal but new dtype object would take its
     slow path on every call (2.3 us, measured)."""
-    ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front), ("piv", m),
-            ("piv2", m)]
+    ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front),
+            ("front_kinds", n_front), ("piv", m), ("piv2", m)]
     scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu"]
     scalars_f = ["rR", "rF", "mass", "g", "pitch", "x0", "y0"]
-    buffers = [("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
+    buffers = [("front_placements", (n_front, 4, 4)), ("H", (4, 4)),
+               ("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
                ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
                ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,))]
     return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64) for k in scalars_i]
                     + [(k, np.float64) for k in scalars_f] + [(k, np.float64, shape) for k, shape in buffers])
 
 
-def make_workspace(*, iq, dep, ind, rear_chain, front_chain, rear_mask, front_mask, i_x, i_y, i_yaw, i_lean,
-                   i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
+def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, front_kinds, rear_mask, front_mask,
+                   i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
     """A one-element structured array: the workspace of one :class:`bicycle_mb.dynamics.ReducedODE`.
 
     Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
-    dependent/independent coordinates, the wheels' supporting ``*_chain`` and ``*_mask``), the
+    dependent/independent coordinates, the wheels' supporting ``*_chain`` and ``*_mask``, the front
+    wheel chain's joint placements and kinds for :func:`chain_placement`), the
     coordinate indices ``i_*``, ``nu`` independent speeds integrated, the constants (radii, total
     mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
     evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
     ``LU``, ``piv``, ``X``, ``zeta`` and scratch.  Read them from Python as ``ws[name][0]`` (views).
     """
-    ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain)]
+    ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain),
+            ("front_kinds", front_kinds)]
     scalars_i = [("i_x", i_x), ("i_y", i_y), ("i_yaw", i_yaw), ("i_lean", i_lean), ("i_pitch", i_pitch),
                  ("i_rear_wheel", i_rear_wheel), ("nu", nu)]
     scalars_f = [("rR", rR), ("rF", rF), ("mass", mass), ("g", g), ("pitch", 0.0), ("x0", 0.0), ("y0", 0.0)]
@@ -659,6 +706,7 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, rear_mask, front_ma
     for k, v in scalars_i + scalars_f:
         ws[k] = v
     ws["rear_mask"][0], ws["front_mask"][0] = rear_mask, front_mask
+    ws["front_placements"][0] = front_placements
     return ws
 
 
@@ -676,13 +724,20 @@ def stage_load(ws, y):
 
 
 @_kernel
-def stage_pitch(ws, H):
-    """:func:`pitch_solve` on the workspace's ``q`` from the front wheel placement ``H`` at the
-    guess; the solved pitch becomes the next warm start.  Returns the status."""
+def stage_pitch(ws):
+    """:func:`pitch_solve` on the workspace's ``q``, from the front wheel placement at the guess by
+    :func:`chain_placement`; the solved pitch becomes the next warm start.  Returns the status."""
     w = ws[0]
-    status, _ = pitch_solve(w.q, H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
+    chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, w.H, w.work)
+    status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
     if status == PITCH_OK:
         w.pitch = w.q[w.i_pitch]
+        # The front geometry anew at the solved pitch, so that it is a function of the configuration
+        # alone, not of the Newton path from the guess (the rotation by delta rounds differently).
+        H = w.H
+        chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, H, w.work)
+        if not _set_geometry(w.geo, GEO_BLOCK, H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
+            return PITCH_FLAT
     return status
 
 

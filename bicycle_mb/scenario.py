@@ -29,7 +29,7 @@ an unknown key is an error)::
     duration = 0.1                                    # s
 
     [integrator]
-    method = "DOP853"                                 # RK23, RK45, DOP853, Radau, BDF or LSODA
+    method = "LSODA"                                  # RK23, RK45, DOP853, Radau, BDF or LSODA
     rtol = 1e-10
     atol = 1e-12
     max_step = inf                                    # s

@@ -703,7 +703,8 @@ class _Stepper:
                     return self._fell(t_old, t, solver.dense_output())
                 if self._next_k * self.dt < t:
                     # Dense output only for steps with a sample inside (it costs DOP853 three more
-                    # evaluations); a sample at the step's end is the step's own result.
+                    # evaluations, LSODA a copy of its history); a sample at the step's end is the
+                    # step's own result.
                     self._sample_until(t, solver.dense_output())
                 elif self._next_k * self.dt == t:
                     self._sample_until(t, lambda s: y)

@@ -224,3 +224,44 @@ def test_kernels_compile_without_a_writable_cache(monkeypatch):
     compiled = kernels._kernel(add_one)
     assert compiled(1.0) == 2.0
     assert isinstance(compiled._cache, numba.core.caching.NullCache)
+
+
+@pytest.mark.parametrize("model", SHIPPED)
+def test_chain_placement_equals_pinocchio_forward_kinematics(model):
+    """The front wheel's placement composed in the kernel from the model's joint placements equals
+    Pinocchio's forward kinematics (data.oMi) to 1e-14 at random configurations (any pitch)."""
+    bike = Bicycle.from_file(MODELS / model)
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    ws = ode._ws[0]
+    rng = np.random.default_rng(21)
+    data = bike.model.createData()
+    H, work = np.zeros((4, 4)), np.zeros(64)
+    for _ in range(20):
+        q = rng.uniform(-3.0, 3.0, size=N_COORDINATES)
+        pin.forwardKinematics(bike.model, data, q)
+        kernels.chain_placement(q, ws["front_chain"], ws["front_placements"], ws["front_kinds"], H, work)
+        np.testing.assert_allclose(H, data.oMi[bike.tree.wheel_joint("front")].homogeneous, rtol=0, atol=1e-14)
+
+
+def test_right_hand_side_does_not_depend_on_the_pitch_guess():
+    """The pitch iteration's start changes nothing but round-off.  From guesses 0.3 rad apart the
+    solved pitch agrees to 4 ulps of 1 rad (its residual, a height of wheel-sized terms of order 1 m,
+    is resolved to ~1e-16 m, on a slope of order 1 m/rad), and the right-hand side to 3e-14
+    relative to its largest entry: at these fast large-angle states (rates up to 30 rad/s) the
+    accelerations are sensitive to the pitch's last bit, and 1-2 ulps of pitch move them by 3e-15 to
+    7e-15 relative (measured over these seeds); the contact geometry is recomputed at the solved
+    pitch, so it adds nothing path-dependent."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    rng = np.random.default_rng(30)
+    for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
+        ode = ReducedODE(bike, mode, loads=Loads(lean_torque=0.2, drag_area=0.5), rear_wheel_rate=-20.0)
+        for _ in range(10):
+            state = random_state(bike, rng)
+            y = ode.y_from_state(state)
+            ode.pitch_guess = state.coordinate("pitch")
+            near = ode(0.0, y)
+            pitch_near = ode.pitch_guess
+            ode.pitch_guess = state.coordinate("pitch") + 0.3
+            far = ode(0.0, y)
+            assert abs(ode.pitch_guess - pitch_near) <= 4 * np.spacing(1.0)
+            np.testing.assert_allclose(far, near, rtol=0, atol=3e-14 * np.max(np.abs(near)))
