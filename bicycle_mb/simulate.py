@@ -21,9 +21,11 @@ its radius); upright it equals the ``speed`` the run started with.
 
 Stepping
 --------
-The run steps one of scipy's ``solve_ivp`` solver classes by hand (any of :data:`METHODS`), so that
-each accepted step can be sampled through its dense output, progress reported, and a failure stop the
-run with everything up to the last accepted step kept:
+The run steps one of scipy's ``solve_ivp`` solver classes by hand (any of :data:`METHODS`; the
+default LSODA, Adams methods of variable order, needs fewer right-hand-side evaluations than DOP853
+at the default tolerances on every shipped scenario), so that each accepted step can be sampled
+through its dense output, progress reported, and a failure stop the run with everything up to the
+last accepted step kept:
 
 * the bicycle falls: ``|lean|`` reaches ``fall_lean`` (rad, default 80 degrees): the crossing is
   located on the step's dense output; status ``fell``;
