@@ -44,7 +44,7 @@ from .contact import (
 from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from .errors import ConfigurationError
 from .parameters import BicycleParameters, benchmark_parameters, load_model
-from .tree import BicycleTree, build_tree
+from .tree import BODY_JOINTS, BicycleTree, build_tree
 
 __all__ = ["MODES", "CONSTANT_ENERGY", "CONSTANT_SPEED", "Loads", "State", "Evaluation", "Bicycle", "ReducedODE"]
 
@@ -409,6 +409,19 @@ def _chain_kinds(tree: BicycleTree, joint: str) -> np.ndarray:
         raise ValueError(f"the kernels handle one-degree-of-freedom prismatic and revolute joints, not {exc}") from None
 
 
+def _bodies(tree: BicycleTree) -> list[tuple]:
+    """Per body (joint with mass): its chain, joint placements and kinds, mass and mass centre in
+    the joint's frame, for :func:`bicycle_mb.kernels.mass_centre_z`."""
+    model = tree.model
+    out = []
+    for name in BODY_JOINTS.values():
+        j = tree.joint_ids[name]
+        inertia = model.inertias[j]
+        out.append((_chain(tree, name), _chain_placements(tree, name), _chain_kinds(tree, name), float(inertia.mass),
+                    np.array(inertia.lever)))
+    return out
+
+
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
 
 _PITCH_FAILURES = {
@@ -461,7 +474,7 @@ class ReducedODE:
         ws = kernels.make_workspace(
             iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
             front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
-            front_kinds=_chain_kinds(tree, "front_wheel"), rear_mask=tree.support_mask("rear_wheel"),
+            front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree), rear_mask=tree.support_mask("rear_wheel"),
             front_mask=tree.support_mask("front_wheel"), i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
             i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
@@ -613,15 +626,12 @@ class ReducedODE:
         left over in the rear-wheel row.
         """
         self._reduced(t, y)
-        bike = self.bicycle
-        data = bike.data
-        com = pin.centerOfMass(bike.model, data, self._q, self._qdot, self._qddot)  # (and the placements checked)
         if out is None:
             out = np.empty(kernels.N_OUTPUTS)
-        oMi = data.oMi
-        kernels.stage_outputs(self._ws, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
-                              oMi[self._front_joint].homogeneous, com[2], data.acom[0][2], self._drag[2],
-                              self.mode == CONSTANT_SPEED, self._loads.drive_torque, out)
+        oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
+        kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
+                              oMi[self._front_joint].homogeneous, self._drag[2], self.mode == CONSTANT_SPEED,
+                              self._loads.drive_torque, out)
         return out
 
     @property

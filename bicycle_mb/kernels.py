@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state", "chain_placement", "JOINT_KINDS",
+__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state", "chain_placement", "JOINT_KINDS", "mass_centre_z",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
            "singularity_of_rows", "singularity_near",
            "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
@@ -585,6 +585,44 @@ def singularity_of_rows(A, dep, Ad, piv, work):
     _singular_values(B, sv)
     return sign, sv.min() / sv.max()
 
+@_kernel
+def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses, levers, work):
+    """Height ``z`` of the whole bicycle's mass centre and its acceleration, from the bodies'
+    placements (:func:`chain_placement` along each body's supporting ``chains[b, :lengths[b]]``) and
+    the world-frame Jacobian ``J``: a body point ``p`` accelerates as ``a_O + alpha x p + omega x
+    (v_O + omega x p)``, with ``(v_O, omega) = J q'`` and ``(a_O, alpha) = J q'' + dJ/dt q'`` of the
+    body's joints (as in :func:`_chain_terms`).  The same quantities as Pinocchio's ``centerOfMass``
+    with accelerations, without its kinematics pass."""
+    H = work[32:48].reshape(4, 4)
+    t = work[48:60]
+    total = z = az = 0.0
+    for b in range(masses.shape[0]):
+        chain = chains[b, :lengths[b]]
+        chain_placement(q, chain, placements[b, :lengths[b]], kinds[b, :lengths[b]], H, work)
+        lx, ly, lz = levers[b, 0], levers[b, 1], levers[b, 2]
+        px = H[0, 0] * lx + H[0, 1] * ly + H[0, 2] * lz + H[0, 3]
+        py = H[1, 0] * lx + H[1, 1] * ly + H[1, 2] * lz + H[1, 3]
+        pz = H[2, 0] * lx + H[2, 1] * ly + H[2, 2] * lz + H[2, 3]
+        _chain_terms(J, qdot, chain, t, 0)
+        vx, vy, wx, wy, wz = t[0], t[1], t[3], t[4], t[5]
+        az_, alx, aly = t[8], t[9], t[10]  # (z of a_O, x and y of alpha: all the z component needs)
+        for n in range(chain.shape[0]):
+            j = chain[n]
+            r = qddot[j]
+            az_ += J[2, j] * r
+            alx += J[3, j] * r
+            aly += J[4, j] * r
+        # velocity of p, then the z component of a_O + alpha x p + omega x v_p
+        vpx = vx + wy * pz - wz * py
+        vpy = vy + wz * px - wx * pz
+        apz = az_ + alx * py - aly * px + wx * vpy - wy * vpx
+        m = masses[b]
+        total += m
+        z += m * pz
+        az += m * apz
+    return z / total, az / total
+
+
 #: The quantities :func:`sample_outputs` writes after the coordinates and their rates, in order.
 OUTPUT_QUANTITIES = ("speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
                      "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
@@ -666,29 +704,33 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
 # array by name, so each costs a few arguments instead of twenty.
 
 @functools.cache
-def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int) -> np.dtype:
+def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int, n_bodies: int) -> np.dtype:
     """The workspace's structured dtype, one object per set of sizes: numba's dispatcher recognizes
     a dtype it has seen by identity (0.4 us a call); an equal but new dtype object would take its
     slow path on every call (2.3 us, measured)."""
     ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front),
-            ("front_kinds", n_front), ("piv", m), ("piv2", m)]
+            ("front_kinds", n_front), ("piv", m), ("piv2", m), ("body_lengths", n_bodies)]
     scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu"]
     scalars_f = ["rR", "rF", "mass", "g", "pitch", "x0", "y0"]
     buffers = [("front_placements", (n_front, 4, 4)), ("H", (4, 4)),
                ("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
                ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
                ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,))]
-    return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64) for k in scalars_i]
+    ints2 = [("body_chains", (n_bodies, n)), ("body_kinds", (n_bodies, n))]
+    floats2 = [("body_placements", (n_bodies, n, 4, 4)), ("body_masses", (n_bodies,)), ("body_levers", (n_bodies, 3))]
+    return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64, shape) for k, shape in ints2]
+                    + [(k, np.float64, shape) for k, shape in floats2] + [(k, np.int64) for k in scalars_i]
                     + [(k, np.float64) for k in scalars_f] + [(k, np.float64, shape) for k, shape in buffers])
 
 
 def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, front_kinds, rear_mask, front_mask,
-                   i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
+                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
     """A one-element structured array: the workspace of one :class:`bicycle_mb.dynamics.ReducedODE`.
 
     Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
     dependent/independent coordinates, the wheels' supporting ``*_chain`` and ``*_mask``, the front
-    wheel chain's joint placements and kinds for :func:`chain_placement`), the
+    wheel chain's joint placements and kinds for :func:`chain_placement`, and ``bodies``: per body
+    its chain, joint placements and kinds, mass and mass centre in its joint frame), the
     coordinate indices ``i_*``, ``nu`` independent speeds integrated, the constants (radii, total
     mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
     evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
@@ -700,13 +742,20 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
                  ("i_rear_wheel", i_rear_wheel), ("nu", nu)]
     scalars_f = [("rR", rR), ("rF", rF), ("mass", mass), ("g", g), ("pitch", 0.0), ("x0", 0.0), ("y0", 0.0)]
     ws = np.zeros(1, dtype=_workspace_dtype(len(rear_mask), len(dep), len(ind), len(iq), len(rear_chain),
-                                            len(front_chain)))
+                                            len(front_chain), len(bodies)))
     for k, v in ints:
         ws[k][0] = v
     for k, v in scalars_i + scalars_f:
         ws[k] = v
     ws["rear_mask"][0], ws["front_mask"][0] = rear_mask, front_mask
     ws["front_placements"][0] = front_placements
+    for b, (chain, placements, kinds, body_mass, lever) in enumerate(bodies):
+        ws["body_lengths"][0][b] = len(chain)
+        ws["body_chains"][0][b, :len(chain)] = chain
+        ws["body_kinds"][0][b, :len(chain)] = kinds
+        ws["body_placements"][0][b, :len(chain)] = placements
+        ws["body_masses"][0][b] = body_mass
+        ws["body_levers"][0][b] = lever
     return ws
 
 
@@ -758,9 +807,12 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
 
 
 @_kernel
-def stage_outputs(ws, M, h, tau, Hr, Hf, com_z, acom_z, drag_z, constant_speed, applied_drive, out):
-    """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``."""
+def stage_outputs(ws, J, M, h, tau, Hr, Hf, drag_z, constant_speed, applied_drive, out):
+    """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``, with
+    the mass centre from :func:`mass_centre_z`."""
     w = ws[0]
+    com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
+                                  w.body_kinds, w.body_masses, w.body_levers, w.work)
     sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch, w.i_rear_wheel,
                    constant_speed, applied_drive, Hr, Hf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
                    w.geo, out, w.work[:40])

@@ -76,13 +76,14 @@ def time_rhs(bike: Bicycle, mode: str, repeat: int, n: int = 2000) -> list[float
 
 
 def _run_transient(bike: Bicycle, mode: str, repeat: int, **settings):
+    """``repeat`` timed runs after one untimed one (which loads the compiled kernels)."""
     out, last = [], None
-    for _ in range(repeat):
+    for _ in range(repeat + 1):
         t0 = time.perf_counter()
         last = simulate(bike, mode=mode, duration=DURATION, speed=SPEED, initial={"lean_rate": LEAN_RATE},
                         rtol=1e-10, atol=1e-12, **settings)
         out.append(time.perf_counter() - t0)
-    return out, last
+    return out[1:], last
 
 
 def time_transient(bike: Bicycle, mode: str, repeat: int):
@@ -98,6 +99,7 @@ def time_transient(bike: Bicycle, mode: str, repeat: int):
 
 
 def time_linearize(bike: Bicycle, mode: str, repeat: int) -> list[float]:
+    linearize(bike, speed=5.0, mode=mode)  # untimed: loads the compiled kernels
     out = []
     for _ in range(repeat):
         t0 = time.perf_counter()

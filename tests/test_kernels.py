@@ -265,3 +265,24 @@ def test_right_hand_side_does_not_depend_on_the_pitch_guess():
             far = ode(0.0, y)
             assert abs(ode.pitch_guess - pitch_near) <= 4 * np.spacing(1.0)
             np.testing.assert_allclose(far, near, rtol=0, atol=3e-14 * np.max(np.abs(near)))
+
+
+@pytest.mark.parametrize("model", SHIPPED)
+def test_mass_centre_equals_pinocchio(model):
+    """The output rows' mass-centre height and vertical acceleration (kernels.mass_centre_z, from the
+    bodies' placements and the Jacobian's columns) equal Pinocchio's centerOfMass with velocities and
+    accelerations, to 1e-13 m and 1e-12 m/s^2 (accelerations up to ~100 m/s^2 at these states)."""
+    bike = Bicycle.from_file(MODELS / model)
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    w = ode._ws[0]
+    rng = np.random.default_rng(40)
+    data = bike.model.createData()
+    for _ in range(10):
+        q = rng.uniform(-2.0, 2.0, size=N_COORDINATES)
+        v, a = rng.normal(size=N_COORDINATES) * 5, rng.normal(size=N_COORDINATES) * 20
+        pin.computeJointJacobians(bike.model, data, q)
+        z, az = kernels.mass_centre_z(q, v, a, data.J, w["body_chains"], w["body_lengths"], w["body_placements"],
+                                      w["body_kinds"], w["body_masses"], w["body_levers"], np.zeros(64))
+        pin.centerOfMass(bike.model, data, q, v, a)
+        assert z == pytest.approx(data.com[0][2], abs=1e-13)
+        assert az == pytest.approx(data.acom[0][2], abs=1e-12)
