@@ -43,7 +43,7 @@ from numba import njit
 
 __all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state", "chain_placement", "JOINT_KINDS", "mass_centre_z",
            "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
-           "singularity_of_rows", "singularity_near",
+           "singularity_of_rows", "singularity_near", "nordsieck",
            "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
 
 GEO_BLOCK = 15
@@ -831,3 +831,15 @@ def stage_singularity_near(ws, y, tol):
     """:func:`singularity_near` of the last evaluation's rows."""
     w = ws[0]
     return singularity_near(y, w.iq, w.i_x, w.i_y, w.q, tol, w.A, w.dep, w.Ad, w.piv2, w.work)
+
+
+@_kernel
+def nordsieck(yh, x, out):
+    """``out = sum_j yh[:, j] x^j`` (Horner): a Nordsieck-history interpolant, such as LSODA's dense
+    output, at the scaled time ``x = (t - t_n) / h``."""
+    n, k = yh.shape
+    for i in range(n):
+        acc = yh[i, k - 1]
+        for j in range(k - 2, -1, -1):
+            acc = acc * x + yh[i, j]
+        out[i] = acc

@@ -63,6 +63,7 @@ import numpy as np
 from scipy import integrate
 from scipy.optimize import brentq
 
+from . import kernels
 from .conventions import (
     COORDINATE_NAMES,
     COORDINATES,
@@ -150,7 +151,6 @@ ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
 #: round-off residual with them (measured 5e-17 to 3e-16 m/s over rcond): 1e-5 keeps it below 1e-10.
 NEAR_SINGULAR_RCOND = 1e-5
 
-_I_PITCH = INDEX["pitch"]
 # A sample row is the time, then the leading entries of ReducedODE.outputs' row.
 assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES), COLUMNS
 
@@ -556,6 +556,7 @@ class _Stepper:
         # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
         self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
         self._n = 0
+        self._t_last = math.nan  # time of the last row, as a float
         self._next_k = 1
         # Pitch of the latest state solved here (Newton warm start for the next one, so that every
         # sample stays on the branch of the pitch solution the motion is on), and at the last
@@ -601,11 +602,12 @@ class _Stepper:
         except ConfigurationError as exc:
             raise _SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
         buf[n, 0] = t
-        self._pitch = float(buf[n, 1 + _I_PITCH])
-        if n and abs(buf[n - 1, 0] - t) <= 1e-12 * max(1.0, t):
+        self._pitch = ode.pitch_guess
+        if n and abs(self._t_last - t) <= 1e-12 * max(1.0, t):
             buf[n - 1] = buf[n]
         else:
             self._n = n + 1
+        self._t_last = t
 
     @property
     def _last_row(self) -> np.ndarray:
@@ -613,6 +615,7 @@ class _Stepper:
 
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output."""
+        dense = _fast_dense(dense)
         while True:
             tk = self._next_k * self.dt
             if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
@@ -745,6 +748,23 @@ class _Stepper:
         self._record(t_fall, np.asarray(dense(t_fall), dtype=float))
         return FELL, (f"lean passed {math.degrees(limit):.4g} degrees ({limit:.6g} rad): the bicycle fell at "
                       f"t = {t_fall:.6g} s")
+
+
+def _fast_dense(dense):
+    """LSODA's dense output evaluated by :func:`bicycle_mb.kernels.nordsieck` (Horner on its
+    Nordsieck history, a few times cheaper than scipy's numpy power and dot; a test checks they
+    agree to round-off); any other dense output as it is."""
+    yh, h, t_n = (getattr(dense, name, None) for name in ("yh", "h", "t"))
+    if type(dense).__name__ != "LsodaDenseOutput" or not isinstance(yh, np.ndarray) or yh.ndim != 2 or not h:
+        return dense
+    yh = np.ascontiguousarray(yh, dtype=float)
+
+    def evaluate(t: float) -> np.ndarray:
+        out = np.empty(yh.shape[0])
+        kernels.nordsieck(yh, (t - t_n) / h, out)
+        return out
+
+    return evaluate
 
 
 class _SampleFailure(Exception):

@@ -286,3 +286,30 @@ def test_mass_centre_equals_pinocchio(model):
         pin.centerOfMass(bike.model, data, q, v, a)
         assert z == pytest.approx(data.com[0][2], abs=1e-13)
         assert az == pytest.approx(data.acom[0][2], abs=1e-12)
+
+
+def test_fast_lsoda_dense_output_equals_scipy():
+    """The simulations evaluate LSODA's dense output with the Nordsieck kernel: at times across a
+    step it equals scipy's own evaluation to 1e-15 relative (the same polynomial, Horner's order of
+    operations); other solvers' dense outputs are used as they are."""
+    from scipy.integrate import DOP853, LSODA
+
+    from bicycle_mb.simulate import _fast_dense
+
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, CONSTANT_ENERGY, rear_wheel_rate=-15.0)
+    state = bike.state(lean_rate=0.5, rear_wheel_rate=-15.0)
+    ode.pitch_guess = state.coordinate("pitch")
+    solver = LSODA(ode, 0.0, ode.y_from_state(state), 5.0, rtol=1e-10, atol=1e-12)
+    for _ in range(40):
+        solver.step()
+    dense = solver.dense_output()
+    fast = _fast_dense(dense)
+    assert fast is not dense
+    for t in np.linspace(solver.t_old, solver.t, 7):
+        ref = dense(t)
+        np.testing.assert_allclose(fast(t), ref, rtol=1e-15, atol=1e-15 * np.max(np.abs(ref)))
+    other = DOP853(ode, 0.0, ode.y_from_state(state), 1.0)
+    other.step()
+    assert _fast_dense(other.dense_output()) is not None
+    assert type(_fast_dense(other.dense_output())).__name__ == "Dop853DenseOutput"
