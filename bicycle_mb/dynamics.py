@@ -517,8 +517,7 @@ class ReducedODE:
         Raises ConfigurationError where the front wheel cannot touch the ground."""
         bike, ws = self.bicycle, self._ws
         model, data, q = bike.model, bike.data, self._q
-        kernels.stage_load(ws, y)
-        status = kernels.stage_pitch(ws)
+        status = kernels.stage_configure(ws, y)
         if status != kernels.PITCH_OK:
             if status == kernels.PITCH_LEAN:
                 raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies "

@@ -11,13 +11,16 @@ of the same equations is :mod:`bicycle_mb.contact` with :meth:`bicycle_mb.dynami
 
 Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs::
 
-    chain_placement(q at the pitch guess)            -> front wheel placement
-    pitch_solve                                       -> pitch, both contact geometries
+    stage_configure     chain_placement(q at the pitch guess), pitch_solve
+                                                      -> pitch, both contact geometries
     pin.computeJointJacobians(q)                      -> J (world frame, at the origin)
-    pin.crba(q)                                       -> M
-    dependent_rates                                   -> A, LU of A_d, X = A_d^-1 A_i, q'
-    pin.nonLinearEffects(q, q')                       -> h
-    accelerations                                     -> zeta, s, u'
+    stage_rates         dependent_rates               -> A, LU of A_d, X = A_d^-1 A_i, q'
+    pin.crba(q), pin.nonLinearEffects(q, q')          -> M, h
+    stage_accelerations accelerations                 -> zeta, s, u'
+
+and an output row adds ``stage_outputs`` (multipliers, energies, mass centre, residuals).  The
+``stage_*`` functions are the entry points from Python; each takes the workspace of
+:func:`make_workspace`.
 
 Conventions: paper axes (x forward, y right, z down), the rear contact at the origin (the motion does
 not depend on x and y); coordinate indices those of :mod:`bicycle_mb.conventions`, passed in as
@@ -760,9 +763,11 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
 
 
 @_kernel
-def stage_load(ws, y):
-    """:func:`load_state` of ``y`` into the workspace (pitch at its warm start, rear contact at the
-    origin, its x and y kept in ``x0``, ``y0``)."""
+def stage_configure(ws, y):
+    """The configuration of ``y`` in the workspace: :func:`load_state` (pitch at its warm start, rear
+    contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve` from the
+    front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes the next
+    warm start.  Returns the status of the pitch solve."""
     w = ws[0]
     load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
     for i in range(w.iq.shape[0]):
@@ -770,13 +775,6 @@ def stage_load(ws, y):
             w.x0 = y[i]
         elif w.iq[i] == w.i_y:
             w.y0 = y[i]
-
-
-@_kernel
-def stage_pitch(ws):
-    """:func:`pitch_solve` on the workspace's ``q``, from the front wheel placement at the guess by
-    :func:`chain_placement`; the solved pitch becomes the next warm start.  Returns the status."""
-    w = ws[0]
     chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, w.H, w.work)
     status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
     if status == PITCH_OK:
@@ -820,7 +818,7 @@ def stage_outputs(ws, J, M, h, tau, Hr, Hf, drag_z, constant_speed, applied_driv
 
 @_kernel
 def stage_singularity(ws, J):
-    """:func:`singularity` at the workspace's configuration (after :func:`stage_pitch` and the
+    """:func:`singularity` at the workspace's configuration (after :func:`stage_configure` and the
     Jacobian)."""
     w = ws[0]
     return singularity(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.A, w.Ad, w.piv2, w.work)
