@@ -13,10 +13,11 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
 * ``linearize``: one full finite-difference linearization, each mode (s);
 * ``eig_sweep_1000``: analytic eigenvalues at 1000 speeds (s);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
-  scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; and once
-  with an empty cache (``simulate_process_empty_cache``: what the first run after installing costs).
+  scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
+  ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
+  run after installing costs).
 
-    python scripts/benchmark.py [--json] [--repeat N]
+    python scripts/benchmark.py [--json] [--repeat N] [--empty-cache]
 
 With ``--json`` it prints one object whose values are medians in seconds (``rhs``, ``transient``
 and ``linearize`` each with ``constant_energy`` and ``constant_speed``), plus ``spread`` (min, max
@@ -156,7 +157,9 @@ def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object of medians (s)")
-    ap.add_argument("--repeat", type=int, default=5, help="repetitions per item (default 5)")
+    ap.add_argument("--repeat", type=int, default=7, help="repetitions per item (default 7)")
+    ap.add_argument("--empty-cache", action="store_true",
+                    help="also time one simulate process that compiles the kernels into an empty cache")
     args = ap.parse_args(argv)
     bike = Bicycle(benchmark_parameters())
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
@@ -176,8 +179,9 @@ def main(argv=None) -> int:
     result["eig_sweep_1000"], result["spread"]["eig_sweep_1000"] = _stats(time_eig_sweep(args.repeat))
     say("simulate process")
     result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
-    say("simulate process, empty kernel cache")
-    result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
+    if args.empty_cache:
+        say("simulate process, empty kernel cache")
+        result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
     result["targets"] = _targets(result)
     result["machine"] = {"python": platform.python_version(), "processor": platform.machine(),
                          "cpus": os.cpu_count()}
@@ -193,7 +197,8 @@ def main(argv=None) -> int:
     for label, median, key in rows:
         lo, hi = result["spread"][key]
         print(f"{label:<34} {_fmt(median):>12} {_fmt(lo):>12} {_fmt(hi):>12}")
-    print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}")
+    if "simulate_process_empty_cache" in result:
+        print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}")
     for mode in MODES:
         d = result["transient_details"][_key(mode)]
         print(f"transient {mode}: {d['status']}, {d['method']}, {d['n_rhs']} evaluations, {d['n_steps']} steps, "

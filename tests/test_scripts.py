@@ -45,3 +45,8 @@ def test_benchmark_json_has_the_issue_keys():
         assert details["status"] == "completed"
         assert details["max_holonomic_residual"] < 1e-10 and details["max_nonholonomic_residual"] < 1e-10
     assert abs(data["transient_details"]["constant_energy"]["energy_drift_relative"]) < 1e-9
+    # Each of issue 6's targets is reported with its value and verdict (the verdict is not asserted:
+    # performance lives in the benchmark, not in tests).
+    assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process"}
+    for item in data["targets"].values():
+        assert item["target_s"] > 0 and item["worst_median_s"] > 0 and isinstance(item["met"], bool)
