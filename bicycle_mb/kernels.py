@@ -23,17 +23,17 @@ and an output row adds ``stage_outputs`` (multipliers, energies, mass centre, re
 :func:`make_workspace`.
 
 Conventions: paper axes (x forward, y right, z down), the rear contact at the origin (the motion does
-not depend on x and y); coordinate indices those of :mod:`bicycle_mb.conventions`, passed in as
-arrays, never assumed.  Formulas: :mod:`bicycle_mb.contact` (geometry, rows, zeta) and
+not depend on x and y); coordinate indices those of :mod:`bicycle_mb.conventions`, held in the
+workspace by name, never assumed.  Formulas: :mod:`bicycle_mb.contact` (geometry, rows, zeta) and
 :class:`bicycle_mb.dynamics.ReducedODE` (null-space form).
 
 Geometry buffer ``geo`` (float64, :data:`GEO_SIZE`), one block of :data:`GEO_BLOCK` per wheel
 (rear at 0, front at ``GEO_BLOCK``): centre (3), unit axle (3), unit contact direction ``d`` (3),
 contact point (3), ``horizontal = |e_z - a_z a|``, height residual, radius.
 
-The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``;
-the first run after installing takes a few seconds, later processes load the cache in well under a
-second).
+The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``):
+the first run after installing compiles them (about 8 s on the development machine); later processes
+load the cache (about 0.3 s, mostly numba's own start-up).
 """
 
 from __future__ import annotations
@@ -44,10 +44,17 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "load_state", "chain_placement", "JOINT_KINDS", "mass_centre_z",
-           "pitch_solve", "dependent_rates", "accelerations", "multipliers", "singularity",
-           "singularity_of_rows", "singularity_near", "nordsieck",
-           "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT", "sample_outputs"]
+__all__ = [
+    # the workspace and the entry points from Python
+    "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
+    "stage_singularity", "stage_singularity_near", "nordsieck",
+    # the building blocks (also called by the tests)
+    "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
+    "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",
+    # layouts and codes
+    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT",
+    "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN",
+]
 
 GEO_BLOCK = 15
 GEO_SIZE = 2 * GEO_BLOCK
@@ -61,7 +68,6 @@ PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN = 0, 1,
 #: Newton on the pitch stops once its step is below this (rad); as in :mod:`bicycle_mb.contact`.
 _NEWTON_STEP_DONE = 1e-9
 _FLAT_AXLE = 1e-9
-
 
 
 def _kernel(function):
