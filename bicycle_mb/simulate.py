@@ -23,7 +23,7 @@ Stepping
 --------
 The run steps one of scipy's ``solve_ivp`` solver classes by hand (any of :data:`METHODS`; the
 default LSODA, Adams methods of variable order, needs fewer right-hand-side evaluations than DOP853
-at the default tolerances on every shipped scenario), so that each accepted step can be sampled
+at the default tolerances on all but one shipped scenario), so that each accepted step can be sampled
 through its dense output, progress reported, and a failure stop the run with everything up to the
 last accepted step kept:
 
