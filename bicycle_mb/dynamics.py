@@ -485,6 +485,7 @@ class ReducedODE:
         n = N_COORDINATES
         self._no_tau = np.zeros(n)
         self._ydot = np.zeros(self._nq + self._nu)
+        self._y_shape = (self._nq + self._nu,)
         self._tau = self._no_tau
         self._drag = _NO_FORCE
         self._loads = NO_LOADS
@@ -517,11 +518,11 @@ class ReducedODE:
         Raises ConfigurationError where the front wheel cannot touch the ground."""
         bike, ws = self.bicycle, self._ws
         model, data, q = bike.model, bike.data, self._q
-        status = kernels.stage_configure(ws, y)
+        status = kernels.stage_configure(ws, self._checked(y))
         if status != kernels.PITCH_OK:
             if status == kernels.PITCH_LEAN:
-                raise ConfigurationError(f"lean = {q[_I_LEAN]!r} rad is at or past 90 degrees: the bicycle lies "
-                                         f"on the ground")
+                raise ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
+                                         f"lies on the ground")
             raise ConfigurationError(f"the front wheel cannot touch the ground at {_describe(q)}: "
                                      f"{_PITCH_FAILURES[status]}")
         height = self._geo[_FRONT_HEIGHT]
@@ -529,6 +530,14 @@ class ReducedODE:
             raise ConfigurationError(f"the front contact residual {height:.3g} m at {_describe(q)} is above "
                                      f"{PITCH_TOLERANCE:g} m after the pitch iteration")
         pin.computeJointJacobians(model, data, q)
+
+    def _checked(self, y: np.ndarray) -> np.ndarray:
+        """``y`` as a contiguous float array of this system's length (the kernels index it without
+        bounds checks; a contiguous layout also keeps them to one compiled version)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        if y.shape != self._y_shape:
+            raise ValueError(f"the state vector has shape {y.shape}, not {self._y_shape}: {', '.join(self.names)}")
+        return y
 
     def _rates(self) -> float:
         """Dependent rates from the independent speeds (after :meth:`_configure`); returns the sign
@@ -591,25 +600,24 @@ class ReducedODE:
         configuration, ``A_d`` the dependent-rate block of the constraint rows (what a simulation
         checks at each accepted step for singular configurations).  The pitch iteration starts from
         :attr:`pitch_guess` and leaves it at the solution."""
+        self.last_t = math.nan  # the buffers will no longer hold a complete evaluation
         self._configure(y)
         sign, rcond = kernels.stage_singularity(self._ws, self._J)
-        pitch = self.pitch_guess
-        self.last_t = math.nan  # the buffers no longer hold a complete evaluation
-        return pitch, sign, rcond
+        return self.pitch_guess, sign, rcond
 
     def last_constraint_check(self, t: float, y: np.ndarray, tol: float = 1e-8) -> tuple[float, float, float] | None:
         """:meth:`constraint_check` from the last evaluation's constraint rows, if it was at time
         ``t`` and its configuration within ``tol`` (rad, m) of ``y``'s; else None.
 
         The integrators evaluate the right-hand side at the end of every accepted step (the explicit
-        Runge-Kutta methods exactly there, first stage of the next step; LSODA, BDF and Radau at the
-        last corrector iterate, within the local error tolerance of it), so a simulation checks for
-        singular configurations there without another evaluation.  A ``tol`` of 1e-8 moves the
+        Runge-Kutta methods exactly there, as the step's last stage, which the next step reuses;
+        LSODA, BDF and Radau at the last corrector iterate, within the local error tolerance of it),
+        so a simulation checks for singular configurations there without another evaluation.  A ``tol`` of 1e-8 moves the
         reciprocal condition number by about that much, far below the 1e-5 the check acts on.
         """
         if t != self.last_t:
             return None
-        sign, rcond = kernels.stage_singularity_near(self._ws, y, tol)
+        sign, rcond = kernels.stage_singularity_near(self._ws, self._checked(y), tol)
         return None if sign != sign else (self.pitch_guess, sign, rcond)
 
     def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -624,9 +632,12 @@ class ReducedODE:
         ``lambda = A_d^-T (M q'' + h - tau)_d``; in constant-speed mode the drive torque is what is
         left over in the rear-wheel row.
         """
-        self._reduced(t, y)
         if out is None:
             out = np.empty(kernels.N_OUTPUTS)
+        elif not (out.dtype == np.float64 and out.ndim == 1 and out.shape[0] >= kernels.N_OUTPUTS
+                  and out.flags.c_contiguous and out.flags.writeable):
+            raise ValueError(f"out must be a writeable contiguous float64 vector of at least {kernels.N_OUTPUTS} entries")
+        self._reduced(t, y)
         oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
         kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
                               oMi[self._front_joint].homogeneous, self._drag[2], self.mode == CONSTANT_SPEED,

@@ -32,7 +32,7 @@ Geometry buffer ``geo`` (float64, :data:`GEO_SIZE`), one block of :data:`GEO_BLO
 contact point (3), ``horizontal = |e_z - a_z a|``, height residual, radius.
 
 The kernels are compiled on first use and cached on disk next to this file (numba's ``cache=True``):
-the first run after installing compiles them (about 8 s on the development machine); later processes
+the first run after installing compiles them (8-17 s on the development machine); later processes
 load the cache (about 0.3 s, mostly numba's own start-up).
 """
 

@@ -313,3 +313,26 @@ def test_fast_lsoda_dense_output_equals_scipy():
     other.step()
     assert _fast_dense(other.dense_output()) is not None
     assert type(_fast_dense(other.dense_output())).__name__ == "Dop853DenseOutput"
+
+
+def test_state_vectors_are_checked_before_the_kernels_index_them():
+    """The kernels do not check bounds: a state vector of the wrong length, or an output buffer too
+    short, is refused with a ValueError naming the layout; a non-contiguous state vector (as BDF
+    and Radau pass while estimating Jacobians) gives exactly the contiguous one's result."""
+    bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
+    ode = ReducedODE(bike, CONSTANT_ENERGY, rear_wheel_rate=-10.0)
+    y = ode.y_from_state(bike.state(lean=0.05, lean_rate=0.2, rear_wheel_rate=-10.0))
+    with pytest.raises(ValueError, match="state vector has shape"):
+        ode(0.0, y[:-1])
+    with pytest.raises(ValueError, match="at least"):
+        ode.outputs(0.0, y, np.empty(kernels.N_OUTPUTS - 1))
+    strided = np.empty((len(y), 2))[:, 0]
+    strided[:] = y
+    np.testing.assert_array_equal(ode(0.0, strided), ode(0.0, y))
+    # A failed check at another state leaves no rows for last_constraint_check to reuse.
+    ode(0.5, y)
+    lying = y.copy()
+    lying[ode.index["lean"]] = 1.6
+    with pytest.raises(ConfigurationError, match="lean = 1.6 rad"):
+        ode.constraint_check(lying)
+    assert ode.last_constraint_check(0.5, lying) is None
