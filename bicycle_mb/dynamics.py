@@ -474,8 +474,9 @@ class ReducedODE:
         ws = kernels.make_workspace(
             iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
             front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
-            front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree), rear_mask=tree.support_mask("rear_wheel"),
-            front_mask=tree.support_mask("front_wheel"), i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
+            front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree),
+            rear_mask=tree.support_mask("rear_wheel"), front_mask=tree.support_mask("front_wheel"),
+            i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
             i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
@@ -612,8 +613,9 @@ class ReducedODE:
         The integrators evaluate the right-hand side at the end of every accepted step (the explicit
         Runge-Kutta methods exactly there, as the step's last stage, which the next step reuses;
         LSODA, BDF and Radau at the last corrector iterate, within the local error tolerance of it),
-        so a simulation checks for singular configurations there without another evaluation.  A ``tol`` of 1e-8 moves the
-        reciprocal condition number by about that much, far below the 1e-5 the check acts on.
+        so a simulation checks for singular configurations there without another evaluation.  A
+        ``tol`` of 1e-8 moves the reciprocal condition number by about that much, far below the 1e-5
+        the check acts on.
         """
         if t != self.last_t:
             return None
@@ -636,7 +638,8 @@ class ReducedODE:
             out = np.empty(kernels.N_OUTPUTS)
         elif not (out.dtype == np.float64 and out.ndim == 1 and out.shape[0] >= kernels.N_OUTPUTS
                   and out.flags.c_contiguous and out.flags.writeable):
-            raise ValueError(f"out must be a writeable contiguous float64 vector of at least {kernels.N_OUTPUTS} entries")
+            raise ValueError(f"out must be a writeable contiguous float64 vector of at least "
+                             f"{kernels.N_OUTPUTS} entries")
         self._reduced(t, y)
         oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
         kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
