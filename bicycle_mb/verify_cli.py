@@ -7,10 +7,11 @@ import json
 import sys
 from pathlib import Path
 
-from .dynamics import CONSTANT_SPEED, MODES, Bicycle
+# The dynamics (Pinocchio, numba) are imported by the commands when they run, so that the other
+# subcommands and --help start without them.
 from .errors import BicycleError
-from .linearize import linearize
 from .parameters import MODEL_FILE_HELP
+from .scenario import MODES
 
 __all__ = ["add_linearize_parser", "run_linearize", "add_verify_parser", "run_verify"]
 
@@ -25,7 +26,7 @@ def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
                     "K0 in kg m (times g), K2 in kg (times v^2).")
     p.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
     p.add_argument("--speed", type=float, default=5.0, help="forward speed v of the reference motion, m/s (default 5)")
-    p.add_argument("--mode", choices=MODES, default=CONSTANT_SPEED,
+    p.add_argument("--mode", choices=MODES, default="constant-speed",
                    help="constant-speed: rear-wheel rate prescribed (as SPACAR); constant-energy: rear wheel free")
     p.add_argument("--step", type=float, default=0.05, help="first finite-difference step, rad and rad/s (default 0.05)")
     p.add_argument("--levels", type=int, default=4, help="Richardson extrapolation levels (default 4; 0: plain central)")
@@ -39,6 +40,9 @@ def run_linearize(args) -> int:
         raise BicycleError(f"--speed {args.speed!r}: the linearization needs a positive speed (m/s) to separate C1 and K2")
     if not args.step > 0 or args.levels < 0:
         raise BicycleError(f"--step {args.step!r} must be positive and --levels {args.levels!r} non-negative")
+    from .dynamics import Bicycle
+    from .linearize import linearize
+
     bike = Bicycle.from_file(args.model)
     lin = linearize(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
     if args.json:
@@ -76,6 +80,7 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_verify(args) -> int:
+    from .dynamics import Bicycle
     from .report import format_table, write_report
     from .verify import verify
 
