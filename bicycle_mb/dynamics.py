@@ -385,14 +385,14 @@ def _solve_dependent(A: np.ndarray, q: np.ndarray):
     return lu, piv, X
 
 
+def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
+    """Pinocchio indices of the joints supporting ``joint``'s body, from the root down."""
+    return [j for j in tree.model.supports[tree.joint_ids[joint]] if j > 0]
+
+
 def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
     """Coordinate indices of the joints supporting ``joint``'s body, from the root down."""
-    model = tree.model
-    return np.array([model.joints[j].idx_v for j in model.supports[tree.joint_ids[joint]] if j > 0], dtype=np.int64)
-
-
-def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
-    return [j for j in tree.model.supports[tree.joint_ids[joint]] if j > 0]
+    return np.array([tree.model.joints[j].idx_v for j in _chain_joints(tree, joint)], dtype=np.int64)
 
 
 def _chain_placements(tree: BicycleTree, joint: str) -> np.ndarray:
@@ -540,16 +540,12 @@ class ReducedODE:
             raise ValueError(f"the state vector has shape {y.shape}, not {self._y_shape}: {', '.join(self.names)}")
         return y
 
-    def _rates(self) -> float:
-        """Dependent rates from the independent speeds (after :meth:`_configure`); returns the sign
-        of ``det A_d``.  Raises ConfigurationError where the constraints are singular."""
-        ratio, det_sign = kernels.stage_rates(self._ws, self._J)
-        if not ratio > SINGULAR_RCOND:
-            raise ConfigurationError(
-                f"the rolling constraints are singular at {_describe(self._q)} (pivot ratio {ratio:.2g}): the "
-                f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
-                f"degrees or more from straight ahead?)")
-        return det_sign
+    def _singular(self, ratio: float) -> ConfigurationError:
+        """The error for constraint rows whose dependent block has pivot ratio ``ratio``."""
+        return ConfigurationError(
+            f"the rolling constraints are singular at {_describe(self._q)} (pivot ratio {ratio:.2g}): the "
+            f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
+            f"degrees or more from straight ahead?)")
 
     def _reduced(self, t: float, y: np.ndarray, ydot: np.ndarray | None = None) -> None:
         """The reduced (null-space) form of the constrained equations at ``(t, y)``, into the buffers.
@@ -563,9 +559,9 @@ class ReducedODE:
             ydot = self._ydot
         self.last_t = math.nan
         self._configure(y)
-        ratio, _ = kernels.stage_rates(self._ws, self._J)
+        ratio, _ = kernels.stage_rates(self._ws, self._J)  # dependent rates
         if not ratio > SINGULAR_RCOND:
-            self._rates()  # (raises, naming the configuration)
+            raise self._singular(ratio)
         bike = self.bicycle
         model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
         loads = self.loads
