@@ -67,8 +67,6 @@ from . import kernels
 from .conventions import (
     COORDINATE_NAMES,
     COORDINATES,
-    INDEPENDENT_SPEEDS,
-    INDEX,
     RATE_NAMES,
 )
 from .dynamics import CONSTANT_ENERGY, MODES, Bicycle, Loads, ReducedODE
@@ -542,7 +540,6 @@ class _Stepper:
     def __init__(self, ode: ReducedODE, solver_class, *, rtol, atol, max_step, duration, sample_interval,
                  fall_lean, progress, breakpoints, pitch0):
         self.ode = ode
-        self.bicycle = ode.bicycle
         self.solver_class = solver_class
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
         self.duration, self.dt, self.fall_lean = duration, sample_interval, fall_lean
@@ -550,8 +547,6 @@ class _Stepper:
         self.loads = ode.loads
         self.bounds = [b for b in sorted(set(float(b) for b in breakpoints)) if 0.0 < b < duration] + [duration]
         self.i_lean = ode.index["lean"]
-        self._iq = np.array([INDEX[n] for n in ode.coordinates])
-        self._nq = len(ode.coordinates)
         self.n_steps = 0
         # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
         self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
@@ -562,7 +557,6 @@ class _Stepper:
         # sample stays on the branch of the pitch solution the motion is on), and at the last
         # accepted step's end.
         self._pitch = self._pitch_accepted = float(pitch0)
-        self._i_dep = np.array([INDEX[n] for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS])
         self._det_sign, self._rcond = math.nan, math.nan
 
     # samples ------------------------------------------------------------------------------------
