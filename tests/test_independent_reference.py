@@ -59,7 +59,9 @@ beta_r').  Everything else is compared:
   centre height Z (a check of the lean mapping and of rR);
 * rates from our no-slip solve: yaw (theta'), pitch (phi'), front wheel (beta_f'), and the wheel
   centre velocity X', Y', Z' (checks the rear contact velocity x', y');
-* accelerations of ``Bicycle.evaluate(state, Loads(), "constant-energy")``: all nine of Table 1.
+* accelerations of ``Bicycle.evaluate(state, Loads(), "constant-energy")``: all nine of Table 1;
+* the same nine from the integrated system (``ReducedODE``, the compiled kernels every simulation
+  and linearization uses).
 
 Tolerances
 ----------
@@ -84,7 +86,7 @@ import math
 import numpy as np
 import pytest
 
-from bicycle_mb.dynamics import Bicycle, Loads
+from bicycle_mb.dynamics import Bicycle, Loads, ReducedODE
 from bicycle_mb.parameters import benchmark_parameters
 
 #: Table 1 of Basu-Mandal et al. (2007), as printed: independent coordinates and speeds.
@@ -256,3 +258,29 @@ def test_round_off_allowance(bike, inputs, ours):
         # The heading-dependent ones rotate with the heading: |(X', Y')| and |(X'', Y'')| are invariant.
         for a, b in (("X_d", "Y_d"), ("X_dd", "Y_dd")):
             assert abs(np.hypot(turned[a], turned[b]) - np.hypot(ours[a], ours[b])) < ROUNDOFF
+
+
+@pytest.fixture(scope="module")
+def integrated(bike, inputs) -> dict:
+    """The accelerations at the same state from the integrated system that every simulation and
+    linearization uses (ReducedODE and its compiled kernels), not from Bicycle.evaluate."""
+    rR = bike.parameters.rR
+    lean = math.pi / 2 - inputs["psi"]
+    state = bike.state(lean=lean, steer=-inputs["psi_f"], x=0.0, y=-rR * math.sin(lean),
+                       lean_rate=-inputs["psi_d"], steer_rate=-inputs["psi_f_d"], rear_wheel_rate=-inputs["beta_r_d"])
+    ode = ReducedODE(bike, "constant-energy")
+    ode.pitch_guess = state.coordinate("pitch")
+    ode.outputs(0.0, ode.y_from_state(state))
+    names = list(state.coordinates)
+    qdd = dict(zip(names, ode.qddot.tolist()))
+    out = _wheel_centre(state.coordinates, state.rates, qdd, rR)
+    out.update(theta_dd=-qdd["yaw"], psi_dd=-qdd["lean"], phi_dd=-qdd["pitch"], psi_f_dd=-qdd["steer"],
+               beta_r_dd=-qdd["rear_wheel"], beta_f_dd=-qdd["front_wheel"])
+    return out
+
+
+@pytest.mark.parametrize("name", list(BASU_ACCELERATIONS))
+def test_integrated_system_accelerations(check_printed, integrated, input_rounding, name):
+    """The same nine accelerations from the integrated system (the compiled fast path), with the
+    same tolerances as test_accelerations."""
+    _check(check_printed, integrated, input_rounding, name, BASU_ACCELERATIONS[name])
