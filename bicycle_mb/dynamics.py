@@ -482,7 +482,7 @@ class ReducedODE:
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
         self._geo, self._A = ws["geo"][0], ws["A"][0]
         self._pitch_cell = ws["pitch"]  # (1,) view: the pitch warm start
-        ws["u"][0][2] = self.rear_wheel_rate  # held in constant-speed mode
+        ws["u"][0][INDEPENDENT_SPEEDS.index("rear_wheel")] = self.rear_wheel_rate  # held in constant-speed mode
         n = N_COORDINATES
         self._no_tau = np.zeros(n)
         self._ydot = np.zeros(self._nq + self._nu)
@@ -668,7 +668,7 @@ class ReducedODE:
         """
         out = self.outputs(t, y)
         n = N_COORDINATES
-        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[2 * n:kernels.MULTIPLIERS_AT].tolist()))
+        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[kernels.QUANTITIES_AT:kernels.MULTIPLIERS_AT].tolist()))
         lam = out[kernels.MULTIPLIERS_AT:]
         ground = np.array([y[self._iy_x], y[self._iy_y], 0.0])
         geo, k = self._geo, kernels.GEO_BLOCK

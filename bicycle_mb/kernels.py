@@ -44,6 +44,9 @@ import math
 import numpy as np
 from numba import njit
 
+from .contact import CONSTRAINT_ROWS
+from .conventions import N_COORDINATES
+
 __all__ = [
     # the workspace and the entry points from Python
     "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
@@ -52,7 +55,8 @@ __all__ = [
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",
     # layouts and codes
-    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "MULTIPLIERS_AT",
+    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
+    "MULTIPLIERS_AT",
     "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN",
 ]
 
@@ -636,10 +640,11 @@ def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses,
 OUTPUT_QUANTITIES = ("speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
                      "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
                      "applied_power", "front_contact_x", "front_contact_y")
-#: Length of :func:`sample_outputs`' row: 8 coordinates, 8 rates, the quantities, 5 multipliers.
-N_OUTPUTS = 16 + len(OUTPUT_QUANTITIES) + 5
-#: Where the multipliers start in that row.
-MULTIPLIERS_AT = 16 + len(OUTPUT_QUANTITIES)
+#: Layout of :func:`sample_outputs`' row: the coordinates, their rates, the quantities (from
+#: ``QUANTITIES_AT``), the multipliers of the contact rows (from ``MULTIPLIERS_AT``); ``N_OUTPUTS`` long.
+QUANTITIES_AT = 2 * N_COORDINATES
+MULTIPLIERS_AT = QUANTITIES_AT + len(OUTPUT_QUANTITIES)
+N_OUTPUTS = MULTIPLIERS_AT + len(CONSTRAINT_ROWS)
 
 
 @_kernel
