@@ -1,16 +1,42 @@
 """bicycle_mb: a nonlinear multibody Whipple bicycle verified against Meijaard et al. (2007).
 
-Layers (each module imports only those above it):
-``conventions`` -> ``parameters`` -> ``analytic``, ``eigen`` -> ``tree`` -> ``contact`` -> ``dynamics``
--> ``simulate``, ``linearize`` -> ``verify`` -> ``plots``, ``cli``.
+Subpackages by layer, each importing only the ones before it (``errors`` is shared by all):
+``model`` (conventions, parameters, Pinocchio tree, rolling contact, dynamics, kernels) ->
+``linear`` (analytic coefficients, eigenvalues, numerical linearization) -> ``motion`` (scenarios,
+simulation, results) -> ``verification`` -> ``figures`` -> ``cli``.
+
+The public API is listed in ``__all__``.  The names that need Pinocchio and numba (``Bicycle``,
+``simulate``, ``linearize``, ``verify`` ...) are imported on first use, so that ``import bicycle_mb``
+and the light commands stay fast.
 """
 
-from .analytic import LinearCoefficients, benchmark_coefficients
-from .conventions import COORDINATE_NAMES
+from __future__ import annotations
+
+import importlib
+
 from .errors import BicycleError, ConfigurationError, ParameterError, ScenarioError
-from .parameters import BicycleParameters, load_model
+from .linear.analytic import LinearCoefficients, benchmark_coefficients
+from .model.conventions import COORDINATE_NAMES
+from .model.parameters import BicycleParameters, load_model
 
 __version__ = "0.1.0"
+
+#: Public names imported on first use: name -> module.
+_LAZY = {
+    "Bicycle": "bicycle_mb.model.dynamics",
+    "Loads": "bicycle_mb.model.dynamics",
+    "State": "bicycle_mb.model.dynamics",
+    "Evaluation": "bicycle_mb.model.dynamics",
+    "ReducedODE": "bicycle_mb.model.reduced_ode",
+    "eigenvalues": "bicycle_mb.linear.eigen",
+    "characteristic_speeds": "bicycle_mb.linear.eigen",
+    "linearize": "bicycle_mb.linear.linearize",
+    "Linearization": "bicycle_mb.linear.linearize",
+    "simulate": "bicycle_mb.motion.simulate",
+    "SimulationResult": "bicycle_mb.motion.result",
+    "load_scenario": "bicycle_mb.motion.scenario",
+    "verify": "bicycle_mb.verification.verify",
+}
 
 __all__ = [
     "BicycleError",
@@ -22,4 +48,18 @@ __all__ = [
     "ScenarioError",
     "benchmark_coefficients",
     "load_model",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'bicycle_mb' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

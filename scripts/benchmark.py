@@ -42,11 +42,12 @@ from pathlib import Path
 import numpy as np
 
 from bicycle_mb import benchmark_coefficients
-from bicycle_mb.dynamics import MODES, Bicycle, ReducedODE
-from bicycle_mb.eigen import eigenvalues
-from bicycle_mb.linearize import linearize
-from bicycle_mb.parameters import benchmark_parameters
-from bicycle_mb.simulate import simulate
+from bicycle_mb.model.dynamics import MODES, Bicycle
+from bicycle_mb.model.reduced_ode import ReducedODE
+from bicycle_mb.linear.eigen import eigenvalues
+from bicycle_mb.linear.linearize import linearize
+from bicycle_mb.model.parameters import benchmark_parameters
+from bicycle_mb.motion.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "transient_4p6_constant_energy.toml"

@@ -19,9 +19,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bicycle_mb import benchmark_coefficients  # noqa: E402
-from bicycle_mb.dynamics import MODES, Bicycle  # noqa: E402
-from bicycle_mb.eigen import characteristic_speeds, eigenvalues  # noqa: E402
-from bicycle_mb.linearize import linearize  # noqa: E402
+from bicycle_mb.model.dynamics import MODES, Bicycle  # noqa: E402
+from bicycle_mb.linear.eigen import characteristic_speeds, eigenvalues  # noqa: E402
+from bicycle_mb.linear.linearize import linearize  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -17,8 +17,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from bicycle_mb.dynamics import MODES, Bicycle  # noqa: E402
-from bicycle_mb.simulate import simulate  # noqa: E402
+from bicycle_mb.model.dynamics import MODES, Bicycle  # noqa: E402
+from bicycle_mb.motion.simulate import simulate  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -13,7 +13,7 @@ import pytest
 
 from bicycle_mb import BicycleError, benchmark_coefficients, load_model
 from bicycle_mb.cli import SUBCOMMANDS, Subcommand, build_parser, main, parse_speeds
-from bicycle_mb.eigen import characteristic_speeds
+from bicycle_mb.linear.eigen import characteristic_speeds
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK_TOML = MODELS / "meijaard2007_benchmark.toml"
@@ -230,7 +230,7 @@ def test_degenerate_model_is_an_error_not_a_traceback(capsys, tmp_path):
 
 
 def test_register_parser(capsys, monkeypatch):
-    from bicycle_mb import cli
+    from bicycle_mb.cli import registry as cli
 
     def add_hello(subparsers):
         parser = subparsers.add_parser("hello", help="greets (test); no units")

@@ -1,4 +1,4 @@
-"""Tests of the rolling-contact layer (:mod:`bicycle_mb.contact`) against finite differences.
+"""Tests of the rolling-contact layer (:mod:`bicycle_mb.model.contact`) against finite differences.
 
 Every check compares an analytic quantity of contact.py with a finite difference of something
 computed independently of it: positions of material points from Pinocchio's placements, the wheel
@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bicycle_mb.contact import (
+from bicycle_mb.model.contact import (
     CONSTRAINT_ROWS,
     constraint_matrix,
     holonomic_residuals,
@@ -24,8 +24,8 @@ from bicycle_mb.contact import (
     velocity_product_terms,
     wheel_contact,
 )
-from bicycle_mb.conventions import INDEX, N_COORDINATES
-from bicycle_mb.dynamics import Bicycle
+from bicycle_mb.model.conventions import INDEX, N_COORDINATES
+from bicycle_mb.model.dynamics import Bicycle
 from bicycle_mb.errors import ConfigurationError
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -234,7 +234,7 @@ def test_upright_reference_is_consistent(model_file):
 def test_rear_wheel_closed_form_matches_placements(bike, seed):
     """The hot path takes the rear wheel's geometry from x, y, yaw and lean in closed form; it must be
     Pinocchio's placement of the rear wheel joint to round-off (~1e-16 m for O(1) m positions)."""
-    from bicycle_mb.contact import wheel_geometries
+    from bicycle_mb.model.contact import wheel_geometries
 
     rng = np.random.default_rng(600 + seed)
     q = random_configuration(bike, rng)

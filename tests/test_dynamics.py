@@ -1,4 +1,4 @@
-"""Tests of the constrained dynamics (:mod:`bicycle_mb.dynamics`) and of ``bicycle-mb evaluate``.
+"""Tests of the constrained dynamics (:mod:`bicycle_mb.model.dynamics`) and of ``bicycle-mb evaluate``.
 
 References, each independent of the code under test: the static normal loads and the Appendix A mass
 matrix of Meijaard et al. (2007); the energy of the unconstrained Pinocchio tree, differentiated
@@ -21,9 +21,9 @@ import pinocchio as pin
 import pytest
 
 from bicycle_mb import benchmark_coefficients
-from bicycle_mb.contact import CONSTRAINT_ROWS, constraint_matrix, wheel_contact
-from bicycle_mb.conventions import COORDINATE_NAMES, INDEX, N_COORDINATES
-from bicycle_mb.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle, Loads
+from bicycle_mb.model.contact import CONSTRAINT_ROWS, constraint_matrix, wheel_contact
+from bicycle_mb.model.conventions import COORDINATE_NAMES, INDEX, N_COORDINATES
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle, Loads
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK = MODELS / "meijaard2007_benchmark.toml"
@@ -459,7 +459,7 @@ def test_evaluate_missing_model_exits_2(capsys, tmp_path):
 
 
 def test_evaluate_modes_are_those_of_the_dynamics():
-    from bicycle_mb import evaluate_cli
+    from bicycle_mb.cli import evaluate as evaluate_cli
 
     assert evaluate_cli.MODES == MODES and evaluate_cli.CONSTANT_ENERGY == CONSTANT_ENERGY
 
@@ -488,7 +488,7 @@ def test_evaluate_command_line_script():
 
 def random_loaded_ode_state(bike: Bicycle, mode: str, rng: np.random.Generator):
     """A ReducedODE with random lean and steer torques and drag, and a random large-angle state."""
-    from bicycle_mb.dynamics import ReducedODE
+    from bicycle_mb.model.reduced_ode import ReducedODE
 
     rate = rng.uniform(-30.0, -3.0)
     loads = Loads(lean_torque=rng.normal(), steer_torque=rng.normal(), drag_area=0.5, air_density=1.2)

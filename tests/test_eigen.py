@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from bicycle_mb.eigen import (
+from bicycle_mb.linear.eigen import (
     MODE_NAMES,
     characteristic_polynomial,
     characteristic_speeds,

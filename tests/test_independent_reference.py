@@ -21,7 +21,7 @@ heading, psi lean (pi/2 upright), phi rear frame pitch (pi upright), psi_f steer
 wheel rotations relative to the rear frame / front frame; the speeds are the coordinates' time
 derivatives.  Table 1 has X = Y = theta = beta_r = beta_f = 0.
 
-Mapping to this project (x forward, y right, z down; :mod:`bicycle_mb.conventions`)
+Mapping to this project (x forward, y right, z down; :mod:`bicycle_mb.model.conventions`)
 ----------------------------------------------------------------------------------
 It is the composition of two maps.
 
@@ -86,8 +86,9 @@ import math
 import numpy as np
 import pytest
 
-from bicycle_mb.dynamics import Bicycle, Loads, ReducedODE
-from bicycle_mb.parameters import benchmark_parameters
+from bicycle_mb.model.dynamics import Bicycle, Loads
+from bicycle_mb.model.reduced_ode import ReducedODE
+from bicycle_mb.model.parameters import benchmark_parameters
 
 #: Table 1 of Basu-Mandal et al. (2007), as printed: independent coordinates and speeds.
 BASU_INPUTS = {

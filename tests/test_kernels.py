@@ -1,6 +1,6 @@
-"""Tests of the compiled kernels (:mod:`bicycle_mb.kernels`) against the readable reference path.
+"""Tests of the compiled kernels (:mod:`bicycle_mb.model.kernels`) against the readable reference path.
 
-The kernels re-derive, for speed, what :mod:`bicycle_mb.contact` and Pinocchio compute: the pitch by
+The kernels re-derive, for speed, what :mod:`bicycle_mb.model.contact` and Pinocchio compute: the pitch by
 Newton on Rodrigues-rotated front wheel geometry, ``dJ/dt q'`` from the Jacobian's columns, LU
 pivots and singular values of the dependent block.  Each is compared with the reference at seeded
 large-angle states of every shipped bicycle (lean up to +-1.2 rad, steer up to +-1.4 rad, any yaw),
@@ -17,10 +17,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bicycle_mb import kernels
-from bicycle_mb.contact import constraint_rows, solve_pitch, wheel_geometries
-from bicycle_mb.conventions import INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
-from bicycle_mb.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, Bicycle, Loads, ReducedODE
+from bicycle_mb.model import kernels
+from bicycle_mb.model.kernels import jit, linalg, nullspace
+from bicycle_mb.model.contact import constraint_rows, solve_pitch, wheel_geometries
+from bicycle_mb.model.conventions import INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, Bicycle, Loads
+from bicycle_mb.model.reduced_ode import ReducedODE
 from bicycle_mb.errors import ConfigurationError
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -64,7 +66,7 @@ def test_pitch_and_geometry_match_the_reference(model):
 
 @pytest.mark.parametrize("mode", (CONSTANT_ENERGY, CONSTANT_SPEED))
 def test_chain_terms_equal_pinocchio_time_variation(mode):
-    """V = J q' and dJ/dt q' of each wheel from the Jacobian's columns (kernels._chain_terms) equal
+    """V = J q' and dJ/dt q' of each wheel from the Jacobian's columns (nullspace.chain_terms) equal
     Pinocchio's computeJointJacobiansTimeVariation products on the wheel's joints, to 1e-12 of
     terms of order 1-1000 (rates up to 30 rad/s, squared)."""
     bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
@@ -79,7 +81,7 @@ def test_chain_terms_equal_pinocchio_time_variation(mode):
         out = np.zeros(24)
         chains = (ode._ws["rear_chain"][0], ode._ws["front_chain"][0])
         for w, (wheel, chain) in enumerate(zip(("rear_wheel", "front_wheel"), chains)):
-            kernels._chain_terms(data.J, state.qdot, chain, out, 12 * w)
+            nullspace.chain_terms(data.J, state.qdot, chain, out, 12 * w)
             rates = state.qdot * bike.tree.support_mask(wheel)
             scale = 1.0 + np.max(np.abs(data.dJ @ rates))
             np.testing.assert_allclose(out[12 * w:12 * w + 6], data.J @ rates, rtol=0, atol=1e-12 * scale)
@@ -87,7 +89,7 @@ def test_chain_terms_equal_pinocchio_time_variation(mode):
 
 
 def test_lu_pivots_and_determinant_sign_match_lapack():
-    """kernels._lu does partial pivoting as LAPACK's dgetrf: the same factors (1e-14) and pivot
+    """linalg.lu does partial pivoting as LAPACK's dgetrf: the same factors (1e-14) and pivot
     ratio; with the permutation's sign it gives the sign of det (numpy's)."""
     from scipy.linalg.lapack import dgetrf
 
@@ -95,7 +97,7 @@ def test_lu_pivots_and_determinant_sign_match_lapack():
     for i in range(50):
         B = rng.normal(size=(5, 5))
         LU, piv = B.copy(), np.zeros(5, dtype=np.int64)
-        ratio, sign = kernels._lu(LU, piv)
+        ratio, sign = linalg.lu(LU, piv)
         ref, _, _ = dgetrf(B)
         np.testing.assert_allclose(LU, ref, rtol=0, atol=1e-13 * np.max(np.abs(B)))
         d = np.abs(np.diag(ref))
@@ -114,7 +116,7 @@ def test_singular_values_match_lapack():
         if near:
             B[:, 4] = B[:, 3] + 1e-7 * rng.normal(size=5)
         sv = np.zeros(5)
-        kernels._singular_values(B.copy(), sv)
+        linalg.singular_values(B.copy(), sv)
         ref = np.linalg.svd(B, compute_uv=False)
         if near:
             assert sv.min() / sv.max() == pytest.approx(ref[-1] / ref[0], rel=1e-6)
@@ -221,7 +223,7 @@ def test_kernels_compile_without_a_writable_cache(monkeypatch):
     def add_one(x):
         return x + 1.0
 
-    compiled = kernels._kernel(add_one)
+    compiled = jit.kernel(add_one)
     assert compiled(1.0) == 2.0
     assert isinstance(compiled._cache, numba.core.caching.NullCache)
 
@@ -294,7 +296,7 @@ def test_fast_lsoda_dense_output_equals_scipy():
     operations); other solvers' dense outputs are used as they are."""
     from scipy.integrate import DOP853, LSODA
 
-    from bicycle_mb.simulate import _fast_dense
+    from bicycle_mb.motion.stepper import fast_dense as _fast_dense
 
     bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
     ode = ReducedODE(bike, CONSTANT_ENERGY, rear_wheel_rate=-15.0)
@@ -336,3 +338,35 @@ def test_state_vectors_are_checked_before_the_kernels_index_them():
     with pytest.raises(ConfigurationError, match="lean = 1.6 rad"):
         ode.constraint_check(lying)
     assert ode.last_constraint_check(0.5, lying) is None
+
+
+def test_kernel_cache_is_dropped_when_any_kernel_source_changes(tmp_path, monkeypatch):
+    """numba invalidates a cached kernel only when its own file changes; the kernels call each other
+    across files, so jit.refresh_cache drops every cached kernel when any source changes."""
+    sources = [tmp_path / "a.py", tmp_path / "b.py"]
+    for s in sources:
+        s.write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    monkeypatch.setattr(jit, "SOURCES", tuple(sources))
+    monkeypatch.setattr(jit, "CACHE_FOLDER", cache)
+
+    def cached():
+        cache.mkdir(exist_ok=True)
+        for name in ("a.f-1.py311.nbi", "a.f-1.py311.1.nbc", "unrelated.pyc"):
+            (cache / name).write_text("")
+
+    cached()
+    assert jit.refresh_cache() is True  # no digest yet: drop what is there
+    assert sorted(p.name for p in cache.iterdir()) == ["kernel-sources.sha256", "unrelated.pyc"]
+    cached()
+    assert jit.refresh_cache() is False  # nothing changed: the cache stays
+    assert len(list(cache.glob("*.nb?"))) == 2
+    sources[1].write_text("x = 2\n")  # a kernel the cached one calls changed
+    assert jit.refresh_cache() is True
+    assert not list(cache.glob("*.nb?"))
+
+
+def test_kernel_sources_cover_the_kernels_and_their_compile_time_constants():
+    names = {p.name for p in jit.SOURCES}
+    assert {"conventions.py", "contact.py", "stages.py", "nullspace.py", "jit.py"} <= names
+    assert all(p.exists() for p in jit.SOURCES)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bicycle_mb import benchmark_coefficients
-from bicycle_mb.dynamics import MODES, Bicycle
-from bicycle_mb.linearize import MATRIX_NAMES, central_difference, linearize
-from bicycle_mb.verify import relative_errors
+from bicycle_mb.model.dynamics import MODES, Bicycle
+from bicycle_mb.linear.linearize import MATRIX_NAMES, central_difference, linearize
+from bicycle_mb.verification.verify import relative_errors
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 # Every shipped bicycle: the two benchmarks and the measured BicycleParameters bicycles.

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bicycle_mb import BicycleError, BicycleParameters, ParameterError, load_model
-from bicycle_mb.parameters import PARAMETER_NAMES, validate
-from bicycle_mb.parameters import benchmark_parameters as embedded_benchmark
+from bicycle_mb.model.parameters import PARAMETER_NAMES, validate
+from bicycle_mb.model.parameters import benchmark_parameters as embedded_benchmark
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK_TOML = MODELS / "meijaard2007_benchmark.toml"

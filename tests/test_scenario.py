@@ -1,4 +1,4 @@
-"""Scenario files (bicycle_mb.scenario) and the ``simulate`` command: validation up front, every error
+"""Scenario files (bicycle_mb.motion.scenario) and the ``simulate`` command: validation up front, every error
 naming file, key and value; the shipped scenarios; what a run writes."""
 
 from __future__ import annotations
@@ -10,12 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from bicycle_mb import dynamics, simulate
+from bicycle_mb.model import dynamics
+from bicycle_mb.motion import simulate
 from bicycle_mb.cli import main
 from bicycle_mb.errors import ScenarioError
-from bicycle_mb.results import read_trajectory_csv
-from bicycle_mb.scenario import DEFAULTS, KEYS, METHODS, MODES, load_scenario
-from bicycle_mb.simulate_cli import ProgressBar
+from bicycle_mb.motion.output import read_trajectory_csv
+from bicycle_mb.motion.scenario import DEFAULTS, KEYS, METHODS, MODES, load_scenario
+from bicycle_mb.cli.simulate import ProgressBar
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))

@@ -1,4 +1,4 @@
-"""Integration of the constrained motion (bicycle_mb.simulate): conservation, constraints, symmetry,
+"""Integration of the constrained motion (bicycle_mb.motion.simulate): conservation, constraints, symmetry,
 the linear limit, stop events and the failure paths, and the results written for each."""
 
 from __future__ import annotations
@@ -12,12 +12,13 @@ import pytest
 from scipy.linalg import expm
 
 from bicycle_mb import benchmark_coefficients
-from bicycle_mb.conventions import COORDINATE_NAMES, RATE_NAMES
-from bicycle_mb.dynamics import MODES, Bicycle, Loads
+from bicycle_mb.model.conventions import COORDINATE_NAMES, RATE_NAMES
+from bicycle_mb.model.dynamics import MODES, Bicycle, Loads
 from bicycle_mb.errors import ConfigurationError
-from bicycle_mb.results import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv, write_results
-from bicycle_mb import simulate as sim
-from bicycle_mb.simulate import COLUMNS, DEFAULTS, METHODS, LoadSchedule, SteerTorquePulse, simulate
+from bicycle_mb.figures.trajectory import draw_run_figures
+from bicycle_mb.motion.output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv, write_results
+from bicycle_mb.motion import simulate as sim
+from bicycle_mb.motion.simulate import COLUMNS, DEFAULTS, METHODS, LoadSchedule, SteerTorquePulse, simulate
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK_TOML = MODELS / "meijaard2007_benchmark.toml"
@@ -233,7 +234,7 @@ def test_the_fall_event_stops_the_run_and_writes_the_partial_results(bike, tmp_p
     assert f"t = {r.t_end:.6g} s" in r.message and "fell" in r.message
     assert abs(r.final["lean"]) == pytest.approx(fall, abs=1e-9)  # located on the dense output
     assert np.all(np.abs(r["lean"][:-1]) < fall)
-    summary = write_results(r, tmp_path, plots=False)
+    summary = write_results(r, tmp_path)
     assert summary["status"] == "fell"
     on_disk = json.loads((tmp_path / SUMMARY_FILE).read_text())
     assert on_disk["status"] == "fell" and on_disk["t_end"] == r.t_end
@@ -253,7 +254,7 @@ def test_an_exception_in_the_right_hand_side_fails_the_run_with_partial_results(
     assert "injected configuration failure" in r.message and "t = 0.3" in r.message
     assert 0.29 < r.t_end <= 0.3
     assert len(r.t) >= 30 and r.max_nonholonomic_residual < CONSTRAINT_TOL
-    write_results(r, tmp_path, plots=True)
+    write_results(r, tmp_path, figures=draw_run_figures)
     assert json.loads((tmp_path / SUMMARY_FILE).read_text())["status"] == "failed"
     assert read_trajectory_csv(tmp_path / TRAJECTORY_FILE)["t"][-1] == r.t_end
     assert (tmp_path / "lean_steer.png").stat().st_size > 0
@@ -291,7 +292,7 @@ def test_an_integrator_failure_gives_status_failed_with_the_solvers_message(bike
     r = simulate(bike, mode="constant-speed", duration=1.0, speed=4.6, initial={"lean_rate": 0.5}, method="RK45")
     assert r.status == "failed" and "injected solver failure" in r.message
     assert 0.2 < r.t_end < 0.3
-    write_results(r, tmp_path, plots=False)
+    write_results(r, tmp_path)
     assert json.loads((tmp_path / SUMMARY_FILE).read_text())["message"] == r.message
 
 

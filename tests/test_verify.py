@@ -5,10 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bicycle_mb.dynamics import Bicycle
-from bicycle_mb.parameters import benchmark_parameters, load_model
-from bicycle_mb.report import format_table, write_report
-from bicycle_mb.verify import Thresholds, digits_of, relative_errors, verify
+from bicycle_mb.model.dynamics import Bicycle
+from bicycle_mb.model.parameters import benchmark_parameters, load_model
+from bicycle_mb.figures.verification import write_report
+from bicycle_mb.verification.report import format_table
+from bicycle_mb.verification.verify import Thresholds, digits_of, relative_errors, verify
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

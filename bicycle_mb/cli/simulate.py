@@ -24,7 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "simulate", help="integrate the nonlinear bicycle for a scenario file; write trajectory, summary, plots",
         description="Integrate the constrained nonlinear equations of motion for a scenario (TOML; see "
-                    "scenarios/ and bicycle_mb.scenario).  Writes trajectory.csv (t in s, angles in rad, rates in "
+                    "scenarios/ and bicycle_mb.motion.scenario).  Writes trajectory.csv (t in s, angles in rad, rates in "
                     "rad/s, speed in m/s, energies in J, residuals in m and m/s, forces in N, torque in N m), "
                     "summary.json and PNG figures into the output folder.  Exit status 0 when the run completed "
                     "or the bicycle fell, 1 when the integration failed (partial results written), 2 for a bad "
@@ -97,10 +97,10 @@ def run(args) -> int:
     """
     from pathlib import Path
 
-    from .errors import ConfigurationError, ScenarioError
-    from .results import default_output_folder, prepare_output_folder, write_results
-    from .scenario import load_scenario
-    from .simulate import run_scenario
+    from ..errors import ConfigurationError, ScenarioError
+    from ..motion.output import default_output_folder, prepare_output_folder, write_results
+    from ..motion.scenario import load_scenario
+    from ..motion.simulate import run_scenario
 
     scenario = load_scenario(args.scenario)
     folder = Path(args.out) if args.out else default_output_folder(scenario.path)
@@ -114,10 +114,13 @@ def run(args) -> int:
                             f"the run cannot start: {exc}") from None
     finally:
         progress.close()
-    summary = write_results(result, folder, scenario=scenario, plots=scenario.plots)
+    figures = None
+    if scenario.plots:
+        from ..figures.trajectory import draw_run_figures as figures
+    summary = write_results(result, folder, scenario=scenario, figures=figures)
 
     if args.json:
-        from .results import jsonable
+        from ..motion.output import jsonable
 
         print(json.dumps(jsonable(summary), allow_nan=False))
     else:

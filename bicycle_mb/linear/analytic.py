@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import BicycleParameters
+from ..model.parameters import BicycleParameters
 
 __all__ = ["LinearCoefficients", "benchmark_coefficients"]
 

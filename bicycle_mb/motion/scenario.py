@@ -53,18 +53,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ParameterError, ScenarioError
-from .parameters import BicycleParameters, load_model
+from ..errors import ParameterError, ScenarioError
+from ..model.parameters import BicycleParameters, load_model
 
 __all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS"]
 
 #: The modes and integration methods, spelled out so that parsing a scenario does not import the
-#: dynamics (Pinocchio); tests check they agree with :mod:`bicycle_mb.dynamics` and
-#: :mod:`bicycle_mb.simulate`.
+#: dynamics (Pinocchio); tests check they agree with :mod:`bicycle_mb.model.dynamics` and
+#: :mod:`bicycle_mb.motion.simulate`.
 MODES = ("constant-energy", "constant-speed")
 METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 
-#: Defaults of the optional settings (see :data:`bicycle_mb.simulate.DEFAULTS`).
+#: Defaults of the optional settings (see :data:`bicycle_mb.motion.simulate.DEFAULTS`).
 DEFAULTS: dict[str, Any] = {
     "description": "",
     "fall_lean": math.radians(80.0),
@@ -128,17 +128,17 @@ class Scenario:
         return self.path.stem
 
     def bicycle(self):
-        """The :class:`bicycle_mb.dynamics.Bicycle` of the model (built once)."""
+        """The :class:`bicycle_mb.model.dynamics.Bicycle` of the model (built once)."""
         if self._bicycle is None:
-            from .dynamics import Bicycle
+            from ..model.dynamics import Bicycle
 
             object.__setattr__(self, "_bicycle", Bicycle(self.parameters))
         return self._bicycle
 
     def loads(self):
-        """The applied loads: :class:`~bicycle_mb.dynamics.Loads`, or a
-        :class:`~bicycle_mb.simulate.LoadSchedule` when there is a steer-torque pulse."""
-        from .dynamics import Loads
+        """The applied loads: :class:`~bicycle_mb.model.dynamics.Loads`, or a
+        :class:`~bicycle_mb.motion.simulate.LoadSchedule` when there is a steer-torque pulse."""
+        from ..model.dynamics import Loads
         from .simulate import LoadSchedule, SteerTorquePulse
 
         base = Loads(lean_torque=self.lean_torque, steer_torque=self.steer_torque, drag_area=self.drag_area,

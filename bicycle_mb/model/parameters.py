@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["PARAMETER_NAMES", "PARAMETER_UNITS", "BicycleParameters", "benchmark_parameters", "load_model", "validate"]
 

@@ -3,7 +3,7 @@
 Reads a bicycle parameter file and the independent coordinates and speeds from the command line, solves
 the pitch (front contact) and the dependent rates (no-slip), and prints the state, rates, accelerations,
 contact forces, drive torque, energies and constraint residuals, by coordinate name, or with ``--json``
-the object of :meth:`bicycle_mb.dynamics.Evaluation.as_dict`.  Bad input (a state the rolling bicycle
+the object of :meth:`bicycle_mb.model.dynamics.Evaluation.as_dict`.  Bad input (a state the rolling bicycle
 cannot take, a non-finite value, an unreadable model file) raises a
 :class:`~bicycle_mb.errors.BicycleError` naming the values, which :func:`bicycle_mb.cli.main` reports in
 one line with exit status 2.
@@ -15,13 +15,13 @@ import argparse
 import json
 import math
 
-from .conventions import COORDINATES
-from .errors import ConfigurationError
-from .parameters import MODEL_FILE_HELP
+from ..model.conventions import COORDINATES
+from ..errors import ConfigurationError
+from ..model.parameters import MODEL_FILE_HELP
 
 __all__ = ["add_parser", "run"]
 
-#: :data:`bicycle_mb.dynamics.MODES`, spelled out so that building the command-line parser does not import
+#: :data:`bicycle_mb.model.dynamics.MODES`, spelled out so that building the command-line parser does not import
 #: Pinocchio (the dynamics are imported when the command runs); a test checks the two agree.
 MODES = ("constant-energy", "constant-speed")
 CONSTANT_ENERGY = MODES[0]
@@ -81,7 +81,7 @@ def run(args) -> int:
 
 
 def _evaluate(args):
-    from .dynamics import Bicycle, Loads
+    from ..model.dynamics import Bicycle, Loads
 
     inputs = {"lean": args.lean, "steer": args.steer, "yaw": args.yaw, "lean rate": args.lean_rate,
               "steer rate": args.steer_rate, "rear wheel rate": args.rear_wheel_rate,
@@ -103,7 +103,7 @@ def _evaluate(args):
 
 
 def format_evaluation(result, model: str = "") -> str:
-    """A readable table of an :class:`~bicycle_mb.dynamics.Evaluation`, by coordinate name."""
+    """A readable table of an :class:`~bicycle_mb.model.dynamics.Evaluation`, by coordinate name."""
     state = result.state
     drive = ("applied" if result.mode == CONSTANT_ENERGY
              else "taken by the prescribed rear wheel rate")

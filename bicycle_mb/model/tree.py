@@ -1,7 +1,7 @@
 """The multibody tree: rear frame with rider B, rear wheel R, front frame H and front wheel F in Pinocchio.
 
 Joints, from the ground up (each with one configuration entry, so ``q`` and ``dq/dt`` have the same
-layout, the one of :mod:`bicycle_mb.conventions`)::
+layout, the one of :mod:`bicycle_mb.model.conventions`)::
 
     x (prismatic along ground x) -> y (prismatic along ground y) -> yaw (about z) -> lean (about x)
       -> pitch (about y, placed at the rear axle, rR above the contact point along the leaned z axis)
@@ -13,7 +13,7 @@ layout, the one of :mod:`bicycle_mb.conventions`)::
 Because the pitch joint sits ``rR`` from the rear contact point along the leaned frame's z axis (the
 unit vector in the rear wheel plane perpendicular to the axle), ``x`` and ``y`` are exactly the rear
 contact point and the rear wheel touches the ground for every configuration: the rear holonomic
-constraint is built into the tree.  The front one is not; see :mod:`bicycle_mb.contact`.
+constraint is built into the tree.  The front one is not; see :mod:`bicycle_mb.model.contact`.
 
 Masses, mass centres and inertia tensors are placed exactly as Table 1 defines them in the upright
 reference configuration (all joint angles zero): paper axes, z down, gravity ``+g`` along z.

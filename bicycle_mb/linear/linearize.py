@@ -3,7 +3,7 @@
 The coefficients ``M, C1, K0, K2`` of ``M q'' + v C1 q' + (g K0 + v^2 K2) q = f`` are recovered by
 finite differences of the nonlinear constrained equations of motion about upright straight-ahead
 running, through exactly the first-order system the simulations integrate
-(:class:`bicycle_mb.dynamics.ReducedODE`): pitch re-solved from the front contact, dependent rates
+(:class:`bicycle_mb.model.reduced_ode.ReducedODE`): pitch re-solved from the front contact, dependent rates
 from the no-slip conditions, accelerations from the constrained (KKT) equations.  The Appendix A
 formulas are never used here.
 
@@ -29,8 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analytic import LinearCoefficients
-from .conventions import LINEAR_COORDINATES
-from .dynamics import CONSTANT_SPEED, Bicycle, Loads, ReducedODE, check_mode
+from ..model.conventions import LINEAR_COORDINATES
+from ..model.dynamics import CONSTANT_SPEED, Bicycle, Loads, check_mode
+from ..model.reduced_ode import ReducedODE
 
 __all__ = ["Linearization", "linearize", "central_difference", "MATRIX_NAMES"]
 

@@ -2,7 +2,7 @@
 
 Each function takes the sampled columns by name (``SimulationResult.columns``, or the columns of a
 ``trajectory.csv`` read back), writes one figure and returns its path.  Units are those of
-:data:`bicycle_mb.simulate.COLUMN_UNITS`.
+:data:`bicycle_mb.motion.result.COLUMN_UNITS`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["plot_lean_steer", "plot_speed", "plot_energy", "plot_ground_tracks", "plot_all", "FIGURES"]
+from ..linear.analytic import benchmark_coefficients
+from ..linear.eigen import characteristic_speeds
+
+__all__ = ["plot_lean_steer", "plot_speed", "plot_energy", "plot_ground_tracks", "plot_all", "draw_run_figures", "FIGURES"]
 
 #: File name of each figure that :func:`plot_all` writes.
 FIGURES = {
@@ -131,3 +134,24 @@ def plot_all(columns: Mapping[str, np.ndarray], folder, *, title: str | None = N
         plot_energy(columns, folder / FIGURES["energy"], title=title),
         plot_ground_tracks(columns, folder / FIGURES["ground_tracks"], title=title),
     ]
+
+
+def _characteristic_speeds(parameters):
+    """Weave and capsize speeds of the linearized equations (m/s), or (None, None)."""
+    try:
+        found = characteristic_speeds(benchmark_coefficients(parameters))
+        return found.weave_speed, found.capsize_speed
+    except Exception:  # a reference line on a figure is not worth failing the output for
+        return None, None
+
+
+def draw_run_figures(result, folder, scenario=None) -> list[Path]:
+    """Every figure of :data:`FIGURES` of a finished run into ``folder``, titled after the scenario
+    (if given) with the weave and capsize speeds of its bicycle marked on the speed plot; returns
+    their paths.  The ``figures`` argument of :func:`bicycle_mb.motion.output.write_results`."""
+    weave = capsize = None
+    title = None
+    if scenario is not None:
+        weave, capsize = _characteristic_speeds(scenario.parameters)
+        title = f"{scenario.name} ({scenario.mode}, {result.status} at t = {result.t_end:.3f} s)"
+    return plot_all(result.columns, folder, title=title, weave_speed=weave, capsize_speed=capsize)

@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .eigen import MODE_NAMES, EigenResult  # noqa: E402
-from .errors import BicycleError  # noqa: E402
+from ..linear.eigen import MODE_NAMES, EigenResult  # noqa: E402
+from ..errors import BicycleError  # noqa: E402
 
 __all__ = ["MODE_COLORS", "plot_eigenvalues", "supported_formats"]
 
@@ -55,7 +55,7 @@ def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Pat
     Parameters
     ----------
     result : EigenResult
-        From :func:`bicycle_mb.eigen.eigenvalues`; its speeds should be increasing.
+        From :func:`bicycle_mb.linear.eigen.eigenvalues`; its speeds should be increasing.
     path : str or Path
         Output image file; the format follows the extension (.png, .pdf, .svg, ...).
     title : str, optional

@@ -1,7 +1,7 @@
 """Eigenvalues of the linearized lean-steer equations, mode labels and characteristic speeds.
 
 The linearized equations ``M q'' + v C1 q' + (g K0 + v**2 K2) q = 0`` (see
-:mod:`bicycle_mb.analytic`) have the characteristic polynomial
+:mod:`bicycle_mb.linear.analytic`) have the characteristic polynomial
 
 ``p(s, v) = det(M s**2 + v C1 s + g K0 + v**2 K2) = sum_ij P[i, j] s**i v**j``,
 
@@ -45,7 +45,7 @@ from numpy.polynomial import polynomial as npoly
 from scipy.optimize import brentq
 
 from .analytic import LinearCoefficients
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = [
     "MODE_NAMES",

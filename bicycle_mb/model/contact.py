@@ -42,7 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from .conventions import INDEX
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 from .tree import BicycleTree
 
 __all__ = [

@@ -1,12 +1,13 @@
 """Writing a run's results into its output folder.
 
-* ``trajectory.csv``: a header row of column names (:data:`bicycle_mb.simulate.COLUMNS`: ``t``, the eight
+* ``trajectory.csv``: a header row of column names (:data:`bicycle_mb.motion.result.COLUMNS`: ``t``, the eight
   coordinates, their rates ``<coordinate>_rate``, ``speed``, the energies, the constraint residuals, the
   normal forces, ``drive_torque``, ``applied_power``, ``front_contact_x``, ``front_contact_y``), then one
-  row per sample, every value with round-trip precision.  Units: :data:`~bicycle_mb.simulate.COLUMN_UNITS`.
-* ``summary.json``: :meth:`bicycle_mb.simulate.SimulationResult.summary` plus the scenario's settings and
+  row per sample, every value with round-trip precision.  Units: :data:`~bicycle_mb.motion.result.COLUMN_UNITS`.
+* ``summary.json``: :meth:`bicycle_mb.motion.result.SimulationResult.summary` plus the scenario's settings and
   the names of the files written.  Non-finite numbers (``max_step = inf``) are written as strings.
-* the figures of :mod:`bicycle_mb.trajectory_plots` (PNG), when asked for.
+* figures, when the caller passes a function that draws them (the command line passes
+  :func:`bicycle_mb.figures.trajectory.draw_run_figures`; this layer draws nothing itself).
 
 Whatever a run computed is written, whether it completed, fell or failed.
 """
@@ -21,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
+from .result import COLUMNS
 
 __all__ = ["TRAJECTORY_FILE", "SUMMARY_FILE", "default_output_folder", "prepare_output_folder",
            "write_trajectory_csv", "write_summary_json", "write_results", "read_trajectory_csv", "build_summary", "jsonable"]
@@ -61,9 +63,7 @@ def prepare_output_folder(folder, *, scenario_path=None) -> Path:
 
 
 def write_trajectory_csv(result, path) -> Path:
-    """The sampled columns of a :class:`~bicycle_mb.simulate.SimulationResult` as CSV."""
-    from .simulate import COLUMNS
-
+    """The sampled columns of a :class:`~bicycle_mb.motion.result.SimulationResult` as CSV."""
     path = Path(path)
     data = np.column_stack([result.columns[name] for name in COLUMNS]) if len(result.t) else np.zeros((0, len(COLUMNS)))
     lines = [",".join(COLUMNS)]
@@ -101,18 +101,6 @@ def write_summary_json(summary: dict, path) -> Path:
     return path
 
 
-def _characteristic_speeds(parameters):
-    """Weave and capsize speeds of the linearized equations (m/s), or (None, None)."""
-    try:
-        from .analytic import benchmark_coefficients
-        from .eigen import characteristic_speeds
-
-        found = characteristic_speeds(benchmark_coefficients(parameters))
-        return found.weave_speed, found.capsize_speed
-    except Exception:  # a reference line on a figure is not worth failing the output for
-        return None, None
-
-
 def build_summary(result, scenario=None) -> dict:
     """The run's summary with the scenario's settings (``summary.json`` without the file names)."""
     summary = result.summary()
@@ -121,23 +109,25 @@ def build_summary(result, scenario=None) -> dict:
     return summary
 
 
-def write_results(result, folder, *, scenario=None, plots: bool = True) -> dict:
-    """Write ``trajectory.csv``, ``summary.json`` and (if ``plots``) the figures into ``folder``.
+def write_results(result, folder, *, scenario=None, figures=None) -> dict:
+    """Write ``trajectory.csv``, the figures (if ``figures`` is given) and ``summary.json`` into ``folder``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    folder : path
+    scenario : Scenario, optional
+        Its settings go into the summary.
+    figures : callable (result, folder, scenario) -> list of Path, optional
+        Draws the run's figures into ``folder`` and returns their paths (e.g.
+        :func:`bicycle_mb.figures.trajectory.draw_run_figures`); not called for a run with no samples.
 
     Returns the summary written (with ``files``: the names written, relative to ``folder``).
     """
     folder = Path(folder)
     files = [write_trajectory_csv(result, folder / TRAJECTORY_FILE).name]
-    if plots and len(result.t) > 0:
-        from .trajectory_plots import plot_all
-
-        weave = capsize = None
-        title = None
-        if scenario is not None:
-            weave, capsize = _characteristic_speeds(scenario.parameters)
-            title = f"{scenario.name} ({scenario.mode}, {result.status} at t = {result.t_end:.3f} s)"
-        for p in plot_all(result.columns, folder, title=title, weave_speed=weave, capsize_speed=capsize):
-            files.append(p.name)
+    if figures is not None and len(result.t) > 0:
+        files.extend(Path(p).name for p in figures(result, folder, scenario))
     summary = build_summary(result, scenario)
     summary["output_folder"] = os.fspath(folder)
     summary["files"] = files + [SUMMARY_FILE]

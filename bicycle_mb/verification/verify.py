@@ -5,7 +5,7 @@ numerically (SPACAR) at constant speed and at constant energy (same coefficients
 and by comparing nonlinear small-deviation runs at constant speed and constant energy (about 9
 digits).  :func:`verify` does the same for any bicycle and says how many digits it got:
 
-1. ``linearization``: the finite-difference linearization (:mod:`bicycle_mb.linearize`) in both
+1. ``linearization``: the finite-difference linearization (:mod:`bicycle_mb.linear.linearize`) in both
    modes against the Appendix A coefficients, per entry;
 2. ``modes``: constant-speed against constant-energy linearization (scaled by the analytic entries);
 3. ``eigenvalues``: eigenvalues from the numerical matrices against the analytic ones over a speed
@@ -28,12 +28,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from .analytic import LinearCoefficients, benchmark_coefficients
-from .conventions import LINEAR_COORDINATES
-from .dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle
-from .eigen import characteristic_speeds, eigenvalues
-from .linearize import MATRIX_NAMES, Linearization, linearize
-from .parameters import BicycleParameters
+from ..linear.analytic import LinearCoefficients, benchmark_coefficients
+from ..model.conventions import LINEAR_COORDINATES
+from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle
+from ..linear.eigen import characteristic_speeds, eigenvalues
+from ..linear.linearize import MATRIX_NAMES, Linearization, linearize
+from ..model.parameters import BicycleParameters
 
 __all__ = ["Thresholds", "Check", "VerificationReport", "verify", "digits", "relative_errors"]
 
@@ -273,11 +273,11 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
     perturbation, the linear solution (scaled), and for each perturbation the largest scaled
     difference between the modes and between the nonlinear (constant-speed and constant-energy) and
     linear solutions.  The runs use the same first-order system as every simulation
-    (:class:`bicycle_mb.dynamics.ReducedODE`).
+    (:class:`bicycle_mb.model.reduced_ode.ReducedODE`).
     """
     from scipy.integrate import solve_ivp
 
-    from .dynamics import ReducedODE
+    from ..model.reduced_ode import ReducedODE
 
     say = progress or (lambda message: None)
     analytic = analytic or benchmark_coefficients(bicycle.parameters)

@@ -1,0 +1,174 @@
+"""The linear-analysis subcommands: ``analytic`` (Appendix A coefficients), ``eig`` (eigenvalues against
+speed and the characteristic speeds) and ``linearize`` (the numerical linearization of the nonlinear
+model).  The dynamics (Pinocchio, numba) are imported by ``linearize`` when it runs, so that the other
+commands and ``--help`` start without them."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import BicycleError, ParameterError
+from ..linear.analytic import benchmark_coefficients
+from ..model.parameters import MODEL_FILE_HELP, load_model
+from ..motion.scenario import MODES
+from .registry import format_complex, format_value, parse_speeds, print_json, register
+
+__all__ = ["cmd_analytic", "cmd_eig", "add_linearize_parser", "run_linearize"]
+
+
+# --------------------------------------------------------------------------------------------
+# analytic
+
+_MATRIX_UNITS = {
+    "M": "mass matrix, kg m^2",
+    "C1": "damping per unit speed v, kg m (times v in m/s: N m s/rad)",
+    "K0": "stiffness per unit gravity g, kg m (times g in m/s^2: N m/rad)",
+    "K2": "stiffness per unit v^2, kg (times v^2 in m^2/s^2: N m/rad)",
+}
+
+
+def _configure_analytic(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object {model, M, C1, K0, K2}, each matrix a list of two rows "
+                             "of two floats (SI units: M kg m^2, C1 kg m, K0 kg m, K2 kg)")
+
+
+@register("analytic", help="linearized coefficients M, C1, K0, K2 (Appendix A of Meijaard et al. 2007)",
+          configure=_configure_analytic,
+          description="Print M, C1, K0, K2 of the linearized lean-steer equations "
+                      "M q'' + v C1 q' + (g K0 + v^2 K2) q = f, q = [lean, steer] (rad), "
+                      "f = [lean torque, steer torque] (N m), v forward speed (m/s), g gravity (m/s^2), "
+                      "from the Appendix A formulas of Meijaard et al. (2007).")
+def cmd_analytic(args: argparse.Namespace) -> int:
+    params = load_model(args.model)
+    coeffs = benchmark_coefficients(params)
+    if args.json:
+        print_json({"model": params.name, **coeffs.as_dict()})
+        return 0
+    print(f"model: {params.name} ({params.path})")
+    print("M q'' + v C1 q' + (g K0 + v^2 K2) q = f;  q = [lean, steer] (rad), f = [lean torque, steer torque] (N m),")
+    print(f"v forward speed (m/s), g = {params.g!r} m/s^2")
+    for name, what in _MATRIX_UNITS.items():
+        matrix = getattr(coeffs, name)
+        print()
+        print(f"{name} ({what})")
+        print(f"{'':8s}{'lean':>26s}{'steer':>26s}")
+        for label, row in zip(("lean", "steer"), matrix):
+            print(f"{label:8s}{float(row[0])!r:>26s}{float(row[1])!r:>26s}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# eig
+
+
+def _configure_eig(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    parser.add_argument("--speeds", metavar="START:STOP:COUNT", type=parse_speeds, default="0:10:101",
+                        help="forward speeds v, COUNT equally spaced from START to STOP, in m/s "
+                             "(default 0:10:101); the characteristic speeds are searched in [START, STOP], "
+                             "v >= 0, with a finer sweep")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object: speeds (m/s), eigenvalues (1/s; per speed a list of "
+                             "[re, im] pairs), modes (labels in the same order), weave_speed, capsize_speed, "
+                             "double_root_speed (m/s, null if not in the range), double_root (1/s), "
+                             "weave_frequency (rad/s), stable_range (list of [start, stop] in m/s)")
+    parser.add_argument("--plot", metavar="FILE",
+                        help="also write a figure of the eigenvalues (1/s) against speed (m/s); format from "
+                             "the extension (.png, .pdf, .svg)")
+
+
+@register("eig", help="eigenvalues (1/s) against forward speed (m/s), weave/capsize/double-root speeds",
+          configure=_configure_eig,
+          description="Eigenvalues of the linearized lean-steer equations at a range of forward speeds, "
+                      "labelled weave, capsize, castering, and the characteristic speeds: weave speed v_w, "
+                      "capsize speed v_c, double-root speed v_d (m/s) and the self-stable speed range.")
+def cmd_eig(args: argparse.Namespace) -> int:
+    from ..linear.eigen import eigenvalues
+
+    params = load_model(args.model)
+    try:
+        result = eigenvalues(benchmark_coefficients(params), args.speeds)
+    except ParameterError as exc:  # a valid parameter set whose linearized equations are degenerate
+        raise ParameterError(str(exc), source=params.path, key=exc.key, value=exc.value) from None
+    if args.plot:
+        from ..figures.eigenvalues import plot_eigenvalues
+
+        plot_eigenvalues(result, args.plot, title=f"{params.name}: eigenvalues of the linearized equations")
+    if args.json:
+        print_json({"model": params.name, **result.as_dict()})
+        return 0
+    found = result.characteristic
+    print(f"model: {params.name} ({params.path})")
+    print("eigenvalues (1/s) of M s^2 + v C1 s + g K0 + v^2 K2, by mode")
+    headers = ("v (m/s)",) + tuple(f"{m} {k}" if m == "weave" else m
+                                   for m, k in zip(result.modes[0], ("1", "2", "", "")))
+    widths = (10, 36, 36, 22, 22)
+    print("  ".join(f"{h:>{w}s}" for h, w in zip(headers, widths)))
+    for v, row in zip(result.speeds, result.eigenvalues):
+        cells = (f"{v:.6g}",) + tuple(format_complex(z) for z in row)
+        print("  ".join(f"{c:>{w}s}" for c, w in zip(cells, widths)))
+    print()
+    lo, hi = found.search_range
+    print(f"characteristic speeds, searched for {lo!r} <= v <= {hi!r} m/s:")
+    weave = format_value(found.weave_speed, "m/s")
+    if found.weave_frequency is not None:
+        weave += f" (weave eigenvalues +-{found.weave_frequency!r}i 1/s)"
+    print(f"  weave speed v_w:       {weave}")
+    print(f"  capsize speed v_c:     {format_value(found.capsize_speed, 'm/s')}")
+    double = format_value(found.double_root_speed, "m/s")
+    if found.double_root is not None:
+        double += f" (double root {found.double_root!r} 1/s)"
+    print(f"  double-root speed v_d: {double}")
+    if found.stable_range:
+        ranges = ", ".join(f"{a!r} to {b!r}" for a, b in found.stable_range)
+        print(f"  self-stable (all real parts < 0): {ranges} m/s")
+    else:
+        print("  self-stable (all real parts < 0): nowhere in the searched range")
+    if args.plot:
+        print(f"figure written to {args.plot}")
+    return 0
+
+
+def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "linearize", help="recover M, C1, K0, K2 from the nonlinear model by finite differences",
+        description="Linearize the nonlinear constrained equations of motion numerically about upright "
+                    "straight-ahead running (central differences with Richardson extrapolation through the "
+                    "same first-order system the simulations integrate).  M in kg m^2, C1 in kg m (times v), "
+                    "K0 in kg m (times g), K2 in kg (times v^2).")
+    p.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    p.add_argument("--speed", type=float, default=5.0, help="forward speed v of the reference motion, m/s (default 5)")
+    p.add_argument("--mode", choices=MODES, default="constant-speed",
+                   help="constant-speed: rear-wheel rate prescribed (as SPACAR); constant-energy: rear wheel free")
+    p.add_argument("--step", type=float, default=0.05, help="first finite-difference step, rad and rad/s (default 0.05)")
+    p.add_argument("--levels", type=int, default=4, help="Richardson extrapolation levels (default 4; 0: plain central)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (model, mode, M, C1, K0, K2, error_estimate)")
+    p.set_defaults(run=run_linearize)
+    return p
+
+
+def run_linearize(args) -> int:
+    if not args.speed > 0:
+        raise BicycleError(f"--speed {args.speed!r}: the linearization needs a positive speed (m/s) to separate C1 and K2")
+    if not args.step > 0 or args.levels < 0:
+        raise BicycleError(f"--step {args.step!r} must be positive and --levels {args.levels!r} non-negative")
+    from ..model.dynamics import Bicycle
+    from ..linear.linearize import linearize
+
+    bike = Bicycle.from_file(args.model)
+    lin = linearize(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
+    if args.json:
+        print(json.dumps(lin.as_dict()))
+        return 0
+    print(f"{lin.model}: {lin.mode} linearization at v = {lin.speed:g} m/s "
+          f"(step {lin.step:g}, {lin.levels} Richardson levels, {lin.n_evaluations} evaluations)")
+    for name in ("M", "C1", "K0", "K2"):
+        value, err = getattr(lin.coefficients, name), lin.error_estimate[name]
+        for i in range(2):
+            label = name if i == 0 else ""
+            cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(2))
+            print(f"  {label:<3} {cells}")
+    return 0

@@ -1,0 +1,114 @@
+"""The subcommand registry of the ``bicycle-mb`` command line, and the argument types and output
+helpers the commands share.
+
+A command module either defines ``cmd_<name>(args) -> int`` registered with :func:`register` together
+with a ``configure(parser)`` function, or provides ``add(subparsers)``, which adds its parser and sets
+``parser.set_defaults(run=run)``, registered with :func:`register_parser` (listed after the first kind).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["PROG", "EXIT_USAGE", "SUBCOMMANDS", "Subcommand", "register", "register_parser", "parse_speeds",
+           "print_json", "format_value", "format_complex"]
+
+PROG = "bicycle-mb"
+
+#: Exit status for bad input (a model file, an argument, an unwritable output).
+EXIT_USAGE = 2
+
+
+
+@dataclass(frozen=True)
+class Subcommand:
+    """A registered subcommand: its name, one-line help, argument set-up and action."""
+
+    name: str
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    description: str | None = None
+
+
+#: The registered subcommands, in the order they are listed in ``--help``.
+SUBCOMMANDS: dict[str, Subcommand] = {}
+
+#: Parser builders registered with :func:`register_parser`, listed after ``SUBCOMMANDS``.
+_PARSER_BUILDERS: list[Callable[[argparse._SubParsersAction], argparse.ArgumentParser]] = []
+
+
+def register(name: str, *, help: str, configure: Callable[[argparse.ArgumentParser], None],
+             description: str | None = None):
+    """Decorator: register ``run(args) -> int`` as subcommand ``name``."""
+    def decorate(run: Callable[[argparse.Namespace], int]):
+        if name in SUBCOMMANDS:
+            raise ValueError(f"subcommand {name!r} registered twice")
+        SUBCOMMANDS[name] = Subcommand(name, help, configure, run, description)
+        return run
+    return decorate
+
+
+def register_parser(add: Callable[[argparse._SubParsersAction], argparse.ArgumentParser]):
+    """Register ``add(subparsers)``, which adds a subcommand's parser with ``set_defaults(run=...)``.
+
+    Returns ``add``, so it can be used as a decorator.
+    """
+    if add not in _PARSER_BUILDERS:
+        _PARSER_BUILDERS.append(add)
+    return add
+
+
+# --------------------------------------------------------------------------------------------
+# Shared argument types and output helpers
+
+
+def parse_speeds(text: str) -> np.ndarray:
+    """``START:STOP:COUNT`` (m/s, m/s, integer) -> ``numpy.linspace(START, STOP, COUNT)``.
+
+    Raises ``argparse.ArgumentTypeError`` with a message saying what is wrong.
+    """
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (e.g. 0:10:101, speeds in m/s)")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: START and STOP must be numbers (m/s)") from None
+    try:
+        count = int(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: COUNT must be a whole number of speeds") from None
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise argparse.ArgumentTypeError(f"{text!r}: START and STOP must be finite")
+    if stop < start:
+        raise argparse.ArgumentTypeError(f"{text!r}: STOP ({stop!r} m/s) is below START ({start!r} m/s)")
+    if not 1 <= count <= 1_000_000:
+        raise argparse.ArgumentTypeError(f"{text!r}: COUNT must be between 1 and 1000000")
+    if count == 1 and stop != start:
+        raise argparse.ArgumentTypeError(f"{text!r}: COUNT 1 needs START == STOP")
+    return np.linspace(start, stop, count)
+
+
+def print_json(obj) -> None:
+    # json.dumps writes floats with repr precision (shortest round-trip), so no digit is lost.
+    print(json.dumps(obj, allow_nan=False))
+
+
+def format_value(x: float | None, unit: str = "") -> str:
+    if x is None:
+        return "none in the searched range"
+    return f"{float(x)!r}{' ' + unit if unit else ''}"
+
+
+def format_complex(z: complex) -> str:
+    if z.imag == 0.0:
+        return f"{z.real:.15g}"
+    return f"{z.real:.15g}{z.imag:+.15g}i"
+

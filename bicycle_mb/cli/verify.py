@@ -1,0 +1,71 @@
+"""The ``verify`` subcommand: the SPACAR-style verification of a bicycle."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+# The dynamics (Pinocchio, numba) are imported by the commands when they run, so that the other
+# subcommands and --help start without them.
+from ..errors import BicycleError
+from ..model.parameters import MODEL_FILE_HELP
+
+__all__ = ["add_verify_parser", "run_verify"]
+
+
+
+def add_verify_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "verify", help="SPACAR-style verification against the analytic benchmark coefficients",
+        description="Verify the nonlinear model the way Meijaard et al. (2007) verified theirs with SPACAR: "
+                    "finite-difference linearization at constant speed and at constant energy against the "
+                    "Appendix A coefficients and each other, eigenvalues over 0-10 m/s and the weave and capsize "
+                    "speeds, and nonlinear small-deviation runs (lean-rate perturbations of 1e-3, 1e-4, 1e-5 "
+                    "rad/s) in both modes against each other and against the linear solution.  Exits 1 when a "
+                    "check falls short, naming it.")
+    p.add_argument("model", nargs="?", default=None,
+                   help=f"{MODEL_FILE_HELP} (default: the embedded Meijaard et al. 2007 benchmark bicycle)")
+    p.add_argument("--speed", type=float, default=None,
+                   help="speed of the linearizations and small-deviation runs, m/s (default: middle of the "
+                        "self-stable speed range, or 5 m/s)")
+    p.add_argument("--json", action="store_true", help="print the checks as one JSON object")
+    p.add_argument("--report", metavar="DIR", help="write a Markdown report with plots into DIR")
+    p.set_defaults(run=run_verify)
+    return p
+
+
+def run_verify(args) -> int:
+    from ..model.dynamics import Bicycle
+    from ..figures.verification import write_report
+    from ..verification.report import format_table
+    from ..verification.verify import verify
+
+    bike = Bicycle.from_file(args.model)
+    if args.report:
+        _check_writable(Path(args.report))
+    progress = None if args.json else (lambda message: print(message, file=sys.stderr, flush=True))
+    report = verify(bike, speed=args.speed, progress=progress)
+    if args.json:
+        print(json.dumps(report.as_dict()))
+    else:
+        print(format_table(report))
+    if args.report:
+        path = write_report(report, args.report)
+        if not args.json:
+            print(f"report written to {path}")
+    if not report.passed:
+        print(f"bicycle-mb: verification failed: {', '.join(c.name for c in report.failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _check_writable(folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise BicycleError(f"cannot write the report folder {folder}: {exc.strerror}") from None

@@ -1,0 +1,384 @@
+"""Constrained dynamics of the rolling Whipple bicycle.
+
+The equations are those of the tree (:mod:`bicycle_mb.model.tree`) with the rolling constraints of
+:mod:`bicycle_mb.model.contact` enforced by Lagrange multipliers::
+
+    M(q) q'' + h(q, q') = tau + A(q)^T lambda,      A(q) q'' + zeta(q, q') = 0
+
+``Bicycle.evaluate`` solves them as one linear (KKT) system for ``q''`` and the multipliers
+``lambda``, which are the ground's forces on the wheels (ground axes); ``ReducedODE``, which the
+simulations integrate and the linearizer differentiates, solves the same equations in null-space
+form (independent speeds only) and recovers the multipliers when asked.  Two modes:
+
+* ``constant-energy``: the rear wheel is free (free coasting; no drive unless a drive torque is applied);
+  independent speeds lean, steer and rear-wheel rate.
+* ``constant-speed``: the rear-wheel rate relative to the rear frame is prescribed (constant), as the
+  SPACAR benchmark model does (``inpute 4 1``); one more constraint row, whose multiplier is the drive
+  torque it takes.  Independent speeds lean and steer.
+
+This module is the readable reference path: the data types (:class:`Loads`, :class:`State`,
+:class:`Evaluation`, the modes) and :class:`Bicycle` (load a model, make a consistent state by name,
+evaluate it by the KKT solve).  The integrated system is :class:`bicycle_mb.model.reduced_ode.ReducedODE`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dgesv
+
+from .contact import (
+    constraint_matrix,
+    constraint_rows,
+    holonomic_residuals,
+    point_jacobian,
+    solve_pitch,
+    velocity_product_terms,
+)
+from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from ..errors import ConfigurationError
+from .parameters import BicycleParameters, benchmark_parameters, load_model
+from .tree import BicycleTree, build_tree
+
+__all__ = ["MODES", "CONSTANT_ENERGY", "CONSTANT_SPEED", "SINGULAR_RCOND", "NO_LOADS", "NO_FORCE", "Loads", "State",
+           "Evaluation", "Bicycle", "check_mode", "describe_configuration"]
+
+CONSTANT_ENERGY = "constant-energy"
+CONSTANT_SPEED = "constant-speed"
+MODES = (CONSTANT_ENERGY, CONSTANT_SPEED)
+
+_DEPENDENT = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
+_I_DEP = np.array([INDEX[n] for n in _DEPENDENT])
+_I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
+_I_PITCH = INDEX["pitch"]
+_I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
+_I_REAR_WHEEL = INDEX["rear_wheel"]
+NO_FORCE = np.zeros(3)
+NO_FORCE.flags.writeable = False
+
+#: Reciprocal condition number of the dependent-rate block below which the constraint equations
+#: count as singular (the front wheel's rolling direction is then unrelated to the rear frame's
+#: motion, e.g. the handlebar turned through 90 degrees on a leaned bicycle).
+SINGULAR_RCOND = 1e-10
+
+
+def check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; the modes are {', '.join(MODES)}")
+    return mode
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Applied loads (SI).
+
+    lean_torque : N m, on the rear frame about its heading axis (generalized force on ``lean``).
+    steer_torque : N m, action-reaction pair between rear and front frame about the steer axis.
+    drive_torque : N m, action-reaction pair between rear frame and rear wheel about the rear axle
+        (constant-energy mode only; in constant-speed mode it is an output).
+    drag_area : m^2, aerodynamic C_d A; the drag force ``-1/2 rho C_d A |u| u`` acts at the rear
+        frame's mass centre, ``u`` that point's velocity.
+    air_density : kg/m^3.
+    """
+
+    lean_torque: float = 0.0
+    steer_torque: float = 0.0
+    drive_torque: float = 0.0
+    drag_area: float = 0.0
+    air_density: float = 1.225
+
+
+NO_LOADS = Loads()
+
+
+@dataclass(frozen=True)
+class State:
+    """Coordinates and their rates, each an array in the order of
+    :data:`bicycle_mb.model.conventions.COORDINATE_NAMES`; read them by name with :meth:`coordinate`,
+    :meth:`rate` or the dicts."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+
+    def coordinate(self, name: str) -> float:
+        return float(self.q[INDEX[name]])
+
+    def rate(self, name: str) -> float:
+        return float(self.qdot[INDEX[name]])
+
+    @property
+    def coordinates(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.q)}
+
+    @property
+    def rates(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.qdot)}
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything the constrained dynamics gives at one state.
+
+    Attributes
+    ----------
+    state : State
+    qddot : ndarray, shape (8,)
+        Coordinate accelerations.
+    contact_forces : dict
+        ``"rear"``, ``"front"``: ground force on the wheel, ndarray shape (3,), ground axes, N.
+    drive_torque : float
+        Drive torque on the rear wheel (N m): the one applied, or in constant-speed mode the one
+        the prescribed rate takes.
+    kinetic_energy, potential_energy : float
+        J; potential energy zero with all mass on the ground plane.
+    holonomic_residual : float
+        Largest wheel contact height residual (m).
+    nonholonomic_residual : float
+        Largest contact-point material velocity component (m/s).
+    applied_power : float
+        Power of the applied loads, drive torque included (W).
+    contact_points : dict
+        ``"rear"``, ``"front"``: contact point on the ground, ndarray shape (3,), ground axes, m.
+    """
+
+    state: State
+    mode: str
+    qddot: np.ndarray
+    contact_forces: dict
+    drive_torque: float
+    kinetic_energy: float
+    potential_energy: float
+    holonomic_residual: float
+    nonholonomic_residual: float
+    applied_power: float
+    contact_points: dict
+
+    @property
+    def accelerations(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.qddot)}
+
+    @property
+    def total_energy(self) -> float:
+        return self.kinetic_energy + self.potential_energy
+
+    def normal_force(self, wheel: str) -> float:
+        """Normal load of a wheel on the ground (N, positive when pressing): ``-F_z``."""
+        return -float(self.contact_forces[wheel][2])
+
+    def as_dict(self) -> dict:
+        """The JSON form: coordinates, rates, accelerations, contact_forces, energy, residuals."""
+        return {
+            "mode": self.mode,
+            "coordinates": self.state.coordinates,
+            "rates": self.state.rates,
+            "accelerations": self.accelerations,
+            "contact_forces": {w: [float(x) for x in f] for w, f in self.contact_forces.items()},
+            "drive_torque": self.drive_torque,
+            "energy": {"kinetic": self.kinetic_energy, "potential": self.potential_energy},
+            "residuals": {"holonomic": self.holonomic_residual, "nonholonomic": self.nonholonomic_residual},
+        }
+
+
+def _full_mass_matrix(M: np.ndarray) -> np.ndarray:
+    # Older Pinocchio versions fill only the upper triangle; make it symmetric either way.
+    return np.triu(M) + np.triu(M, 1).T
+
+
+class Bicycle:
+    """A Whipple bicycle: the Pinocchio tree of a parameter set plus the rolling constraints.
+
+    The model itself is immutable; each instance owns one Pinocchio ``Data`` workspace, so use one
+    instance per thread.
+
+    Examples
+    --------
+    >>> bike = Bicycle.from_file("models/meijaard2007_benchmark.toml")
+    >>> state = bike.state(lean=0.1, steer=0.05, lean_rate=0.3, rear_wheel_rate=-4.6 / 0.3)
+    >>> result = bike.evaluate(state, Loads(steer_torque=1.0))
+    >>> result.accelerations["lean"], result.normal_force("front")
+    """
+
+    def __init__(self, parameters: BicycleParameters):
+        self.parameters = parameters
+        self.tree: BicycleTree = build_tree(parameters)
+        self.model = self.tree.model
+        self.data = self.tree.create_data()
+        # Older Pinocchio versions fill only the upper triangle of crba's mass matrix: find out once,
+        # at a fixed generic configuration, whether it must be completed.
+        M = pin.crba(self.model, self.data, np.linspace(0.1, 0.8, N_COORDINATES))
+        #: Whether crba's mass matrix must be completed from its upper triangle.
+        self.mass_matrix_upper_only = not np.array_equal(M, M.T)
+
+    @classmethod
+    def from_file(cls, path: str | Path | None) -> "Bicycle":
+        """The bicycle of a parameter file (.toml or BicycleParameters .txt); ``None`` gives the
+        embedded benchmark bicycle (Table 1 of Meijaard et al. 2007)."""
+        return cls(load_model(path) if path is not None else benchmark_parameters())
+
+    @property
+    def name(self) -> str:
+        return self.parameters.name
+
+    # ----------------------------------------------------------------------------------------
+    # Consistent states
+    def solve_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Return a copy of ``q`` with the pitch solved from the front contact condition."""
+        q = np.array(q, dtype=float)
+        return solve_pitch(self.tree, self.data, q)
+
+    def dependent_rates(self, q: np.ndarray, lean_rate: float, steer_rate: float, rear_wheel_rate: float) -> np.ndarray:
+        """All coordinate rates at a configuration ``q`` (pitch already consistent) from the three
+        independent speeds, by solving the no-slip conditions ``A(q) dq/dt = 0``."""
+        q = _at_origin(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        A = constraint_rows(self.tree, self.data)
+        qdot = np.zeros(N_COORDINATES)
+        qdot[_I_IND] = (lean_rate, steer_rate, rear_wheel_rate)
+        X = _solve_dependent(A, q)[2]
+        qdot[_I_DEP] = -(X @ qdot[_I_IND])
+        return qdot
+
+    def state(self, *, lean: float = 0.0, steer: float = 0.0, yaw: float = 0.0, x: float = 0.0, y: float = 0.0,
+              rear_wheel: float = 0.0, front_wheel: float = 0.0, lean_rate: float = 0.0, steer_rate: float = 0.0,
+              rear_wheel_rate: float = 0.0, pitch_guess: float = 0.0) -> State:
+        """A consistent state from the independent coordinates and speeds, by name (rad, rad/s, m).
+
+        The pitch is solved from the front contact condition (Newton from ``pitch_guess``), and the
+        rates of x, y, yaw, pitch and front_wheel from the no-slip conditions.
+
+        Raises
+        ------
+        ConfigurationError
+            When the front wheel cannot touch the ground, the lean is at or past 90 degrees, or the
+            constraint equations are singular there.
+        """
+        values = dict(x=x, y=y, yaw=yaw, lean=lean, pitch=pitch_guess, rear_wheel=rear_wheel, steer=steer,
+                      front_wheel=front_wheel, lean_rate=lean_rate, steer_rate=steer_rate,
+                      rear_wheel_rate=rear_wheel_rate)
+        for k, v in values.items():
+            if not math.isfinite(v):
+                raise ConfigurationError(f"{k} = {v!r} is not finite")
+        q = np.array([values[n] for n in COORDINATE_NAMES], dtype=float)
+        q = self.solve_configuration(q)
+        return State(q=q, qdot=self.dependent_rates(q, lean_rate, steer_rate, rear_wheel_rate))
+
+    # ----------------------------------------------------------------------------------------
+    # Dynamics
+    def generalized_loads(self, q, qdot, loads: Loads) -> tuple[np.ndarray, np.ndarray]:
+        """Generalized applied forces, shape (8,), and the drag force (ground axes, N), at the state
+        whose placements and ``data.J`` (``computeJointJacobians``) are on ``self.data``."""
+        tau = np.zeros(N_COORDINATES)
+        tau[INDEX["lean"]] = loads.lean_torque
+        tau[INDEX["steer"]] = loads.steer_torque
+        tau[INDEX["rear_wheel"]] = loads.drive_torque
+        drag = NO_FORCE
+        if loads.drag_area:
+            Jc = self._rear_frame_com_jacobian()
+            u = Jc @ qdot
+            drag = -0.5 * loads.air_density * loads.drag_area * math.sqrt(float(u @ u)) * u
+            tau += Jc.T @ drag
+        return tau, drag
+
+    def _rear_frame_com_jacobian(self) -> np.ndarray:
+        """Velocity Jacobian (3, 8) of the rear frame's mass centre (needs ``data.J``)."""
+        com = self.data.oMi[self.tree.joint_ids["pitch"]].act(self.tree.rear_frame_com)
+        return point_jacobian(self.data.J, com, self.tree.support_mask("pitch"))
+
+    def _solve(self, q, qdot, loads: Loads, mode: str):
+        """Accelerations and multipliers from the full constrained (KKT) system.
+
+        Returns (qddot, multipliers, A, drag, contacts); the multipliers are the ground forces of
+        :data:`~bicycle_mb.model.contact.CONSTRAINT_ROWS`, then in constant-speed mode the drive torque;
+        ``contacts`` the two :class:`~bicycle_mb.model.contact.WheelContact`.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobiansTimeVariation(model, data, q, qdot)
+        A, contacts = constraint_matrix(self.tree, data)
+        zeta = velocity_product_terms(self.tree, data, qdot)
+        tau, drag = self.generalized_loads(q, qdot, loads)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, qdot)
+        if mode == CONSTANT_SPEED:
+            if loads.drive_torque:
+                raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
+            row = np.zeros(N_COORDINATES)
+            row[INDEX["rear_wheel"]] = 1.0
+            A = np.vstack([A, row])
+            zeta = np.append(zeta, 0.0)
+        m = A.shape[0]
+        K = np.zeros((N_COORDINATES + m, N_COORDINATES + m))
+        M = _full_mass_matrix(data.M) if self.mass_matrix_upper_only else data.M
+        K[:N_COORDINATES, :N_COORDINATES] = M
+        K[:N_COORDINATES, N_COORDINATES:] = -A.T
+        K[N_COORDINATES:, :N_COORDINATES] = A
+        rhs = np.concatenate([tau - data.nle, -zeta])
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:
+            raise ConfigurationError(f"the constrained equations of motion are singular at {describe_configuration(q)}") from None
+        return sol[:N_COORDINATES], sol[N_COORDINATES:], A, drag, contacts
+
+    def evaluate(self, state: State, loads: Loads = NO_LOADS, mode: str = CONSTANT_ENERGY) -> Evaluation:
+        """Accelerations, contact forces, energies and residuals at a consistent state."""
+        check_mode(mode)
+        q, qdot = _at_origin(state.q), state.qdot
+        ground = np.array([state.q[_I_X], state.q[_I_Y], 0.0])
+        qddot, lam, A, drag, contacts = self._solve(q, qdot, loads, mode)
+        data = self.data
+        kinetic = float(pin.computeKineticEnergy(self.model, data, q, qdot))
+        potential = float(pin.computePotentialEnergy(self.model, data, q))
+        residual_h = max(abs(v) for v in holonomic_residuals(self.tree, data).values())
+        residual_nh = float(np.max(np.abs(A[:5] @ qdot)))
+        front = lam[2:5].copy()
+        # The rear normal force is not a multiplier (the tree holds the rear wheel on the ground):
+        # it follows from the vertical momentum balance of the whole bicycle.
+        pin.centerOfMass(self.model, data, q, qdot, qddot)
+        com_acc_z = float(data.acom[0][2])
+        rear_z = self.parameters.total_mass * (com_acc_z - self.parameters.g) - front[2] - drag[2]
+        rear = np.array([lam[0], lam[1], rear_z])
+        drive = float(lam[5]) if mode == CONSTANT_SPEED else loads.drive_torque
+        u_drag = 0.0
+        power = (loads.lean_torque * state.rate("lean") + loads.steer_torque * state.rate("steer")
+                 + drive * state.rate("rear_wheel"))
+        if loads.drag_area:
+            pin.computeJointJacobians(self.model, data, q)
+            u_drag = float(drag @ (self._rear_frame_com_jacobian() @ qdot))
+        return Evaluation(state=state, mode=mode, qddot=qddot, contact_forces={"rear": rear, "front": front},
+                          drive_torque=drive, kinetic_energy=kinetic, potential_energy=potential,
+                          holonomic_residual=residual_h, nonholonomic_residual=residual_nh,
+                          applied_power=power + u_drag,
+                          contact_points={w: c.point + ground for w, c in contacts.items()})
+
+
+def _at_origin(q: np.ndarray) -> np.ndarray:
+    """``q`` with the rear contact moved to the ground origin.
+
+    The ground is flat and uniform, so rates, accelerations, forces and energies do not depend on
+    ``x`` and ``y``; computing them there keeps the world-frame Jacobians (taken at the origin)
+    free of the cancellation ``v_O + omega x P`` suffers far from it."""
+    q = np.array(q, dtype=float)
+    q[_I_X] = q[_I_Y] = 0.0
+    return q
+
+
+def describe_configuration(q: np.ndarray) -> str:
+    return ", ".join(f"{n} = {q[INDEX[n]]:.6g} rad" for n in ("lean", "pitch", "steer"))
+
+
+def _solve_dependent(A: np.ndarray, q: np.ndarray):
+    """LU factors of the dependent-rate block ``A_d`` and ``X = A_d^-1 A_i`` (dependent rates are
+    ``-X u``).  Raises ConfigurationError when ``A_d`` is singular: the ratio of the smallest to
+    the largest pivot of its LU factorization is below :data:`SINGULAR_RCOND`."""
+    lu, piv, X, info = dgesv(A.take(_I_DEP, axis=1), A.take(_I_IND, axis=1))
+    pivots = [abs(p) for p in lu.diagonal().tolist()]
+    if info != 0 or not min(pivots) > SINGULAR_RCOND * max(pivots):
+        rcond = min(pivots) / max(pivots) if max(pivots) > 0 else 0.0
+        raise ConfigurationError(
+            f"the rolling constraints are singular at {describe_configuration(q)} (pivot ratio {rcond:.2g}): the front "
+            f"wheel's rolling direction no longer determines the motion (handlebar turned about 90 degrees "
+            f"or more from straight ahead?)")
+    return lu, piv, X

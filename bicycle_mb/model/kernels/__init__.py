@@ -1,0 +1,63 @@
+"""Compiled kernels of the right-hand side: the glue between Pinocchio's calls, in numba.
+
+Why compiled: profiling the right-hand side (``scripts/benchmark.py``, README "Performance") showed
+Pinocchio's own work at about 4 us per evaluation and the Python glue around it (contact geometry,
+constraint rows, the dependent rates, the velocity-product terms, the reduced mass matrix, each a
+handful of operations on 3-vectors and 8x8 matrices) at about 45 us: interpreter and small-array
+overhead, not arithmetic.  These kernels do the same arithmetic in machine code on preallocated
+buffers.  They are the fast path of :class:`bicycle_mb.model.reduced_ode.ReducedODE`; the readable
+reference of the same equations is :mod:`bicycle_mb.model.contact` with
+:meth:`bicycle_mb.model.dynamics.Bicycle.evaluate` (a KKT solve), and the tests check that both agree
+to round-off at generic states.
+
+Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs::
+
+    stage_configure     chain_placement(q at the pitch guess), pitch_solve     (configuration.py)
+                                                      -> pitch, both contact geometries
+    pin.computeJointJacobians(q)                      -> J (world frame, at the origin)
+    stage_rates         dependent_rates               -> A, LU of A_d, X = A_d^-1 A_i, q'  (rates.py)
+    pin.crba(q), pin.nonLinearEffects(q, q')          -> M, h
+    stage_accelerations accelerations                 -> zeta, s, u'       (nullspace.py)
+
+and an output row adds ``stage_outputs`` (multipliers, energies, mass centre, residuals;
+outputs.py); the step-end check is ``stage_singularity`` (conditioning.py).  The ``stage_*``
+functions (stages.py) are the entry points from Python; each takes the workspace of
+:func:`make_workspace` (workspace.py).  The files, by stage: ``geometry`` (the ``geo`` buffer's
+layout), ``configuration``, ``rates``, ``nullspace`` (accelerations and multipliers), ``outputs``, ``conditioning`` (the singularity check), with
+``linalg`` (LU, Jacobi SVD) beneath them and ``jit`` (compilation and its cache) beneath all.
+
+Conventions: paper axes (x forward, y right, z down), the rear contact at the origin (the motion does
+not depend on x and y); coordinate indices those of :mod:`bicycle_mb.model.conventions`, held in the
+workspace by name, never assumed.  Formulas: :mod:`bicycle_mb.model.contact` (geometry, rows, zeta)
+and :class:`bicycle_mb.model.reduced_ode.ReducedODE` (null-space form).
+
+The kernels are compiled on first use and cached on disk next to these files (numba's
+``cache=True``; :mod:`.jit` keeps the cache consistent across the files): the first run after
+installing compiles them (8-17 s on the development machine); later processes load the cache (about
+0.3 s, mostly numba's own start-up).
+"""
+
+from .nullspace import accelerations, multipliers
+from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVERGENCE, PITCH_OK, PITCH_UNPHYSICAL,
+                            chain_placement, load_state, pitch_solve)
+from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
+from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
+                      sample_outputs)
+from .rates import dependent_rates
+from .conditioning import singularity, singularity_near, singularity_of_rows
+from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_rates, stage_singularity,
+                     stage_singularity_near)
+from .workspace import make_workspace
+
+__all__ = [
+    # the workspace and the entry points from Python
+    "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
+    "stage_singularity", "stage_singularity_near", "nordsieck",
+    # the building blocks (also called by the tests)
+    "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
+    "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",
+    # layouts and codes
+    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
+    "MULTIPLIERS_AT",
+    "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN",
+]

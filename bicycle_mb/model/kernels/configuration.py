@@ -1,0 +1,144 @@
+"""Configuration stage: the state vector into coordinates, the front wheel's placement, the pitch.
+
+The pitch is solved from the front contact condition by Newton on Rodrigues-rotated front geometry
+(exact for any pitch change), so no kinematics call is needed inside the iteration.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .geometry import FLAT_AXLE, GEO_BLOCK, set_geometry
+from .jit import kernel
+
+#: Status codes of :func:`pitch_solve`.
+PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN = 0, 1, 2, 3, 4
+
+#: Newton on the pitch stops once its step is below this (rad); as in :mod:`bicycle_mb.model.contact`.
+_NEWTON_STEP_DONE = 1e-9
+
+
+@kernel
+def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
+    """Coordinates ``q`` from the state vector ``y`` (its first ``len(iq)`` entries are the
+    coordinates ``iq``), the rear contact moved to the origin and the pitch set to the guess; the
+    first ``nu`` independent speeds ``u`` from the entries after them."""
+    nq = iq.shape[0]
+    for i in range(nq):
+        q[iq[i]] = y[i]
+    q[i_x] = 0.0
+    q[i_y] = 0.0
+    q[i_pitch] = pitch_guess
+    for c in range(nu):
+        u[c] = y[nq + c]
+
+
+#: Joint kinds of :func:`chain_placement` (Pinocchio's one-degree-of-freedom joints).
+JOINT_KINDS = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2,
+               "JointModelRX": 3, "JointModelRY": 4, "JointModelRZ": 5}
+
+
+@kernel
+def chain_placement(q, chain, placements, kinds, H, work):
+    """Placement (4x4, world) of the body at the end of ``chain`` at configuration ``q``: the
+    product over the chain's joints, from the root, of the joint's placement in its parent
+    (``placements[k]``, Pinocchio's ``model.jointPlacements``) and its motion by ``q`` (a translation
+    or a rotation about the joint frame's axis, ``kinds[k]`` of :data:`JOINT_KINDS`).  The same
+    composition as Pinocchio's forward kinematics, for one body."""
+    for i in range(4):
+        for j in range(4):
+            H[i, j] = 1.0 if i == j else 0.0
+    G = work[:16].reshape(4, 4)
+    P = work[16:32].reshape(4, 4)
+    for n in range(chain.shape[0]):
+        v = q[chain[n]]
+        kind = kinds[n]
+        for i in range(4):
+            for j in range(4):
+                G[i, j] = 1.0 if i == j else 0.0
+        if kind < 3:
+            G[kind, 3] = v
+        else:
+            c, s = math.cos(v), math.sin(v)
+            a, b = (1, 2) if kind == 3 else ((2, 0) if kind == 4 else (0, 1))
+            G[a, a], G[a, b], G[b, a], G[b, b] = c, -s, s, c
+        # H <- H * placements[n] * G
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += H[i, m] * placements[n, m, j]
+                P[i, j] = acc
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += P[i, m] * G[m, j]
+                H[i, j] = acc
+
+
+@kernel
+def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
+    """Solve the front contact condition for the pitch, in place on ``q``; fill ``geo``.
+
+    ``H`` is the front wheel joint's placement (4x4, origin = wheel centre, y axis = axle) computed
+    at ``q`` with its current pitch ``p0``, the guess.  Pitching turns the front wheel about the rear
+    axle ``e`` through the rear wheel centre ``o`` (neither moves with the pitch), so at ``p0 + delta``
+    the centre and axle are Rodrigues rotations of those of ``H``: exact for any ``delta``, and the
+    Newton iteration on the height residual ``c_z + rF sqrt(1 - a_z^2)`` needs no further kinematics.
+    The rear geometry is the closed form of :func:`bicycle_mb.model.contact._rear_axle` (x = y = 0).
+
+    Returns (status, slope): :data:`PITCH_OK` or the reason it failed, and d(height)/d(pitch) at the
+    root (negative on the physical branch).
+    """
+    if not abs(q[i_lean]) < 0.5 * math.pi:
+        return PITCH_LEAN, 0.0
+    sy, cy = math.sin(q[i_yaw]), math.cos(q[i_yaw])
+    sl, cl = math.sin(q[i_lean]), math.cos(q[i_lean])
+    ex, ey, ez = -sy * cl, cy * cl, sl
+    ox, oy, oz = -rR * sy * sl, rR * cy * sl, -rR * cl
+    if not set_geometry(geo, 0, ox, oy, oz, ex, ey, ez, rR):
+        return PITCH_FLAT, 0.0
+    vx, vy, vz = H[0, 3] - ox, H[1, 3] - oy, H[2, 3] - oz
+    ax0, ay0, az0 = H[0, 1], H[1, 1], H[2, 1]
+    ev = ex * vx + ey * vy + ez * vz
+    ea = ex * ax0 + ey * ay0 + ez * az0
+    exv_z = ex * vy - ey * vx
+    exa_z = ex * ay0 - ey * ax0
+    delta, slope = 0.0, 0.0
+    converged = False
+    for _ in range(max_iter):
+        cd, sd = math.cos(delta), math.sin(delta)
+        cz = oz + vz * cd + exv_z * sd + ez * ev * (1.0 - cd)
+        az = az0 * cd + exa_z * sd + ez * ea * (1.0 - cd)
+        horizontal = math.sqrt(max(0.0, 1.0 - az * az))
+        if horizontal < FLAT_AXLE:
+            return PITCH_FLAT, 0.0
+        height = cz + rF * horizontal
+        dcz = -vz * sd + exv_z * cd + ez * ev * sd
+        daz = -az0 * sd + exa_z * cd + ez * ea * sd
+        slope = dcz - rF * az * daz / horizontal
+        if slope == 0.0 or not math.isfinite(height):
+            break
+        step = height / slope
+        delta -= step
+        if abs(step) <= _NEWTON_STEP_DONE:
+            converged = True
+            break
+    if not converged:
+        return PITCH_NO_CONVERGENCE, slope
+    q[i_pitch] += delta
+    # Front centre and axle at the root (Rodrigues: R v = v cos + (e x v) sin + e (e.v)(1 - cos)).
+    cd, sd = math.cos(delta), math.sin(delta)
+    k = 1.0 - cd
+    cx = ox + vx * cd + (ey * vz - ez * vy) * sd + ex * ev * k
+    cy_ = oy + vy * cd + (ez * vx - ex * vz) * sd + ey * ev * k
+    cz = oz + vz * cd + exv_z * sd + ez * ev * k
+    ax = ax0 * cd + (ey * az0 - ez * ay0) * sd + ex * ea * k
+    ay = ay0 * cd + (ez * ax0 - ex * az0) * sd + ey * ea * k
+    az = az0 * cd + exa_z * sd + ez * ea * k
+    if not set_geometry(geo, GEO_BLOCK, cx, cy_, cz, ax, ay, az, rF):
+        return PITCH_FLAT, slope
+    if slope > 0.0 or not abs(q[i_pitch]) < 0.5 * math.pi:
+        return PITCH_UNPHYSICAL, slope
+    return PITCH_OK, slope

@@ -1,0 +1,82 @@
+"""The stage entry points called from Python, each on the workspace of
+:func:`bicycle_mb.model.kernels.workspace.make_workspace` (see the package docstring for the pipeline)."""
+
+from __future__ import annotations
+
+from .nullspace import accelerations
+from .configuration import PITCH_FLAT, PITCH_OK, chain_placement, load_state, pitch_solve
+from .geometry import GEO_BLOCK, set_geometry
+from .jit import kernel
+from .outputs import mass_centre_z, sample_outputs
+from .rates import dependent_rates
+from .conditioning import singularity, singularity_near
+
+
+@kernel
+def stage_configure(ws, y):
+    """The configuration of ``y`` in the workspace: :func:`load_state` (pitch at its warm start, rear
+    contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve` from the
+    front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes the next
+    warm start.  Returns the status of the pitch solve."""
+    w = ws[0]
+    load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
+    for i in range(w.iq.shape[0]):
+        if w.iq[i] == w.i_x:
+            w.x0 = y[i]
+        elif w.iq[i] == w.i_y:
+            w.y0 = y[i]
+    chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, w.H, w.work)
+    status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
+    if status == PITCH_OK:
+        w.pitch = w.q[w.i_pitch]
+        # The front geometry anew at the solved pitch, so that it is a function of the configuration
+        # alone, not of the Newton path from the guess (the rotation by delta rounds differently).
+        H = w.H
+        chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, H, w.work)
+        if not set_geometry(w.geo, GEO_BLOCK, H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
+            return PITCH_FLAT
+    return status
+
+
+@kernel
+def stage_rates(ws, J):
+    """:func:`dependent_rates` on the workspace.  Returns (pivot ratio, sign of ``det A_d``)."""
+    w = ws[0]
+    return dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X, w.qdot,
+                           w.work)
+
+
+@kernel
+def stage_accelerations(ws, J, M, h, tau, ydot):
+    """:func:`accelerations` on the workspace; the state derivative into ``ydot``."""
+    w = ws[0]
+    return accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
+                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot)
+
+
+@kernel
+def stage_outputs(ws, J, M, h, tau, Hr, Hf, drag_z, constant_speed, applied_drive, out):
+    """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``, with
+    the mass centre from :func:`mass_centre_z`."""
+    w = ws[0]
+    com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
+                                  w.body_kinds, w.body_masses, w.body_levers, w.work)
+    sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch, w.i_rear_wheel,
+                   constant_speed, applied_drive, Hr, Hf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
+                   w.geo, out, w.work[:40])
+
+
+@kernel
+def stage_singularity(ws, J):
+    """:func:`singularity` at the workspace's configuration (after :func:`stage_configure` and the
+    Jacobian)."""
+    w = ws[0]
+    return singularity(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.A, w.Ad, w.piv2, w.work)
+
+
+@kernel
+def stage_singularity_near(ws, y, tol):
+    """:func:`singularity_near` of the last evaluation's rows."""
+    w = ws[0]
+    return singularity_near(y, w.iq, w.i_x, w.i_y, w.q, tol, w.A, w.dep, w.Ad, w.piv2, w.work)
+

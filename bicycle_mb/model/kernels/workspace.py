@@ -1,0 +1,70 @@
+"""The workspace record of one :class:`bicycle_mb.model.reduced_ode.ReducedODE`.
+
+Every call from Python into a compiled function pays for checking the type of each argument
+(about 40 ns per array): the stages take one workspace record holding every buffer and index
+array by name, so each costs a few arguments instead of twenty.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from .geometry import GEO_SIZE
+
+
+@functools.cache
+def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int, n_bodies: int) -> np.dtype:
+    """The workspace's structured dtype, one object per set of sizes: numba's dispatcher recognizes
+    a dtype it has seen by identity (0.4 us a call); an equal but new dtype object would take its
+    slow path on every call (2.3 us, measured)."""
+    ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front),
+            ("front_kinds", n_front), ("piv", m), ("piv2", m), ("body_lengths", n_bodies)]
+    scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu"]
+    scalars_f = ["rR", "rF", "mass", "g", "pitch", "x0", "y0"]
+    buffers = [("front_placements", (n_front, 4, 4)), ("H", (4, 4)),
+               ("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
+               ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
+               ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,))]
+    ints2 = [("body_chains", (n_bodies, n)), ("body_kinds", (n_bodies, n))]
+    floats2 = [("body_placements", (n_bodies, n, 4, 4)), ("body_masses", (n_bodies,)), ("body_levers", (n_bodies, 3))]
+    return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64, shape) for k, shape in ints2]
+                    + [(k, np.float64, shape) for k, shape in floats2] + [(k, np.int64) for k in scalars_i]
+                    + [(k, np.float64) for k in scalars_f] + [(k, np.float64, shape) for k, shape in buffers])
+
+
+def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, front_kinds, rear_mask, front_mask,
+                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
+    """A one-element structured array: the workspace of one :class:`bicycle_mb.model.reduced_ode.ReducedODE`.
+
+    Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
+    dependent/independent coordinates, the wheels' supporting ``*_chain`` and ``*_mask``, the front
+    wheel chain's joint placements and kinds for :func:`chain_placement`, and ``bodies``: per body
+    its chain, joint placements and kinds, mass and mass centre in its joint frame), the
+    coordinate indices ``i_*``, ``nu`` independent speeds integrated, the constants (radii, total
+    mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
+    evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
+    ``LU``, ``piv``, ``X``, ``zeta`` and scratch.  Read them from Python as ``ws[name][0]`` (views).
+    """
+    ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain),
+            ("front_kinds", front_kinds)]
+    scalars_i = [("i_x", i_x), ("i_y", i_y), ("i_yaw", i_yaw), ("i_lean", i_lean), ("i_pitch", i_pitch),
+                 ("i_rear_wheel", i_rear_wheel), ("nu", nu)]
+    scalars_f = [("rR", rR), ("rF", rF), ("mass", mass), ("g", g), ("pitch", 0.0), ("x0", 0.0), ("y0", 0.0)]
+    ws = np.zeros(1, dtype=_workspace_dtype(len(rear_mask), len(dep), len(ind), len(iq), len(rear_chain),
+                                            len(front_chain), len(bodies)))
+    for k, v in ints:
+        ws[k][0] = v
+    for k, v in scalars_i + scalars_f:
+        ws[k] = v
+    ws["rear_mask"][0], ws["front_mask"][0] = rear_mask, front_mask
+    ws["front_placements"][0] = front_placements
+    for b, (chain, placements, kinds, body_mass, lever) in enumerate(bodies):
+        ws["body_lengths"][0][b] = len(chain)
+        ws["body_chains"][0][b, :len(chain)] = chain
+        ws["body_kinds"][0][b, :len(chain)] = kinds
+        ws["body_placements"][0][b, :len(chain)] = placements
+        ws["body_masses"][0][b] = body_mass
+        ws["body_levers"][0][b] = lever
+    return ws

@@ -1,0 +1,329 @@
+"""The integrated system: the constrained equations of :mod:`bicycle_mb.model.dynamics` in null-space
+form, on the compiled kernels of :mod:`bicycle_mb.model.kernels`.
+
+:class:`ReducedODE` is the first-order system in the independent variables that the simulations
+integrate and the linearizer differentiates; :meth:`bicycle_mb.model.dynamics.Bicycle.evaluate` (the
+KKT solve) is the readable reference of the same equations, and the tests check both agree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from . import kernels
+from .contact import PITCH_TOLERANCE
+from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
+                       check_mode, describe_configuration)
+from ..errors import ConfigurationError
+from .tree import BODY_JOINTS, BicycleTree
+
+__all__ = ["ReducedODE"]
+
+_DEPENDENT = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
+_I_DEP = np.array([INDEX[n] for n in _DEPENDENT])
+_I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
+_I_PITCH = INDEX["pitch"]
+_I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
+_I_REAR_WHEEL = INDEX["rear_wheel"]
+
+
+def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
+    """Pinocchio indices of the joints supporting ``joint``'s body, from the root down."""
+    return [j for j in tree.model.supports[tree.joint_ids[joint]] if j > 0]
+
+
+def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Coordinate indices of the joints supporting ``joint``'s body, from the root down."""
+    return np.array([tree.model.joints[j].idx_v for j in _chain_joints(tree, joint)], dtype=np.int64)
+
+
+def _chain_placements(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Each supporting joint's placement in its parent (4x4), from the root down."""
+    return np.array([tree.model.jointPlacements[j].homogeneous for j in _chain_joints(tree, joint)])
+
+
+def _chain_kinds(tree: BicycleTree, joint: str) -> np.ndarray:
+    """Each supporting joint's kind (:data:`bicycle_mb.model.kernels.JOINT_KINDS`), from the root down."""
+    try:
+        return np.array([kernels.JOINT_KINDS[tree.model.joints[j].shortname()] for j in _chain_joints(tree, joint)],
+                        dtype=np.int64)
+    except KeyError as exc:
+        raise ValueError(f"the kernels handle one-degree-of-freedom prismatic and revolute joints, not {exc}") from None
+
+
+def _bodies(tree: BicycleTree) -> list[tuple]:
+    """Per body (joint with mass): its chain, joint placements and kinds, mass and mass centre in
+    the joint's frame, for :func:`bicycle_mb.model.kernels.mass_centre_z`."""
+    model = tree.model
+    out = []
+    for name in BODY_JOINTS.values():
+        j = tree.joint_ids[name]
+        inertia = model.inertias[j]
+        out.append((_chain(tree, name), _chain_placements(tree, name), _chain_kinds(tree, name), float(inertia.mass),
+                    np.array(inertia.lever)))
+    return out
+
+
+_FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
+
+_PITCH_FAILURES = {
+    kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
+    kernels.PITCH_UNPHYSICAL: "the iteration found the unphysical root (frame turned over backwards)",
+    kernels.PITCH_FLAT: "a wheel lies flat on the ground (axle vertical)",
+}
+
+
+@dataclass
+class ReducedODE:
+    """The first-order system in independent variables that is integrated and linearized.
+
+    State vector ``y``: the seven coordinates other than the pitch (:attr:`coordinates`), then the
+    independent speeds (:attr:`speeds`): lean, steer and rear-wheel rates in constant-energy mode,
+    lean and steer rates in constant-speed mode (the rear-wheel rate is then the fixed
+    :attr:`rear_wheel_rate`).  At each evaluation the pitch is solved from the front contact condition
+    (Newton, warm-started from the last value) and the dependent rates from the no-slip conditions, so
+    every evaluated state satisfies all constraints to round-off: no drift, no stabilization needed.
+
+    The arithmetic between Pinocchio's calls runs in the compiled kernels of
+    :mod:`bicycle_mb.model.kernels` on buffers owned by this object (one instance per thread); the same
+    equations as :meth:`Bicycle.evaluate`, which the tests check it against.
+    """
+
+    bicycle: Bicycle
+    mode: str
+    loads: object = NO_LOADS  # a Loads, or a callable t -> Loads
+    rear_wheel_rate: float = 0.0
+    n_evaluations: int = field(default=0, init=False)
+
+    def __post_init__(self):
+        check_mode(self.mode)
+        self.coordinates = tuple(n for n in COORDINATE_NAMES if n != "pitch")
+        self.speeds = tuple(INDEPENDENT_SPEEDS if self.mode == CONSTANT_ENERGY else INDEPENDENT_SPEEDS[:2])
+        self.names = self.coordinates + tuple(f"{n}_rate" for n in self.speeds)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self._iq = np.array([INDEX[n] for n in self.coordinates])
+        self._nq = len(self.coordinates)
+        self._nu = len(self.speeds)
+        tree, p = self.bicycle.tree, self.bicycle.parameters
+        self._front_joint = tree.wheel_joint("front")
+        self._rear_joint = tree.wheel_joint("rear")
+        self._iy_x, self._iy_y = self.index["x"], self.index["y"]
+        # Pinocchio's results, read through views of the Data arrays (they track every call: eigenpy
+        # maps the Eigen members without copying; a test checks it).
+        data = self.bicycle.data
+        self._J, self._M, self._h = data.J, data.M, data.nle
+        # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
+        ws = kernels.make_workspace(
+            iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
+            front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
+            front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree),
+            rear_mask=tree.support_mask("rear_wheel"), front_mask=tree.support_mask("front_wheel"),
+            i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
+            i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
+        self._ws = ws
+        self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
+        self._geo, self._A = ws["geo"][0], ws["A"][0]
+        self._pitch_cell = ws["pitch"]  # (1,) view: the pitch warm start
+        ws["u"][0][INDEPENDENT_SPEEDS.index("rear_wheel")] = self.rear_wheel_rate  # held in constant-speed mode
+        n = N_COORDINATES
+        self._no_tau = np.zeros(n)
+        self._ydot = np.zeros(self._nq + self._nu)
+        self._y_shape = (self._nq + self._nu,)
+        self._tau = self._no_tau
+        self._drag = NO_FORCE
+        self._loads = NO_LOADS
+        #: Time of the last complete evaluation whose results the buffers hold (nan: none).
+        self.last_t = math.nan
+        #: Time of the last evaluation that raised ConfigurationError (nan: none).
+        self.failed_t = math.nan
+
+    def loads_at(self, t: float) -> Loads:
+        return self.loads(t) if callable(self.loads) else self.loads
+
+    def y_from_state(self, state: State) -> np.ndarray:
+        return np.concatenate([state.q[self._iq], state.qdot[_I_IND[: self._nu]]])
+
+    @property
+    def pitch_guess(self) -> float:
+        """Start of the next pitch Newton iteration (rad): the last solved pitch.  Set it to restart
+        from a known state, e.g. after a rejected trial step that strayed from the motion's branch."""
+        return float(self._pitch_cell[0])
+
+    @pitch_guess.setter
+    def pitch_guess(self, value: float) -> None:
+        self._pitch_cell[0] = value
+
+    # the pipeline (see bicycle_mb.model.kernels) ------------------------------------------------------
+    def _configure(self, y: np.ndarray) -> None:
+        """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
+        the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
+        and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
+        Raises ConfigurationError where the front wheel cannot touch the ground."""
+        bike, ws = self.bicycle, self._ws
+        model, data, q = bike.model, bike.data, self._q
+        status = kernels.stage_configure(ws, self._checked(y))
+        if status != kernels.PITCH_OK:
+            if status == kernels.PITCH_LEAN:
+                raise ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
+                                         f"lies on the ground")
+            raise ConfigurationError(f"the front wheel cannot touch the ground at {describe_configuration(q)}: "
+                                     f"{_PITCH_FAILURES[status]}")
+        height = self._geo[_FRONT_HEIGHT]
+        if not abs(height) <= PITCH_TOLERANCE:
+            raise ConfigurationError(f"the front contact residual {height:.3g} m at {describe_configuration(q)} is above "
+                                     f"{PITCH_TOLERANCE:g} m after the pitch iteration")
+        pin.computeJointJacobians(model, data, q)
+
+    def _checked(self, y: np.ndarray) -> np.ndarray:
+        """``y`` as a contiguous float array of this system's length (the kernels index it without
+        bounds checks; a contiguous layout also keeps them to one compiled version)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        if y.shape != self._y_shape:
+            raise ValueError(f"the state vector has shape {y.shape}, not {self._y_shape}: {', '.join(self.names)}")
+        return y
+
+    def _singular(self, ratio: float) -> ConfigurationError:
+        """The error for constraint rows whose dependent block has pivot ratio ``ratio``."""
+        return ConfigurationError(
+            f"the rolling constraints are singular at {describe_configuration(self._q)} (pivot ratio {ratio:.2g}): the "
+            f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
+            f"degrees or more from straight ahead?)")
+
+    def _reduced(self, t: float, y: np.ndarray, ydot: np.ndarray | None = None) -> None:
+        """The reduced (null-space) form of the constrained equations at ``(t, y)``, into the buffers.
+
+        With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
+        (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
+        :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
+        The state derivative goes to ``ydot`` (a scratch buffer if not given).
+        """
+        if ydot is None:
+            ydot = self._ydot
+        self.last_t = math.nan
+        self._configure(y)
+        ratio, _ = kernels.stage_rates(self._ws, self._J)  # dependent rates
+        if not ratio > SINGULAR_RCOND:
+            raise self._singular(ratio)
+        bike = self.bicycle
+        model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
+        loads = self.loads
+        if callable(loads):
+            loads = loads(t)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, qdot)
+        if loads is NO_LOADS or not (loads.lean_torque or loads.steer_torque or loads.drive_torque
+                                     or loads.drag_area):
+            tau, drag = self._no_tau, NO_FORCE
+        else:
+            if self.mode == CONSTANT_SPEED and loads.drive_torque:
+                raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
+            tau, drag = bike.generalized_loads(q, qdot, loads)
+        if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
+            raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(q)}")
+        self._tau, self._drag, self._loads = tau, drag, loads
+        self.last_t = t
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Time derivative of ``y`` (see :meth:`_reduced`)."""
+        self.n_evaluations += 1
+        ydot = np.empty(self._nq + self._nu)
+        try:
+            self._reduced(t, y, ydot)
+        except ConfigurationError:
+            self.failed_t = t
+            raise
+        return ydot
+
+    def constraint_check(self, y: np.ndarray) -> tuple[float, float, float]:
+        """Pitch, sign of ``det A_d`` and reciprocal condition number (2-norm) of ``A_d`` at ``y``'s
+        configuration, ``A_d`` the dependent-rate block of the constraint rows (what a simulation
+        checks at each accepted step for singular configurations).  The pitch iteration starts from
+        :attr:`pitch_guess` and leaves it at the solution."""
+        self.last_t = math.nan  # the buffers will no longer hold a complete evaluation
+        self._configure(y)
+        sign, rcond = kernels.stage_singularity(self._ws, self._J)
+        return self.pitch_guess, sign, rcond
+
+    def last_constraint_check(self, t: float, y: np.ndarray, tol: float = 1e-8) -> tuple[float, float, float] | None:
+        """:meth:`constraint_check` from the last evaluation's constraint rows, if it was at time
+        ``t`` and its configuration within ``tol`` (rad, m) of ``y``'s; else None.
+
+        The integrators evaluate the right-hand side at the end of every accepted step (the explicit
+        Runge-Kutta methods exactly there, as the step's last stage, which the next step reuses;
+        LSODA, BDF and Radau at the last corrector iterate, within the local error tolerance of it),
+        so a simulation checks for singular configurations there without another evaluation.  A
+        ``tol`` of 1e-8 moves the reciprocal condition number by about that much, far below the 1e-5
+        the check acts on.
+        """
+        if t != self.last_t:
+            return None
+        sign, rcond = kernels.stage_singularity_near(self._ws, self._checked(y), tol)
+        return None if sign != sign else (self.pitch_guess, sign, rcond)
+
+    def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The output row at an ODE state, the fast path of :meth:`evaluate` that the simulations
+        sample through (see :func:`bicycle_mb.model.kernels.sample_outputs`): the coordinates and their
+        rates (coordinate order, SI), :data:`bicycle_mb.model.kernels.OUTPUT_QUANTITIES`, then the five
+        multipliers (ground forces of :data:`~bicycle_mb.model.contact.CONSTRAINT_ROWS`, N); written to
+        ``out`` (contiguous, :data:`~bicycle_mb.model.kernels.N_OUTPUTS` long) if given.  The accelerations
+        are then in :attr:`qddot`.
+
+        The multipliers follow from the dependent rows of ``M q'' + h - tau = A^T lambda``:
+        ``lambda = A_d^-T (M q'' + h - tau)_d``; in constant-speed mode the drive torque is what is
+        left over in the rear-wheel row.
+        """
+        if out is None:
+            out = np.empty(kernels.N_OUTPUTS)
+        elif not (out.dtype == np.float64 and out.ndim == 1 and out.shape[0] >= kernels.N_OUTPUTS
+                  and out.flags.c_contiguous and out.flags.writeable):
+            raise ValueError(f"out must be a writeable contiguous float64 vector of at least "
+                             f"{kernels.N_OUTPUTS} entries")
+        self._reduced(t, y)
+        oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
+        kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
+                              oMi[self._front_joint].homogeneous, self._drag[2], self.mode == CONSTANT_SPEED,
+                              self._loads.drive_torque, out)
+        return out
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration of the last evaluation (rear contact at the origin), a view of a buffer."""
+        return self._q
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """Rates of the last evaluation, a view of a buffer."""
+        return self._qdot
+
+    @property
+    def qddot(self) -> np.ndarray:
+        """Accelerations of the last evaluation, a view of a buffer."""
+        return self._qddot
+
+    def evaluate(self, t: float, y: np.ndarray) -> Evaluation:
+        """The full :class:`Evaluation` at an ODE state, from the same reduced equations the
+        integration uses (:meth:`outputs`; several times cheaper than :meth:`Bicycle.evaluate`).
+
+        The rear normal force comes from the vertical momentum balance, as in
+        :meth:`Bicycle.evaluate`; the holonomic residual is measured on Pinocchio's placements,
+        independently of the kernels' contact geometry.
+        """
+        out = self.outputs(t, y)
+        n = N_COORDINATES
+        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[kernels.QUANTITIES_AT:kernels.MULTIPLIERS_AT].tolist()))
+        lam = out[kernels.MULTIPLIERS_AT:]
+        ground = np.array([y[self._iy_x], y[self._iy_y], 0.0])
+        geo, k = self._geo, kernels.GEO_BLOCK
+        return Evaluation(state=State(q=out[:n].copy(), qdot=out[n:2 * n].copy()), mode=self.mode,
+                          qddot=self._qddot.copy(),
+                          contact_forces={"rear": np.array([lam[0], lam[1], -v["rear_normal_force"]]),
+                                          "front": lam[2:5].copy()},
+                          drive_torque=v["drive_torque"], kinetic_energy=v["kinetic_energy"],
+                          potential_energy=v["potential_energy"], holonomic_residual=v["holonomic_residual"],
+                          nonholonomic_residual=v["nonholonomic_residual"], applied_power=v["applied_power"],
+                          contact_points={"rear": geo[9:12] + ground, "front": geo[k + 9:k + 12] + ground})

@@ -1,0 +1,232 @@
+"""A run's outcome (:class:`SimulationResult`), its statuses and its output columns with their units.
+
+Residuals, energy drift and applied work are measured at the output samples (``sample_interval``
+apart, plus the final state).  An energy balance ``E(t) - E(0) - W(t)`` violated beyond what the
+tolerances explain adds a warning to the message (:attr:`SimulationResult.energy_warning`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import integrate
+
+from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
+from ..model.dynamics import CONSTANT_ENERGY
+from ..model.kernels import OUTPUT_QUANTITIES
+
+__all__ = ["COMPLETED", "FELL", "FAILED", "COLUMN_UNITS", "COLUMNS", "ENERGY_BALANCE_TOLERANCE",
+           "ENERGY_BALANCE_TOLERANCE_LOADED", "SimulationResult"]
+
+COMPLETED, FELL, FAILED = "completed", "fell", "failed"
+
+#: Output columns, in the order of ``trajectory.csv``, with their units.
+COLUMN_UNITS: dict[str, str] = {
+    "t": "s",
+    **{c.name: c.unit for c in COORDINATES},
+    **{c.rate_name: c.rate_unit for c in COORDINATES},
+    "speed": "m/s",
+    "kinetic_energy": "J",
+    "potential_energy": "J",
+    "total_energy": "J",
+    "holonomic_residual": "m",
+    "nonholonomic_residual": "m/s",
+    "rear_normal_force": "N",
+    "front_normal_force": "N",
+    "drive_torque": "N m",
+    "applied_power": "W",
+    "front_contact_x": "m",
+    "front_contact_y": "m",
+}
+COLUMNS: tuple[str, ...] = tuple(COLUMN_UNITS)
+
+#: Largest relative violation of the energy balance ``E(t) - E(0) - W(t)`` accepted without a warning,
+#: without applied power (exact balance; integration error at the default tolerances is ~1e-11) and
+#: with it (the Simpson work over 0.01 s samples closes the balance to ~1e-8 over the 5 s transient).
+ENERGY_BALANCE_TOLERANCE = 1e-7
+ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
+
+# A sample row is the time, then the leading entries of ReducedODE.outputs' row.
+assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES), COLUMNS
+
+
+@dataclass
+class SimulationResult:
+    """A run's outcome, in the manner of scipy's ``OdeResult``.
+
+    Attributes
+    ----------
+    status : str
+        ``"completed"`` (reached the end), ``"fell"`` (``|lean|`` reached ``fall_lean``; ``t_end`` is
+        the time it did) or ``"failed"`` (solver failure or singular constraints; the samples end at the
+        last accepted step).
+    message : str
+        What happened, with the time, and for a failure what to try.
+    t : ndarray, shape (n,)
+        Sample times (s): every ``sample_interval`` from 0, then the final time.
+    columns : dict of str -> ndarray, shape (n,)
+        Sampled values by name, see :data:`COLUMNS` / :data:`COLUMN_UNITS`.
+    mode, method : str
+    n_rhs : int
+        Right-hand-side evaluations (finite-difference Jacobians of the implicit methods included).
+    n_steps : int
+        Accepted steps.
+    wall_time_s : float
+        Wall time of the whole run, sampling included (s).
+    settings : dict
+        The run's settings (duration, speed, initial values, tolerances ...), for the summary.
+    """
+
+    status: str
+    message: str
+    t: np.ndarray
+    columns: dict
+    mode: str
+    method: str
+    n_rhs: int
+    n_steps: int
+    wall_time_s: float
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True unless the run failed (a fall is a legitimate outcome of a run)."""
+        return self.status != FAILED
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    @property
+    def final(self) -> dict[str, float]:
+        """The final state by name: the eight coordinates and their rates."""
+        return {n: float(self.columns[n][-1]) for n in COORDINATE_NAMES + RATE_NAMES}
+
+    @property
+    def max_holonomic_residual(self) -> float:
+        """Largest wheel contact height residual over the samples (m)."""
+        return float(np.max(self.columns["holonomic_residual"]))
+
+    @property
+    def max_nonholonomic_residual(self) -> float:
+        """Largest contact-point slip velocity component over the samples (m/s)."""
+        return float(np.max(self.columns["nonholonomic_residual"]))
+
+    @property
+    def initial_energy(self) -> float:
+        return float(self.columns["total_energy"][0])
+
+    @property
+    def energy_drift_relative(self) -> float:
+        """``(E(t_end) - E(0)) / |E(0)|`` of the total energy.  Conserved only in constant-energy
+        mode without loads; otherwise compare :attr:`applied_work`."""
+        e = self.columns["total_energy"]
+        return float((e[-1] - e[0]) / abs(e[0]))
+
+    @property
+    def max_energy_deviation_relative(self) -> float:
+        """``max |E(t) - E(0)| / |E(0)|`` over the samples."""
+        e = self.columns["total_energy"]
+        return float(np.max(np.abs(e - e[0])) / abs(e[0]))
+
+    @property
+    def cumulative_applied_work(self) -> np.ndarray:
+        """Work of the applied loads and the drive torque from t = 0 to each sample (J), by Simpson's
+        rule over the samples (error ~ ``sample_interval**4`` while the power is smooth; the trapezoidal
+        rule on scipy < 1.12; exactly zero without applied loads)."""
+        p, t = self.columns["applied_power"], self.t
+        simpson = getattr(integrate, "cumulative_simpson", None)  # scipy >= 1.12
+        if len(t) < 3 or simpson is None:
+            return np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))])[: len(t)]
+        return simpson(p, x=t, initial=0.0)
+
+    @property
+    def applied_work(self) -> float:
+        """Work of the applied loads and the drive torque over the run (J), see
+        :attr:`cumulative_applied_work`."""
+        return float(self.cumulative_applied_work[-1]) if len(self.t) else 0.0
+
+    @property
+    def energy_balance_relative(self) -> float:
+        """``(E(t_end) - E(0) - applied work) / |E(0)|``: near zero in both modes (to the accuracy
+        of :attr:`applied_work`)."""
+        e = self.columns["total_energy"]
+        return float((e[-1] - e[0] - self.applied_work) / abs(e[0]))
+
+    @property
+    def max_energy_balance_relative(self) -> float:
+        """``max |E(t) - E(0) - W(t)| / |E(0)|`` over the samples, W the applied work so far."""
+        e = self.columns["total_energy"]
+        return float(np.max(np.abs(e - e[0] - self.cumulative_applied_work)) / abs(e[0]))
+
+    @property
+    def energy_warning(self) -> str | None:
+        """A warning when the energy balance is violated beyond what the integration tolerances and
+        the work quadrature explain (the motion passed close to a singular configuration, where the
+        results stop being trustworthy), else None.
+
+        Threshold: :data:`ENERGY_BALANCE_TOLERANCE` without applied power (the balance is exact then),
+        :data:`ENERGY_BALANCE_TOLERANCE_LOADED` with it (the work is a quadrature over the samples).
+        """
+        if not len(self.t):
+            return None
+        e = self.columns["total_energy"]
+        error = np.abs(e - e[0] - self.cumulative_applied_work) / abs(e[0])
+        loaded = bool(np.any(self.columns["applied_power"] != 0.0))
+        limit = ENERGY_BALANCE_TOLERANCE_LOADED if loaded else ENERGY_BALANCE_TOLERANCE
+        bad = np.flatnonzero(error > limit)
+        if not bad.size:
+            return None
+        causes = "the motion passed close to a singular configuration or the tolerances are too loose"
+        if loaded:
+            causes += " (or the samples are too far apart for the work of the applied loads)"
+        return (f"the energy balance is violated by {float(np.max(error)):.3g} relative (first above {limit:g} at "
+                f"t = {float(self.t[bad[0]]):.6g} s): {causes}; do not trust the results after that time")
+
+    @property
+    def first_negative_normal_force(self) -> dict | None:
+        """``{"wheel", "t", "force"}`` of the first sample where a wheel's normal force is negative (the
+        ground would have to pull: a real wheel lifts off there, the model's bilateral contact does not),
+        or None."""
+        first = None
+        for wheel in ("rear", "front"):
+            n = self.columns[f"{wheel}_normal_force"]
+            idx = np.flatnonzero(n < 0.0)
+            if idx.size and (first is None or self.t[idx[0]] < first["t"]):
+                first = {"wheel": wheel, "t": float(self.t[idx[0]]), "force": float(n[idx[0]])}
+        return first
+
+    def summary(self) -> dict:
+        """The JSON summary (``summary.json``)."""
+        note = ("total energy conserved up to the work of the applied loads"
+                if self.mode == CONSTANT_ENERGY else
+                "constant-speed mode: the total energy changes by the drive work (see applied_work)")
+        return {
+            "status": self.status,
+            "message": self.message,
+            "success": self.success,
+            "t_end": self.t_end,
+            "final": self.final,
+            "max_holonomic_residual": self.max_holonomic_residual,
+            "max_nonholonomic_residual": self.max_nonholonomic_residual,
+            "energy_drift_relative": self.energy_drift_relative,
+            "max_energy_deviation_relative": self.max_energy_deviation_relative,
+            "applied_work": self.applied_work,
+            "energy_balance_relative": self.energy_balance_relative,
+            "max_energy_balance_relative": self.max_energy_balance_relative,
+            "energy_note": note,
+            "energy_warning": self.energy_warning,
+            "first_negative_normal_force": self.first_negative_normal_force,
+            "n_rhs": self.n_rhs,
+            "n_steps": self.n_steps,
+            "n_samples": int(len(self.t)),
+            "wall_time_s": self.wall_time_s,
+            "mode": self.mode,
+            "method": self.method,
+            "settings": self.settings,
+        }
+

@@ -1,0 +1,268 @@
+"""The stepper: a scipy ``solve_ivp`` solver class stepped by hand over [0, duration], with the stop
+events (fall, singular constraints, solver failure), retries after a failing right-hand side, and
+sampling of the output rows through each step's dense output.  See :mod:`bicycle_mb.motion.simulate`
+for the events and statuses; this module carries them out.
+
+Relies on one private attribute of scipy: LSODA's dense output's Nordsieck history (``yh``, ``h``,
+``t`` of ``LsodaDenseOutput``), read by :func:`fast_dense`, which falls back to scipy's own
+evaluation where that is missing (a test checks both agree).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..errors import ConfigurationError
+from ..model import kernels
+from ..model.kernels import N_OUTPUTS
+from ..model.reduced_ode import ReducedODE
+from .result import COLUMNS, COMPLETED, FAILED, FELL
+
+__all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense"]
+
+#: A run stops (status failed) when the reciprocal condition number of the constraints' dependent-rate
+#: block falls below this at a step's end, or its determinant changes sign over a step (the motion
+#: crossed the singular configuration).  Near it the dependent rates grow like 1/rcond and their
+#: round-off residual with them (measured 5e-17 to 3e-16 m/s over rcond): 1e-5 keeps it below 1e-10.
+NEAR_SINGULAR_RCOND = 1e-5
+
+#: Retries of a step whose right-hand side raised, each with an 8x smaller maximum step.
+_RETRIES = 3
+_RETRY_SHRINK = 8.0
+
+
+class Stepper:
+    """Steps a scipy solver over [0, duration], segment by segment between load breakpoints, and
+    evaluates the full state at the sample times as it goes (so the pitch Newton iteration is always
+    warm-started close by, and a run that stops keeps everything up to then)."""
+
+    def __init__(self, ode: ReducedODE, solver_class, *, rtol, atol, max_step, duration, sample_interval,
+                 fall_lean, progress, breakpoints, pitch0):
+        self.ode = ode
+        self.solver_class = solver_class
+        self.rtol, self.atol, self.max_step = rtol, atol, max_step
+        self.duration, self.dt, self.fall_lean = duration, sample_interval, fall_lean
+        self.progress = progress
+        self.loads = ode.loads
+        self.bounds = [b for b in sorted(set(float(b) for b in breakpoints)) if 0.0 < b < duration] + [duration]
+        self.i_lean = ode.index["lean"]
+        self.n_steps = 0
+        # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
+        self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
+        self._n = 0
+        self._t_last = math.nan  # time of the last row, as a float
+        self._next_k = 1
+        # Pitch of the latest state solved here (Newton warm start for the next one, so that every
+        # sample stays on the branch of the pitch solution the motion is on), and at the last
+        # accepted step's end.
+        self._pitch = self._pitch_accepted = float(pitch0)
+        self._det_sign, self._rcond = math.nan, math.nan
+
+    # samples ------------------------------------------------------------------------------------
+    def step_end(self, y: np.ndarray) -> tuple[float, float, float]:
+        """Pitch, sign of ``det A_d`` and reciprocal condition number of ``A_d`` at an accepted step's
+        end, ``A_d`` the dependent-rate block of the constraint matrix (the pitch iteration
+        warm-started from the latest solved state)."""
+        self.ode.pitch_guess = self._pitch
+        try:
+            return self.ode.constraint_check(y)
+        except ConfigurationError as exc:
+            raise SampleFailure(f"the accepted state cannot be evaluated: {exc}") from None
+
+    def _accept(self, pitch: float, sign: float, rcond: float) -> None:
+        self._pitch = self._pitch_accepted = pitch
+        self._det_sign, self._rcond = sign, rcond
+
+    def _restore_warm_start(self) -> None:
+        # ReducedODE warm-starts its pitch Newton iteration from its last evaluation, which after a
+        # failed trial stage may lie on another branch of the front contact condition; restart it
+        # from the last accepted state (and at the start from the initial pitch, not its default 0).
+        self.ode.pitch_guess = self._pitch_accepted
+        self._pitch = self._pitch_accepted
+
+    def _record(self, t: float, y: np.ndarray) -> None:
+        """Append the sample (t, y), replacing a last sample at the same time.
+
+        The row (see :data:`COLUMNS`) is written in place by :meth:`ReducedODE.outputs`, the
+        integrated system itself, its pitch iteration warm-started from the latest solved state."""
+        n, buf = self._n, self._buf
+        if n == len(buf):
+            self._buf = buf = np.concatenate([buf, np.empty_like(buf)])
+        ode = self.ode
+        ode.pitch_guess = self._pitch
+        try:
+            ode.outputs(t, y, buf[n, 1:])
+        except ConfigurationError as exc:
+            raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
+        buf[n, 0] = t
+        self._pitch = ode.pitch_guess
+        if n and abs(self._t_last - t) <= 1e-12 * max(1.0, t):
+            buf[n - 1] = buf[n]
+        else:
+            self._n = n + 1
+        self._t_last = t
+
+    @property
+    def _last_row(self) -> np.ndarray:
+        return self._buf[self._n - 1, : len(COLUMNS)]
+
+    def _sample_until(self, t_new: float, dense) -> None:
+        """Record the samples k * dt in (previous, t_new] from a step's dense output."""
+        dense = fast_dense(dense)
+        while True:
+            tk = self._next_k * self.dt
+            if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
+                return
+            tk = min(tk, t_new)
+            self._record(tk, np.asarray(dense(tk), dtype=float))
+            self._next_k += 1
+
+    def columns(self) -> tuple[np.ndarray, dict]:
+        data = self._buf[: self._n, : len(COLUMNS)]
+        columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
+        return columns["t"], columns
+
+    # right-hand side per segment ------------------------------------------------------------------
+    def _fun_for(self, a: float, b: float):
+        """Right-hand side for the segment [a, b]: loads taken from inside the segment (right-continuous
+        schedule, so at ``b`` the value just before it).  A failing evaluation raises
+        ConfigurationError and leaves its time in ``ode.failed_t``."""
+        ode, loads = self.ode, self.loads
+        if callable(loads) and len(self.bounds) > 1:
+            b_in = math.nextafter(b, -math.inf)
+            ode.loads = lambda t: loads(min(max(t, a), b_in))
+        else:
+            ode.loads = loads
+        return ode
+
+    def _solver(self, fun, t, y, t_bound, max_step, first_step=None):
+        return self.solver_class(fun, t, y, t_bound, rtol=self.rtol, atol=self.atol, max_step=max_step,
+                                 first_step=first_step)
+
+    # the loop -------------------------------------------------------------------------------------
+    def run(self, y0: np.ndarray) -> tuple[str, str]:
+        try:
+            return self._run(np.array(y0, dtype=float))
+        except SampleFailure as failure:
+            t_last = float(self._last_row[0]) if self._n else 0.0
+            return FAILED, f"{failure}; the output ends at the last good sample, t = {t_last:.6g} s"
+        finally:
+            self.ode.loads = self.loads
+
+    def _run(self, y: np.ndarray) -> tuple[str, str]:
+        t = 0.0
+        self._restore_warm_start()  # the ODE's pitch iteration starts from the initial pitch
+        self._record(t, y)
+        self._accept(*self.step_end(y))
+        a = 0.0
+        for b in self.bounds:
+            fun = self._fun_for(a, b)
+            solver, limit, first = None, self.max_step, None
+            retries, retry_until = 0, None
+            while True:
+                try:
+                    if solver is None:
+                        # (Constructing a solver evaluates the right-hand side too: initial step.)
+                        solver = self._solver(fun, t, y, b, limit, first)
+                    if solver.status != "running":
+                        break
+                    message = solver.step()
+                except ConfigurationError as failure:  # raised in the right-hand side
+                    failure_t = self.ode.failed_t
+                    if retries == _RETRIES:
+                        self._restore_warm_start()
+                        self._record(t, y)
+                        return FAILED, (
+                            f"{failure} (at t = {failure_t:.6g} s, in a step from t = {t:.6g} s, also after "
+                            f"{_RETRIES} retries with smaller steps). The run stopped at t = {t:.6g} s, the last "
+                            f"accepted step: the bicycle cannot roll on from there")
+                    # Retry from the last accepted state with steps well short of the failing stage.
+                    self._restore_warm_start()
+                    retries += 1
+                    retry_until = failure_t
+                    h = failure_t - t if failure_t > t else 1e-3 * (b - t)
+                    limit = min(self.max_step, h / _RETRY_SHRINK)
+                    first = min(limit, b - t)
+                    solver = None
+                    continue
+                if solver.status == "failed":
+                    self._restore_warm_start()
+                    self._record(t, y)
+                    return FAILED, (
+                        f"the integrator ({self.solver_class.__name__}) failed at t = {solver.t:.6g} s: {message}; "
+                        f"try a looser rtol/atol, a smaller max_step or another method")
+                self.n_steps += 1
+                t_old, y_old = t, y
+                t, y = float(solver.t), np.array(solver.y, dtype=float)
+                end = self.ode.last_constraint_check(t, y) or self.step_end(y)
+                if end[1] != self._det_sign or end[2] < NEAR_SINGULAR_RCOND:
+                    return self._singular(t_old, y_old, t, end[2], crossed=end[1] != self._det_sign)
+                if abs(y[self.i_lean]) >= self.fall_lean:
+                    return self._fell(t_old, t, solver.dense_output())
+                if self._next_k * self.dt < t:
+                    # Dense output only for steps with a sample inside (it costs DOP853 three more
+                    # evaluations, LSODA a copy of its history); a sample at the step's end is the
+                    # step's own result.
+                    self._sample_until(t, solver.dense_output())
+                elif self._next_k * self.dt == t:
+                    self._sample_until(t, lambda s: y)
+                self._accept(*end)
+                if self.progress is not None:
+                    self.progress(t, self.duration)
+                if retry_until is not None and t > retry_until and solver.status == "running":
+                    # Past the trouble: back to the normal step limit.
+                    retries, retry_until = 0, None
+                    solver, limit, first = None, self.max_step, None
+            a = b
+        self._record(t, y)
+        return COMPLETED, f"reached the end of the run, t = {t:.6g} s"
+
+    def _singular(self, t_old, y_old, t_new, rcond_new, crossed: bool) -> tuple[str, str]:
+        """The step from t_old to t_new crossed (or came within :data:`NEAR_SINGULAR_RCOND` of) a
+        configuration where the dependent-rate block of the constraints is singular: the motion is not
+        determined by the independent speeds there, and a step across it is meaningless.  Stop at t_old."""
+        self._record(t_old, y_old)
+        row = dict(zip(COLUMNS, self._last_row.tolist()))
+        how = ("turned singular" if crossed else "became nearly singular")
+        why = ("the determinant of the dependent-rate block changed sign" if crossed else
+               f"the reciprocal condition number of the dependent-rate block fell below {NEAR_SINGULAR_RCOND:g}")
+        return FAILED, (
+            f"the rolling constraints {how} between t = {t_old:.9g} s and t = {t_new:.9g} s ({why}; reciprocal "
+            f"condition number {self._rcond:.2g} at the start of the step, {rcond_new:.2g} at its end), near "
+            f"lean = {row['lean']:.6g} rad, steer = {row['steer']:.6g} rad, pitch = {row['pitch']:.6g} rad: the "
+            f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
+            f"degrees from it). The run stopped at t = {t_old:.9g} s, the last state before")
+
+    def _fell(self, t_old, t_new, dense) -> tuple[str, str]:
+        il, limit = self.i_lean, self.fall_lean
+        g = lambda s: abs(float(dense(s)[il])) - limit  # noqa: E731
+        t_fall = t_new if g(t_old) >= 0 else brentq(g, t_old, t_new, xtol=1e-13, rtol=4 * np.finfo(float).eps)
+        self._sample_until(t_fall, dense)
+        self._record(t_fall, np.asarray(dense(t_fall), dtype=float))
+        return FELL, (f"lean passed {math.degrees(limit):.4g} degrees ({limit:.6g} rad): the bicycle fell at "
+                      f"t = {t_fall:.6g} s")
+
+
+def fast_dense(dense):
+    """LSODA's dense output evaluated by :func:`bicycle_mb.model.kernels.outputs.nordsieck` (Horner on its
+    Nordsieck history, a few times cheaper than scipy's numpy power and dot; a test checks they
+    agree to round-off); any other dense output as it is."""
+    yh, h, t_n = (getattr(dense, name, None) for name in ("yh", "h", "t"))
+    if type(dense).__name__ != "LsodaDenseOutput" or not isinstance(yh, np.ndarray) or yh.ndim != 2 or not h:
+        return dense
+    yh = np.ascontiguousarray(yh, dtype=float)
+
+    def evaluate(t: float) -> np.ndarray:
+        out = np.empty(yh.shape[0])
+        kernels.nordsieck(yh, (t - t_n) / h, out)
+        return out
+
+    return evaluate
+
+
+class SampleFailure(Exception):
+    pass
+

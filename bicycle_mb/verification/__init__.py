@@ -1,0 +1,1 @@
+"""SPACAR-style verification of the nonlinear model against the analytic benchmark, and its text."""
