@@ -17,7 +17,7 @@ import math
 
 from ..model.conventions import COORDINATES
 from ..errors import ConfigurationError
-from ..model.parameters import MODEL_FILE_HELP
+from .registry import add_model_argument, model_path
 
 __all__ = ["add_parser", "run"]
 
@@ -36,8 +36,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "the wheels (ground axes: x forward, y right, z down), the drive torque, energies and "
                     "constraint residuals.  Angles in rad, rates in rad/s, torques in N m.  Exits 2, naming the values, when the state is not one the "
                     "rolling bicycle can take.")
-    p.add_argument("model", metavar="MODEL",
-                   help=MODEL_FILE_HELP)
+    add_model_argument(p)
     p.add_argument("--lean", type=float, metavar="RAD", required=True,
                    help="lean (roll) of the rear frame, rad, positive right")
     p.add_argument("--steer", type=float, metavar="RAD", required=True,
@@ -76,7 +75,7 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(result.as_dict(), allow_nan=False))
     else:
-        print(format_evaluation(result, model=args.model))
+        print(format_evaluation(result, model=args.model or "meijaard2007_benchmark (embedded)"))
     return 0
 
 
@@ -89,7 +88,7 @@ def _evaluate(args):
     bad = [f"{k} = {v!r}" for k, v in inputs.items() if not math.isfinite(v)]
     if bad:
         raise ConfigurationError(f"{', '.join(bad)}: every value must be a finite number")
-    bike = Bicycle.from_file(args.model)
+    bike = Bicycle.from_file(model_path(args.model))
     state = bike.state(lean=args.lean, steer=args.steer, yaw=args.yaw, lean_rate=args.lean_rate,
                        steer_rate=args.steer_rate, rear_wheel_rate=args.rear_wheel_rate)
     result = bike.evaluate(state, Loads(lean_torque=args.lean_torque, steer_torque=args.steer_torque), args.mode)

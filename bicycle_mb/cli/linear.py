@@ -10,9 +10,9 @@ import json
 
 from ..errors import BicycleError, ParameterError
 from ..linear.analytic import benchmark_coefficients
-from ..model.parameters import MODEL_FILE_HELP, load_model
 from ..motion.scenario import MODES
-from .registry import format_complex, format_value, parse_speeds, print_json, register
+from .registry import (add_model_argument, format_complex, format_value, model_path, parse_speeds, print_json,
+                       read_model, register)
 
 __all__ = ["cmd_analytic", "cmd_eig", "add_linearize_parser", "run_linearize"]
 
@@ -29,7 +29,7 @@ _MATRIX_UNITS = {
 
 
 def _configure_analytic(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    add_model_argument(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object {model, M, C1, K0, K2}, each matrix a list of two rows "
                              "of two floats (SI units: M kg m^2, C1 kg m, K0 kg m, K2 kg)")
@@ -42,12 +42,12 @@ def _configure_analytic(parser: argparse.ArgumentParser) -> None:
                       "f = [lean torque, steer torque] (N m), v forward speed (m/s), g gravity (m/s^2), "
                       "from the Appendix A formulas of Meijaard et al. (2007).")
 def cmd_analytic(args: argparse.Namespace) -> int:
-    params = load_model(args.model)
+    params = read_model(args.model)
     coeffs = benchmark_coefficients(params)
     if args.json:
         print_json({"model": params.name, **coeffs.as_dict()})
         return 0
-    print(f"model: {params.name} ({params.path})")
+    print(f"model: {params.name} ({params.path or 'embedded'})")
     print("M q'' + v C1 q' + (g K0 + v^2 K2) q = f;  q = [lean, steer] (rad), f = [lean torque, steer torque] (N m),")
     print(f"v forward speed (m/s), g = {params.g!r} m/s^2")
     for name, what in _MATRIX_UNITS.items():
@@ -65,7 +65,7 @@ def cmd_analytic(args: argparse.Namespace) -> int:
 
 
 def _configure_eig(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    add_model_argument(parser)
     parser.add_argument("--speeds", metavar="START:STOP:COUNT", type=parse_speeds, default="0:10:101",
                         help="forward speeds v, COUNT equally spaced from START to STOP, in m/s "
                              "(default 0:10:101); the characteristic speeds are searched in [START, STOP], "
@@ -88,7 +88,7 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
 def cmd_eig(args: argparse.Namespace) -> int:
     from ..linear.eigen import eigenvalues
 
-    params = load_model(args.model)
+    params = read_model(args.model)
     try:
         result = eigenvalues(benchmark_coefficients(params), args.speeds)
     except ParameterError as exc:  # a valid parameter set whose linearized equations are degenerate
@@ -101,7 +101,7 @@ def cmd_eig(args: argparse.Namespace) -> int:
         print_json({"model": params.name, **result.as_dict()})
         return 0
     found = result.characteristic
-    print(f"model: {params.name} ({params.path})")
+    print(f"model: {params.name} ({params.path or 'embedded'})")
     print("eigenvalues (1/s) of M s^2 + v C1 s + g K0 + v^2 K2, by mode")
     headers = ("v (m/s)",) + tuple(f"{m} {k}" if m == "weave" else m
                                    for m, k in zip(result.modes[0], ("1", "2", "", "")))
@@ -139,7 +139,7 @@ def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
                     "straight-ahead running (central differences with Richardson extrapolation through the "
                     "same first-order system the simulations integrate).  M in kg m^2, C1 in kg m (times v), "
                     "K0 in kg m (times g), K2 in kg (times v^2).")
-    p.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
+    add_model_argument(p)
     p.add_argument("--speed", type=float, default=5.0, help="forward speed v of the reference motion, m/s (default 5)")
     p.add_argument("--mode", choices=MODES, default="constant-speed",
                    help="constant-speed: rear-wheel rate prescribed (as SPACAR); constant-energy: rear wheel free")
@@ -158,7 +158,7 @@ def run_linearize(args) -> int:
     from ..model.dynamics import Bicycle
     from ..linear.linearize import linearize
 
-    bike = Bicycle.from_file(args.model)
+    bike = Bicycle.from_file(model_path(args.model))
     lin = linearize(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
     if args.json:
         print(json.dumps(lin.as_dict()))

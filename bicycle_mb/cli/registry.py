@@ -16,8 +16,12 @@ from typing import Callable
 
 import numpy as np
 
+from ..model.parameters import MODEL_FILE_HELP, BicycleParameters, benchmark_parameters, load_model
+from ..model.shipped import find_model
+
 __all__ = ["PROG", "EXIT_USAGE", "SUBCOMMANDS", "Subcommand", "register", "register_parser", "parse_speeds",
-           "print_json", "format_value", "format_complex"]
+           "print_json", "format_value", "format_complex", "MODEL_HELP", "add_model_argument", "model_path",
+           "read_model"]
 
 PROG = "bicycle-mb"
 
@@ -112,3 +116,25 @@ def format_complex(z: complex) -> str:
         return f"{z.real:.15g}"
     return f"{z.real:.15g}{z.imag:+.15g}i"
 
+
+
+#: Help of the optional MODEL argument every model command takes.
+MODEL_HELP = (f"{MODEL_FILE_HELP}, or the name of a shipped model (listed by `bicycle-mb models`); "
+              f"default: the embedded Meijaard et al. (2007) benchmark bicycle (Table 1)")
+
+
+def add_model_argument(parser: argparse.ArgumentParser) -> None:
+    """The optional positional MODEL argument."""
+    parser.add_argument("model", metavar="MODEL", nargs="?", default=None, help=MODEL_HELP)
+
+
+def model_path(argument: str | None):
+    """The MODEL argument as a path (a shipped model's name resolved), or None for the embedded
+    benchmark (what ``Bicycle.from_file`` takes)."""
+    return None if argument is None else find_model(argument)
+
+
+def read_model(argument: str | None) -> BicycleParameters:
+    """The parameter set a MODEL argument names: a file, a shipped model, or (None) the embedded benchmark."""
+    path = model_path(argument)
+    return benchmark_parameters() if path is None else load_model(path)

@@ -29,7 +29,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "summary.json and PNG figures into the output folder.  Exit status 0 when the run completed "
                     "or the bicycle fell, 1 when the integration failed (partial results written), 2 for a bad "
                     "scenario, a missing model or an unwritable output folder (before any integration).")
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario file (.toml), or the name of a shipped scenario (listed by `bicycle-mb scenarios`)")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default ./out/<scenario file stem>, created if missing)")
     p.add_argument("--json", action="store_true",
@@ -99,10 +100,11 @@ def run(args) -> int:
 
     from ..errors import ConfigurationError, ScenarioError
     from ..motion.output import default_output_folder, prepare_output_folder, write_results
+    from ..model.shipped import find_scenario
     from ..motion.scenario import load_scenario
     from ..motion.simulate import run_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(find_scenario(args.scenario))
     folder = Path(args.out) if args.out else default_output_folder(scenario.path)
     prepare_output_folder(folder, scenario_path=scenario.path)
 

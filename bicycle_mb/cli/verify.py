@@ -10,7 +10,7 @@ from pathlib import Path
 # The dynamics (Pinocchio, numba) are imported by the commands when they run, so that the other
 # subcommands and --help start without them.
 from ..errors import BicycleError
-from ..model.parameters import MODEL_FILE_HELP
+from .registry import add_model_argument, model_path
 
 __all__ = ["add_verify_parser", "run_verify"]
 
@@ -25,8 +25,7 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
                     "speeds, and nonlinear small-deviation runs (lean-rate perturbations of 1e-3, 1e-4, 1e-5 "
                     "rad/s) in both modes against each other and against the linear solution.  Exits 1 when a "
                     "check falls short, naming it.")
-    p.add_argument("model", nargs="?", default=None,
-                   help=f"{MODEL_FILE_HELP} (default: the embedded Meijaard et al. 2007 benchmark bicycle)")
+    add_model_argument(p)
     p.add_argument("--speed", type=float, default=None,
                    help="speed of the linearizations and small-deviation runs, m/s (default: middle of the "
                         "self-stable speed range, or 5 m/s)")
@@ -42,7 +41,7 @@ def run_verify(args) -> int:
     from ..verification.report import format_table
     from ..verification.verify import verify
 
-    bike = Bicycle.from_file(args.model)
+    bike = Bicycle.from_file(model_path(args.model))
     if args.report:
         _check_writable(Path(args.report))
     progress = None if args.json else (lambda message: print(message, file=sys.stderr, flush=True))

@@ -1,0 +1,72 @@
+"""The shipped parameter sets and scenarios: where they are, whatever the install, and their names.
+
+In a source checkout (and an editable install) they are the repository's ``models/`` and
+``scenarios/`` folders; a regular install carries the same files as package data under
+``bicycle_mb/_data/models`` and ``bicycle_mb/_data/scenarios`` (``pyproject.toml`` maps them), so the
+scenarios' relative model paths (``../models/...``) hold in both.  A shipped file is named by its
+file name without the extension (``meijaard2007_benchmark``, ``transient_4p6_constant_energy``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["models_folder", "scenarios_folder", "shipped_models", "shipped_scenarios", "find_model", "find_scenario",
+           "MODEL_SUFFIXES"]
+
+_PACKAGE = Path(__file__).resolve().parent.parent
+#: File endings of parameter files (this project's TOML, BicycleParameters' text files).
+MODEL_SUFFIXES = (".toml", ".txt")
+
+
+def _folder(name: str) -> Path | None:
+    for candidate in (_PACKAGE / "_data" / name, _PACKAGE.parent / name):
+        if candidate.is_dir():
+            return candidate
+    return None
+
+
+def models_folder() -> Path | None:
+    """The folder of the shipped parameter files (None if this install has none)."""
+    return _folder("models")
+
+
+def scenarios_folder() -> Path | None:
+    """The folder of the shipped scenarios (None if this install has none)."""
+    return _folder("scenarios")
+
+
+def _listing(folder: Path | None, suffixes: tuple[str, ...]) -> dict[str, Path]:
+    if folder is None:
+        return {}
+    return {p.stem: p for p in sorted(folder.iterdir()) if p.is_file() and p.suffix.lower() in suffixes}
+
+
+def shipped_models() -> dict[str, Path]:
+    """Name -> path of every shipped parameter file, sorted by name."""
+    return _listing(models_folder(), MODEL_SUFFIXES)
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Name -> path of every shipped scenario (``scenarios/*.toml``), sorted by name."""
+    return _listing(scenarios_folder(), (".toml",))
+
+
+def _find(text: str | Path, shipped: dict[str, Path]) -> Path:
+    path = Path(text)
+    if path.exists() or path.parent != Path("."):
+        return path
+    name = path.stem if path.suffix.lower() in MODEL_SUFFIXES else path.name
+    return shipped.get(name, path)
+
+
+def find_model(text: str | Path) -> Path:
+    """A model argument as a path: an existing file or any path with a folder as it is, else a shipped
+    model's name (with or without its extension); anything else unchanged, so that reading it
+    reports it as not found."""
+    return _find(text, shipped_models())
+
+
+def find_scenario(text: str | Path) -> Path:
+    """A scenario argument as a path, as :func:`find_model` does for models."""
+    return _find(text, shipped_scenarios())
