@@ -42,10 +42,10 @@ from .contact import (
 from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from ..errors import ConfigurationError
 from .parameters import BicycleParameters, benchmark_parameters, load_model
-from .tree import BicycleTree, build_tree
+from .tree import BODY_JOINTS, BicycleTree, build_tree
 
 __all__ = ["MODES", "CONSTANT_ENERGY", "CONSTANT_SPEED", "SINGULAR_RCOND", "NO_LOADS", "NO_FORCE", "Loads", "State",
-           "Evaluation", "Bicycle", "check_mode", "describe_configuration"]
+           "Evaluation", "Bicycle", "PointForce", "check_mode", "describe_configuration"]
 
 CONSTANT_ENERGY = "constant-energy"
 CONSTANT_SPEED = "constant-speed"
@@ -73,6 +73,33 @@ def check_mode(mode: str) -> str:
 
 
 @dataclass(frozen=True)
+class PointForce:
+    """A force applied at a material point of one body.
+
+    body : str
+        ``rear_frame``, ``front_frame``, ``rear_wheel`` or ``front_wheel`` (:data:`BODY_JOINTS`).
+    point : tuple of 3 floats
+        The point in the body's joint frame (m), carried with the body; make it from ground axes at
+        the reference configuration with :meth:`Bicycle.body_point`.
+    force : tuple of 3 floats
+        The force in ground axes (x forward, y right, z down), N.
+    """
+
+    body: str
+    point: tuple
+    force: tuple
+
+    def __post_init__(self):
+        if self.body not in BODY_JOINTS:
+            raise ValueError(f"unknown body {self.body!r}; the bodies are {', '.join(BODY_JOINTS)}")
+        for name in ("point", "force"):
+            value = tuple(float(v) for v in getattr(self, name))
+            if len(value) != 3 or not all(math.isfinite(v) for v in value):
+                raise ValueError(f"{name} = {getattr(self, name)!r} must be three finite numbers")
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True)
 class Loads:
     """Applied loads (SI).
 
@@ -83,6 +110,9 @@ class Loads:
     drag_area : m^2, aerodynamic C_d A; the drag force ``-1/2 rho C_d A |u| u`` acts at the rear
         frame's mass centre, ``u`` that point's velocity.
     air_density : kg/m^3.
+    forces : tuple of PointForce
+        Forces at points of the bodies (ground axes, N), mapped to generalized forces through the
+        points' velocity Jacobians (Pinocchio's world-frame Jacobians shifted to the point).
     """
 
     lean_torque: float = 0.0
@@ -90,6 +120,12 @@ class Loads:
     drive_torque: float = 0.0
     drag_area: float = 0.0
     air_density: float = 1.225
+    forces: tuple = ()
+
+    @property
+    def any(self) -> bool:
+        """True if any load is applied (drag counts; the air density alone does not)."""
+        return bool(self.lean_torque or self.steer_torque or self.drive_torque or self.drag_area or self.forces)
 
 
 NO_LOADS = Loads()
@@ -269,19 +305,46 @@ class Bicycle:
     # ----------------------------------------------------------------------------------------
     # Dynamics
     def generalized_loads(self, q, qdot, loads: Loads) -> tuple[np.ndarray, np.ndarray]:
-        """Generalized applied forces, shape (8,), and the drag force (ground axes, N), at the state
-        whose placements and ``data.J`` (``computeJointJacobians``) are on ``self.data``."""
+        """Generalized applied forces, shape (8,), and the sum of the external forces other than the
+        ground's (drag and point forces, ground axes, N; what the vertical momentum balance needs), at
+        the state whose placements and ``data.J`` (``computeJointJacobians``) are on ``self.data``.
+
+        A force ``F`` at a material point ``p`` of a body adds ``J_p^T F``, with ``J_p = [I, -skew(p)] J``
+        the point's velocity Jacobian over the body's supporting joints, so its power is ``F . v_p``."""
         tau = np.zeros(N_COORDINATES)
         tau[INDEX["lean"]] = loads.lean_torque
         tau[INDEX["steer"]] = loads.steer_torque
         tau[INDEX["rear_wheel"]] = loads.drive_torque
-        drag = NO_FORCE
+        external = NO_FORCE
         if loads.drag_area:
             Jc = self._rear_frame_com_jacobian()
             u = Jc @ qdot
-            drag = -0.5 * loads.air_density * loads.drag_area * math.sqrt(float(u @ u)) * u
-            tau += Jc.T @ drag
-        return tau, drag
+            external = -0.5 * loads.air_density * loads.drag_area * math.sqrt(float(u @ u)) * u
+            tau += Jc.T @ external
+        for f in loads.forces:
+            joint = BODY_JOINTS[f.body]
+            point = self.data.oMi[self.tree.joint_ids[joint]].act(np.array(f.point))
+            force = np.array(f.force)
+            tau += point_jacobian(self.data.J, point, self.tree.support_mask(joint)).T @ force
+            external = external + force
+        return tau, external
+
+    def body_point(self, body: str, point) -> np.ndarray:
+        """A point given in ground axes at the reference configuration (upright, zero steer, rear contact
+        at the origin) as coordinates in ``body``'s joint frame (m), or the body's mass centre for
+        ``"mass_centre"``: the ``point`` of a :class:`PointForce` carried with that body."""
+        if body not in BODY_JOINTS:
+            raise ValueError(f"unknown body {body!r}; the bodies are {', '.join(BODY_JOINTS)}")
+        joint = self.tree.joint_ids[BODY_JOINTS[body]]
+        if isinstance(point, str):
+            if point != "mass_centre":
+                raise ValueError(f"point = {point!r}: give [x, y, z] (m) or \"mass_centre\"")
+            return np.array(self.model.inertias[joint].lever)
+        p = np.array([float(v) for v in point])
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"point = {point!r} must be three finite numbers (m)")
+        pin.forwardKinematics(self.model, self.data, np.zeros(N_COORDINATES))
+        return self.data.oMi[joint].actInv(p)
 
     def _rear_frame_com_jacobian(self) -> np.ndarray:
         """Velocity Jacobian (3, 8) of the rear frame's mass centre (needs ``data.J``)."""
@@ -291,7 +354,7 @@ class Bicycle:
     def _solve(self, q, qdot, loads: Loads, mode: str):
         """Accelerations and multipliers from the full constrained (KKT) system.
 
-        Returns (qddot, multipliers, A, drag, contacts); the multipliers are the ground forces of
+        Returns (qddot, multipliers, A, external, contacts) (``external``: drag and point forces, N); the multipliers are the ground forces of
         :data:`~bicycle_mb.model.contact.CONSTRAINT_ROWS`, then in constant-speed mode the drive torque;
         ``contacts`` the two :class:`~bicycle_mb.model.contact.WheelContact`.
         """
@@ -299,7 +362,7 @@ class Bicycle:
         pin.computeJointJacobiansTimeVariation(model, data, q, qdot)
         A, contacts = constraint_matrix(self.tree, data)
         zeta = velocity_product_terms(self.tree, data, qdot)
-        tau, drag = self.generalized_loads(q, qdot, loads)
+        tau, external = self.generalized_loads(q, qdot, loads)
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, qdot)
         if mode == CONSTANT_SPEED:
@@ -320,14 +383,14 @@ class Bicycle:
             sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
             raise ConfigurationError(f"the constrained equations of motion are singular at {describe_configuration(q)}") from None
-        return sol[:N_COORDINATES], sol[N_COORDINATES:], A, drag, contacts
+        return sol[:N_COORDINATES], sol[N_COORDINATES:], A, external, contacts
 
     def evaluate(self, state: State, loads: Loads = NO_LOADS, mode: str = CONSTANT_ENERGY) -> Evaluation:
         """Accelerations, contact forces, energies and residuals at a consistent state."""
         check_mode(mode)
         q, qdot = _at_origin(state.q), state.qdot
         ground = np.array([state.q[_I_X], state.q[_I_Y], 0.0])
-        qddot, lam, A, drag, contacts = self._solve(q, qdot, loads, mode)
+        qddot, lam, A, external, contacts = self._solve(q, qdot, loads, mode)
         data = self.data
         kinetic = float(pin.computeKineticEnergy(self.model, data, q, qdot))
         potential = float(pin.computePotentialEnergy(self.model, data, q))
@@ -338,19 +401,18 @@ class Bicycle:
         # it follows from the vertical momentum balance of the whole bicycle.
         pin.centerOfMass(self.model, data, q, qdot, qddot)
         com_acc_z = float(data.acom[0][2])
-        rear_z = self.parameters.total_mass * (com_acc_z - self.parameters.g) - front[2] - drag[2]
+        rear_z = self.parameters.total_mass * (com_acc_z - self.parameters.g) - front[2] - external[2]
         rear = np.array([lam[0], lam[1], rear_z])
         drive = float(lam[5]) if mode == CONSTANT_SPEED else loads.drive_torque
-        u_drag = 0.0
-        power = (loads.lean_torque * state.rate("lean") + loads.steer_torque * state.rate("steer")
-                 + drive * state.rate("rear_wheel"))
-        if loads.drag_area:
-            pin.computeJointJacobians(self.model, data, q)
-            u_drag = float(drag @ (self._rear_frame_com_jacobian() @ qdot))
+        # Power of every applied load: tau . q' (drag and point forces through their Jacobians), plus
+        # in constant-speed mode the drive torque's (not in tau: there it is a multiplier).
+        pin.computeJointJacobians(self.model, data, q)
+        tau, _ = self.generalized_loads(q, qdot, loads)
+        power = float(tau @ qdot) + (drive * state.rate("rear_wheel") if mode == CONSTANT_SPEED else 0.0)
         return Evaluation(state=state, mode=mode, qddot=qddot, contact_forces={"rear": rear, "front": front},
                           drive_torque=drive, kinetic_energy=kinetic, potential_energy=potential,
                           holonomic_residual=residual_h, nonholonomic_residual=residual_nh,
-                          applied_power=power + u_drag,
+                          applied_power=power,
                           contact_points={w: c.point + ground for w, c in contacts.items()})
 
 

@@ -20,6 +20,7 @@ from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINA
 from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
+from .control import CONTROL_OUTPUTS, ControllerError, StateView
 from .tree import BODY_JOINTS, BicycleTree
 
 __all__ = ["ReducedODE"]
@@ -30,6 +31,7 @@ _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_PITCH = INDEX["pitch"]
 _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
 _I_REAR_WHEEL = INDEX["rear_wheel"]
+_I_STEER = INDEX["steer"]
 
 
 def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
@@ -98,6 +100,13 @@ class ReducedODE:
     mode: str
     loads: object = NO_LOADS  # a Loads, or a callable t -> Loads
     rear_wheel_rate: float = 0.0
+    #: A controller ``(t, state) -> {"steer_torque": ..., "lean_torque": ...}`` (see
+    #: :mod:`bicycle_mb.model.control`), evaluated at every evaluation; its torques add to the loads'.
+    controller: object = None
+    #: If True the state vector has one more, last, entry: the work of the applied loads (J), whose
+    #: derivative is their power (drive torque included in constant-speed mode), so that a run
+    #: integrates the work to the integration tolerance.
+    with_work: bool = False
     n_evaluations: int = field(default=0, init=False)
 
     def __post_init__(self):
@@ -132,11 +141,16 @@ class ReducedODE:
         ws["u"][0][INDEPENDENT_SPEEDS.index("rear_wheel")] = self.rear_wheel_rate  # held in constant-speed mode
         n = N_COORDINATES
         self._no_tau = np.zeros(n)
-        self._ydot = np.zeros(self._nq + self._nu)
-        self._y_shape = (self._nq + self._nu,)
+        self._n_state = self._nq + self._nu + (1 if self.with_work else 0)
+        self._ydot = np.zeros(self._n_state)
+        self._y_shape = (self._n_state,)
         self._tau = self._no_tau
-        self._drag = NO_FORCE
+        self._external = NO_FORCE
         self._loads = NO_LOADS
+        self._control = (0.0, 0.0)
+        self._control_tau = np.zeros(n)
+        self._constant_speed = self.mode == CONSTANT_SPEED
+        self.power = 0.0
         #: Time of the last complete evaluation whose results the buffers hold (nan: none).
         self.last_t = math.nan
         #: Time of the last evaluation that raised ConfigurationError (nan: none).
@@ -145,8 +159,23 @@ class ReducedODE:
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
 
-    def y_from_state(self, state: State) -> np.ndarray:
-        return np.concatenate([state.q[self._iq], state.qdot[_I_IND[: self._nu]]])
+    def y_from_state(self, state: State, work: float = 0.0) -> np.ndarray:
+        """The state vector of a :class:`State` (with the applied work ``work`` last if :attr:`with_work`)."""
+        parts = [state.q[self._iq], state.qdot[_I_IND[: self._nu]]]
+        if self.with_work:
+            parts.append([work])
+        return np.concatenate(parts)
+
+    @property
+    def control(self) -> tuple[float, float]:
+        """The controller's lean and steer torques (N m) at the last evaluation (zeros without one)."""
+        return self._control
+
+    @property
+    def applied(self) -> tuple[np.ndarray, np.ndarray]:
+        """Generalized applied forces (8, controller included) and the sum of the external forces other
+        than the ground's (3, ground axes, N) at the last evaluation."""
+        return self._tau, self._external
 
     @property
     def pitch_guess(self) -> float:
@@ -216,17 +245,47 @@ class ReducedODE:
             loads = loads(t)
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, qdot)
-        if loads is NO_LOADS or not (loads.lean_torque or loads.steer_torque or loads.drive_torque
-                                     or loads.drag_area):
-            tau, drag = self._no_tau, NO_FORCE
+        if loads is NO_LOADS or not loads.any:
+            tau, external = self._no_tau, NO_FORCE
         else:
-            if self.mode == CONSTANT_SPEED and loads.drive_torque:
+            if self._constant_speed and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-            tau, drag = bike.generalized_loads(q, qdot, loads)
+            tau, external = bike.generalized_loads(q, qdot, loads)
+        if self.controller is not None:
+            tau = self._controlled(t, y, tau)
         if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(q)}")
-        self._tau, self._drag, self._loads = tau, drag, loads
+        self._tau, self._external, self._loads = tau, external, loads
+        if self.with_work:
+            self.power = ydot[-1] = (kernels.stage_power(self._ws, self._M, self._h, tau, self._constant_speed)
+                                     if (tau is not self._no_tau or self._constant_speed) else 0.0)
         self.last_t = t
+
+    def _controlled(self, t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``tau`` plus the controller's torques at the evaluated state; raises ControllerError if the
+        controller fails or returns anything but finite torques."""
+        ws = self._ws[0]
+        try:
+            out = self.controller(t, StateView(self._q, self._qdot, float(ws["x0"]), float(ws["y0"])))
+            lean = float(out.get("lean_torque", 0.0))
+            steer = float(out.get("steer_torque", 0.0))
+            unknown = [k for k in out if k not in CONTROL_OUTPUTS]
+        except ControllerError:
+            raise
+        except Exception as exc:  # the user's code: report what it raised, with the time
+            raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+        if unknown:
+            raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
+                                  f"{' and '.join(CONTROL_OUTPUTS)} (N m)")
+        if not (math.isfinite(lean) and math.isfinite(steer)):
+            raise ControllerError(f"the controller returned lean_torque = {lean!r}, steer_torque = {steer!r} N m at "
+                                  f"t = {t:.6g} s ({describe_configuration(self._q)}): torques must be finite")
+        self._control = (lean, steer)
+        controlled = self._control_tau
+        controlled[:] = tau
+        controlled[_I_LEAN] += lean
+        controlled[_I_STEER] += steer
+        return controlled
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
@@ -286,7 +345,7 @@ class ReducedODE:
         self._reduced(t, y)
         oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
         kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
-                              oMi[self._front_joint].homogeneous, self._drag[2], self.mode == CONSTANT_SPEED,
+                              oMi[self._front_joint].homogeneous, self._external[2], self._constant_speed,
                               self._loads.drive_torque, out)
         return out
 

@@ -45,14 +45,14 @@ from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_A
                       sample_outputs)
 from .rates import dependent_rates
 from .conditioning import singularity, singularity_near, singularity_of_rows
-from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_rates, stage_singularity,
+from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_singularity,
                      stage_singularity_near)
 from .workspace import make_workspace
 
 __all__ = [
     # the workspace and the entry points from Python
     "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
-    "stage_singularity", "stage_singularity_near", "nordsieck",
+    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",

@@ -7,6 +7,7 @@ from .nullspace import accelerations
 from .configuration import PITCH_FLAT, PITCH_OK, chain_placement, load_state, pitch_solve
 from .geometry import GEO_BLOCK, set_geometry
 from .jit import kernel
+from .nullspace import multipliers
 from .outputs import mass_centre_z, sample_outputs
 from .rates import dependent_rates
 from .conditioning import singularity, singularity_near
@@ -80,3 +81,22 @@ def stage_singularity_near(ws, y, tol):
     w = ws[0]
     return singularity_near(y, w.iq, w.i_x, w.i_y, w.q, tol, w.A, w.dep, w.Ad, w.piv2, w.work)
 
+
+
+@kernel
+def stage_power(ws, M, h, tau, constant_speed):
+    """Power of the applied loads at the evaluated state (after :func:`stage_accelerations`):
+    ``tau . q'``, plus in constant-speed mode the drive torque's, ``drive * rear_wheel'``, with the
+    drive torque from :func:`multipliers` (what is left in the rear-wheel row), as
+    :func:`sample_outputs` computes it.  The integrand of the applied work a run integrates."""
+    w = ws[0]
+    n = M.shape[0]
+    power = 0.0
+    for i in range(n):
+        power += tau[i] * w.qdot[i]
+    if constant_speed:
+        m = w.dep.shape[0]
+        drive = multipliers(M, h, tau, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_rear_wheel, w.work[16:16 + m],
+                            w.work[:n], w.work[24:24 + 2 * m])
+        power += drive * w.qdot[w.i_rear_wheel]
+    return power
