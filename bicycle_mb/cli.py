@@ -10,7 +10,9 @@ sets ``parser.set_defaults(run=run)`` with ``run(args) -> int``, registered with
 Every help text states units.  Any :class:`bicycle_mb.errors.BicycleError` (and any
 ``OSError`` from reading or writing a file) raised by a command is reported by :func:`main`
 as ``bicycle-mb: error: <message>`` on stderr with exit status 2, never as a traceback;
-argparse reports bad arguments the same way.
+argparse reports bad arguments the same way.  Warnings issued while a command runs (such as a
+:class:`bicycle_mb.errors.ParameterWarning` for an implausible parameter) are printed on stderr
+as ``bicycle-mb: warning: <message>``, each once, and the command goes on.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import math
 import os
 import re
 import sys
+import warnings
 from dataclasses import dataclass
 from typing import Callable
 
@@ -28,7 +31,7 @@ import numpy as np
 
 from . import evaluate_cli, simulate_cli, verify_cli
 from .analytic import benchmark_coefficients
-from .errors import BicycleError, ParameterError
+from .errors import BicycleError, ParameterError, ParameterWarning
 from .parameters import MODEL_FILE_HELP, load_model
 
 __all__ = ["PROG", "SUBCOMMANDS", "Subcommand", "build_parser", "main", "parse_speeds", "register",
@@ -302,6 +305,19 @@ def _silence_stdout() -> None:
         pass
 
 
+def _warning_printer():
+    """A ``warnings.showwarning`` that prints each distinct warning once, without a source line."""
+    shown: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        kind = "" if issubclass(category, ParameterWarning) else f"{category.__name__}: "
+        text = f"{PROG}: warning: {kind}{message}"
+        if text not in shown:
+            shown.add(text)
+            print(text, file=sys.stderr)
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 success, 2 bad input)."""
     parser = build_parser()
@@ -309,6 +325,13 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or an argparse error (already printed)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", ParameterWarning)
+        warnings.showwarning = _warning_printer()
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args))
     except BicycleError as exc:

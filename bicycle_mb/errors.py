@@ -1,8 +1,8 @@
-"""Exception types.  Every error the command line reports is one of these."""
+"""Exception and warning types.  Every error the command line reports is one of these."""
 
 from __future__ import annotations
 
-__all__ = ["BicycleError", "ParameterError", "ConfigurationError", "ScenarioError"]
+__all__ = ["BicycleError", "ParameterError", "ParameterWarning", "ConfigurationError", "ScenarioError"]
 
 
 class BicycleError(Exception):
@@ -21,6 +21,12 @@ class ParameterError(BicycleError, ValueError):
         self.value = value
         where = f"{source}: " if source else ""
         super().__init__(where + message)
+
+
+class ParameterWarning(UserWarning):
+    """A parameter set that is computed with but looks wrong: a value outside its plausible
+    range, or inertias that break the triangle inequality.  The command line prints it on stderr
+    as ``bicycle-mb: warning: <message>``."""
 
 
 class ConfigurationError(BicycleError, ValueError):

@@ -4,24 +4,36 @@ Two file formats are read, chosen by extension:
 
 * ``.toml``: this project's format, a ``[meta]`` table (``name``, ``source``, ``description``)
   and a ``[parameters]`` table with exactly the 26 symbols.
-* ``.txt``: BicycleParameters' ``<Name>Benchmark.txt`` files, one ``name = value`` or
-  ``name = value+/-uncertainty`` per line; the nominal value is taken.  The redundant symbols some of
-  them add (``IRzz``, ``IFzz``, ``yB``, ``yH``) are accepted when they agree with the model.
+* ``.txt``: BicycleParameters' ``<Name>Benchmark.txt`` files (see
+  :mod:`bicycle_mb.bicycleparameters_txt`): ``name = value`` lines in the forms the
+  ``uncertainties`` package prints; the nominal value is taken and the uncertainty kept for the
+  inertia warnings.  The redundant symbols some files add (``IRzz``, ``IFzz``, ``yB``, ``yH``)
+  and the handlebar/fork split (``G``, ``S``) are accepted when they agree with the model.
 
-Every parameter set is validated on construction (see :func:`validate`); errors name the file,
-the key and the value.
+Both are read as UTF-8 through :func:`bicycle_mb.textfile.read_text` (regular files of at most
+1 MiB).  Every parameter set is validated on construction (see :func:`validate` and
+:mod:`bicycle_mb.parameter_ranges` for each parameter's valid and plausible range); errors
+name the file, the key, the value and the range.  Implausible values and inertias that break
+the triangle inequality are computed with and reported as a
+:class:`~bicycle_mb.errors.ParameterWarning`.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
-from .errors import ParameterError
+from . import parameter_ranges as ranges
+from .bicycleparameters_txt import parse_bicycleparameters_txt
+from .errors import ParameterError, ParameterWarning
+from .textfile import read_text
 
 __all__ = ["PARAMETER_NAMES", "PARAMETER_UNITS", "BicycleParameters", "benchmark_parameters", "load_model", "validate"]
 
@@ -40,11 +52,6 @@ PARAMETER_NAMES: tuple[str, ...] = tuple(PARAMETER_UNITS)
 #: The command line's help text for a model-file argument (every subcommand that reads one uses it).
 MODEL_FILE_HELP = ("bicycle parameter file: .toml (this project's format, see models/) or a BicycleParameters "
                    "<Name>Benchmark.txt file; SI units (m, kg, kg m^2, rad, m/s^2)")
-
-#: Relative tolerance on the inertia checks, so that exactly planar bodies (Iyy = 2 Ixx, an
-#: equality in the triangle inequality) and exact zeros pass despite decimal round-off.
-_INERTIA_RTOL = 1e-12
-
 
 @dataclass(frozen=True)
 class BicycleParameters:
@@ -84,17 +91,22 @@ class BicycleParameters:
     source: str = field(default="", compare=False)
     description: str = field(default="", compare=False)
     path: str | None = field(default=None, compare=False)
+    #: ``{symbol: standard deviation}`` from the file, for the inertia warnings (None: none given).
+    uncertainties: dict[str, float] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
-        validate(self.as_dict(), source=self.path)
+        for message in validate(self.as_dict(), source=self.path, uncertainties=self.uncertainties):
+            warnings.warn(ParameterWarning(f"{self.path}: {message}" if self.path else message), stacklevel=3)
 
     def as_dict(self) -> dict[str, float]:
         """The 26 parameters as a ``{symbol: value}`` dict, in Table 1's order."""
         return {k: getattr(self, k) for k in PARAMETER_NAMES}
 
     def replace(self, **changes) -> "BicycleParameters":
-        """A copy with some parameters changed (validated again)."""
-        return replace(self, **changes)
+        """A copy with some parameters changed (validated again; the changed ones lose their
+        uncertainties)."""
+        kept = {k: s for k, s in (self.uncertainties or {}).items() if k not in changes} or None
+        return replace(self, **changes, uncertainties=kept)
 
     # Inertia tensors about each body's mass centre, paper axes, in the reference configuration.
     def inertia_rear_wheel(self) -> np.ndarray:
@@ -114,33 +126,62 @@ class BicycleParameters:
         return self.mR + self.mB + self.mH + self.mF
 
 
+_EPS = sys.float_info.epsilon
+
+
 def _planar_symmetric_tensor(Ixx, Ixz, Iyy, Izz) -> np.ndarray:
     return np.array([[Ixx, 0.0, Ixz], [0.0, Iyy, 0.0], [Ixz, 0.0, Izz]])
 
 
-def _check_inertia(tensor: np.ndarray, body: str, keys: str, values: dict, source):
-    scale = max(float(np.max(np.abs(tensor))), 1e-300)
-    eig = np.linalg.eigvalsh(tensor)
-    shown = ", ".join(f"{k} = {values[k]!r}" for k in keys.split())
-    if eig[0] < -_INERTIA_RTOL * scale:
+def _check_mass_matrix(values: dict[str, float], source: str | None) -> None:
+    # The Appendix A mass matrix.  analytic imports this module, so it is imported at call time.
+    from .analytic import benchmark_coefficients
+
+    coeffs = benchmark_coefficients(SimpleNamespace(**values))
+    for name in ("M", "C1", "K0", "K2"):
+        matrix = getattr(coeffs, name)
+        if not np.all(np.isfinite(matrix)):  # excluded by the valid ranges; checked all the same
+            raise ParameterError(f"the linearized coefficient matrix {name} = {matrix.tolist()} is not finite",
+                                 source=source, key=name, value=matrix.tolist())
+    eig = np.linalg.eigvalsh(coeffs.M)
+    # Positive eigenvalues, and the criterion eigen.py applies before inverting M: a condition
+    # number of 1/eps or more leaves no correct digit in M^-1.
+    if not (eig[0] > 0 and np.linalg.cond(coeffs.M) * _EPS < 1.0):
         raise ParameterError(
-            f"inertia tensor of {body} is not positive semi-definite ({shown}; principal moments "
-            f"{', '.join(f'{e:.6g}' for e in eig)})", source=source, key=keys.split()[0], value=values[keys.split()[0]])
-    for i in range(3):
-        others = eig[(i + 1) % 3] + eig[(i + 2) % 3]
-        if eig[i] > others + _INERTIA_RTOL * scale:
-            raise ParameterError(
-                f"inertia tensor of {body} breaks the triangle inequality ({shown}; principal moment "
-                f"{eig[i]:.6g} exceeds the sum of the other two, {others:.6g})",
-                source=source, key=keys.split()[0], value=values[keys.split()[0]])
+            f"the mass matrix M = {coeffs.M.tolist()} kg m^2 of the linearized lean-steer equations is not "
+            f"positive definite: it is singular to double precision (eigenvalues {eig[0]:.6g}, {eig[1]:.6g}; the "
+            f"smaller must exceed eps = {_EPS:.3g} times the larger): the bicycle has no inertia in lean, in steer or in a combination of the two, "
+            f"e.g. a massless front frame and wheel with zero trail", source=source, key="M",
+            value=coeffs.M.tolist())
 
 
-def validate(values: dict, source: str | None = None) -> None:
+def validate(values: dict, source: str | None = None,
+             uncertainties: dict[str, float] | None = None) -> list[str]:
     """Check a ``{symbol: value}`` mapping; raise :class:`ParameterError` naming key and value.
 
-    Checks: exactly the 26 keys; finite real numbers; masses >= 0; wheel radii and wheel base
-    > 0; ``g`` >= 0; steer axis tilt in (-pi/2, pi/2); each body's inertia tensor positive
-    semi-definite and obeying the triangle inequality.  Zero masses and inertias are valid.
+    Refused (see :mod:`bicycle_mb.parameter_ranges` for each range and why): a missing or unknown
+    key; a value that is not a real number, not finite, too large for a double or subnormal; a
+    value outside its valid range (``ranges.VALID``: lengths within 100 m, wheel base and wheel
+    radii at least 1e-30 m, masses 0 to 1e30 kg, inertias within 1e30 kg m^2, ``g`` 0 to 1e30
+    m/s^2, ``lam`` in (-pi/2, pi/2)); a total mass below 1e-30 kg; an inertia tensor that is not
+    positive semi-definite; an Appendix A mass matrix M that is not positive definite.  Zero
+    masses and inertias are valid.
+
+    Parameters
+    ----------
+    values : dict
+        The 26 symbols.
+    source : str, optional
+        The file, named in the messages.
+    uncertainties : dict, optional
+        ``{symbol: standard deviation}``, used in the triangle-inequality warnings.
+
+    Returns
+    -------
+    list of str
+        Warnings, not prefixed with the file: values outside their plausible range
+        (``ranges.PLAUSIBLE``) and inertias that break the triangle inequality (with the margin,
+        and how many standard deviations of it that is where ``uncertainties`` allow).
     """
     missing = [k for k in PARAMETER_NAMES if k not in values]
     if missing:
@@ -150,131 +191,78 @@ def validate(values: dict, source: str | None = None) -> None:
         raise ParameterError(
             f"unknown parameter {unknown[0]!r} (value {values[unknown[0]]!r}); the parameters are "
             f"{', '.join(PARAMETER_NAMES)}", source=source, key=unknown[0], value=values[unknown[0]])
+    v = {k: ranges.as_double(k, values[k], source) for k in PARAMETER_NAMES}
     for k in PARAMETER_NAMES:
-        v = values[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-            raise ParameterError(f"parameter {k} = {v!r} is not a number", source=source, key=k, value=v)
-        if not math.isfinite(v):
-            raise ParameterError(f"parameter {k} = {v!r} is not finite", source=source, key=k, value=v)
-    for k in ("mR", "mB", "mH", "mF"):
-        if values[k] < 0:
-            raise ParameterError(f"mass {k} = {values[k]!r} kg is negative", source=source, key=k, value=values[k])
-    if values["mR"] + values["mB"] + values["mH"] + values["mF"] <= 0:
-        raise ParameterError("total mass mR + mB + mH + mF is zero; the bicycle needs mass", source=source,
-                             key="mB", value=values["mB"])
-    for k, what in (("rR", "rear wheel radius"), ("rF", "front wheel radius"), ("w", "wheel base")):
-        if values[k] <= 0:
-            raise ParameterError(f"{what} {k} = {values[k]!r} m must be positive", source=source, key=k,
-                                 value=values[k])
-    if values["g"] < 0:
-        raise ParameterError(f"gravity g = {values['g']!r} m/s^2 is negative", source=source, key="g",
-                             value=values["g"])
-    if not -math.pi / 2 < values["lam"] < math.pi / 2:
-        raise ParameterError(f"steer axis tilt lam = {values['lam']!r} rad is outside (-pi/2, pi/2)",
-                             source=source, key="lam", value=values["lam"])
-    v = values
-    _check_inertia(np.diag([v["IRxx"], v["IRyy"], v["IRxx"]]), "the rear wheel R", "IRxx IRyy", v, source)
-    _check_inertia(np.diag([v["IFxx"], v["IFyy"], v["IFxx"]]), "the front wheel F", "IFxx IFyy", v, source)
-    _check_inertia(_planar_symmetric_tensor(v["IBxx"], v["IBxz"], v["IByy"], v["IBzz"]),
-                   "the rear frame B", "IBxx IBxz IByy IBzz", v, source)
-    _check_inertia(_planar_symmetric_tensor(v["IHxx"], v["IHxz"], v["IHyy"], v["IHzz"]),
-                   "the front frame H", "IHxx IHxz IHyy IHzz", v, source)
+        ranges.check_range(k, v[k], source)
+    total = v["mR"] + v["mB"] + v["mH"] + v["mF"]
+    if not total >= ranges.MIN_DIVISOR:
+        said = "is zero" if total == 0 else f"= {total!r} kg is below {ranges.MIN_DIVISOR:g} kg"
+        raise ParameterError(f"total mass mR + mB + mH + mF {said}; the bicycle needs mass", source=source,
+                             key="mB", value=v["mB"])
+    for body in ranges.BODIES:
+        ranges.check_inertia(v, body, source)
+    _check_mass_matrix(v, source)
+    messages = ranges.plausibility_warnings(v)
+    for body in ranges.BODIES:
+        messages += ranges.triangle_warnings(v, body, uncertainties)
+    return messages
 
 
-def _read_toml(path: Path) -> tuple[dict, dict]:
+def _read_toml(text: str, source: str) -> tuple[dict, dict]:
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"not valid TOML: {exc}", source=str(path)) from None
+        raise ParameterError(f"not valid TOML: {exc}", source=source) from None
     unknown_tables = [k for k in data if k not in ("meta", "parameters")]
     if unknown_tables:
         raise ParameterError(f"unknown key {unknown_tables[0]!r}; a model file has tables [meta] and "
-                             f"[parameters]", source=str(path), key=unknown_tables[0])
+                             f"[parameters]", source=source, key=unknown_tables[0])
     if "parameters" not in data or not isinstance(data["parameters"], dict):
-        raise ParameterError("missing [parameters] table", source=str(path), key="parameters")
+        raise ParameterError("missing [parameters] table", source=source, key="parameters")
     meta = data.get("meta", {})
     if not isinstance(meta, dict):
-        raise ParameterError(f"[meta] must be a table, not {meta!r}", source=str(path), key="meta", value=meta)
+        raise ParameterError(f"[meta] must be a table, not {meta!r}", source=source, key="meta", value=meta)
     bad_meta = [k for k in meta if k not in ("name", "source", "description")]
     if bad_meta:
         raise ParameterError(f"unknown key meta.{bad_meta[0]} (value {meta[bad_meta[0]]!r}); [meta] takes "
-                             f"name, source, description", source=str(path), key=bad_meta[0],
+                             f"name, source, description", source=source, key=bad_meta[0],
                              value=meta[bad_meta[0]])
     for k, val in meta.items():
         if not isinstance(val, str):
-            raise ParameterError(f"meta.{k} = {val!r} must be a string", source=str(path), key=k, value=val)
+            raise ParameterError(f"meta.{k} = {val!r} must be a string", source=source, key=k, value=val)
     return meta, dict(data["parameters"])
-
-
-def _read_bicycleparameters_txt(path: Path) -> tuple[dict, dict]:
-    values: dict = {}
-    for lineno, raw in enumerate(path.read_text().splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        if "=" not in line:
-            raise ParameterError(f"line {lineno}: expected 'name = value', got {raw!r}", source=str(path))
-        key, _, text = (part.strip() for part in line.partition("="))
-        nominal = text.split("+/-")[0].strip()
-        try:
-            value = float(nominal)
-        except ValueError:
-            raise ParameterError(f"line {lineno}: parameter {key} = {text!r} is not a number", source=str(path),
-                                 key=key, value=text) from None
-        if key in values:
-            raise ParameterError(f"line {lineno}: parameter {key} given twice (again as {text!r})",
-                                 source=str(path), key=key, value=text)
-        values[key] = value
-    _drop_implied(values, str(path))
-    name = path.name.removesuffix(".txt").removesuffix("Benchmark") or path.stem
-    meta = {"name": name, "source": "BicycleParameters benchmark parameter file",
-            "description": f"read from {path.name}"}
-    return meta, values
-
-
-#: Symbols some BicycleParameters files add that the Whipple model implies: the wheels' third moments
-#: (symmetric discs) and the lateral mass-centre positions (lateral symmetry).  They are accepted
-#: when they say what the model assumes, and refused otherwise.
-_IMPLIED = {"IRzz": "IRxx", "IFzz": "IFxx", "yB": 0.0, "yH": 0.0}
-
-
-def _drop_implied(values: dict, source: str) -> None:
-    for key, implied in _IMPLIED.items():
-        if key not in values:
-            continue
-        value = values.pop(key)
-        expected = values.get(implied, math.nan) if isinstance(implied, str) else implied
-        if not abs(value - expected) <= 1e-12 * max(1.0, abs(expected)):
-            what = f"{implied} = {expected!r}" if isinstance(implied, str) else f"{expected!r}"
-            raise ParameterError(f"parameter {key} = {value!r} must equal {what}: the Whipple model has symmetric "
-                                 f"wheels and a laterally symmetric frame", source=source, key=key, value=value)
 
 
 def load_model(path: str | Path) -> BicycleParameters:
     """Load and validate a bicycle parameter file (``.toml`` or BicycleParameters ``.txt``).
 
+    Warnings (:class:`~bicycle_mb.errors.ParameterWarning`) are issued for implausible values
+    and for inertias that break the triangle inequality; see :func:`validate`.
+
     Raises
     ------
     ParameterError
-        If the file is missing, of unknown format, or any parameter is invalid; the message
-        names the file, the key and the value.
+        If the file is missing, not a regular UTF-8 file of at most 1 MiB, of unknown format,
+        or any parameter is invalid; the message names the file, the key and the value.
     """
+    text = read_text(path, what="model file")
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError("model file not found", source=str(path))
+    source = str(path)
     suffix = path.suffix.lower()
+    uncertainties = None
     if suffix == ".toml":
-        meta, values = _read_toml(path)
+        meta, values = _read_toml(text, source)
     elif suffix == ".txt":
-        meta, values = _read_bicycleparameters_txt(path)
+        meta, values, uncertainties = parse_bicycleparameters_txt(text, path)
     else:
         raise ParameterError(f"unknown model file format {path.suffix!r}; use .toml or a BicycleParameters "
-                             f"<Name>Benchmark.txt file", source=str(path))
-    validate(values, source=str(path))
-    kwargs = {k: float(values[k]) for k in PARAMETER_NAMES}
+                             f"<Name>Benchmark.txt file", source=source)
+    missing = [k for k in PARAMETER_NAMES if k not in values]
+    if missing or len(values) != len(PARAMETER_NAMES):
+        validate(values, source=source)  # raises, naming the missing or unknown key
+    kwargs = {k: ranges.as_double(k, values[k], source) for k in PARAMETER_NAMES}
     return BicycleParameters(**kwargs, name=meta.get("name", path.stem), source=meta.get("source", ""),
-                             description=meta.get("description", ""), path=str(path))
-
+                             description=meta.get("description", ""), path=source, uncertainties=uncertainties)
 
 
 def benchmark_parameters() -> BicycleParameters:

@@ -346,9 +346,15 @@ def test_sweep_is_fast(benchmark_coeffs):
 
 def test_singular_mass_matrix_is_a_parameter_error(simplified_parameters):
     from bicycle_mb import ParameterError, benchmark_coefficients
-    # Massless front assembly and zero trail: nothing resists steer accelerations.
-    p = simplified_parameters.replace(c=0.0, mF=0.0, IFxx=0.0, IFyy=0.0)
-    coeffs = benchmark_coefficients(p)
+    from types import SimpleNamespace
+
+    # Massless front assembly and zero trail: nothing resists steer accelerations.  Such a
+    # parameter set is refused on construction; eigen checks again for coefficients made
+    # without it (here from the bare values).
+    changes = dict(c=0.0, mF=0.0, IFxx=0.0, IFyy=0.0)
+    with pytest.raises(ParameterError, match="mass matrix M .* is not positive definite"):
+        simplified_parameters.replace(**changes)
+    coeffs = benchmark_coefficients(SimpleNamespace(**(simplified_parameters.as_dict() | changes)))
     with pytest.raises(ParameterError, match="mass matrix M .* is singular"):
         eigenvalues(coeffs, [0.0, 1.0])
     with pytest.raises(ParameterError, match="singular"):

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from bicycle_mb import BicycleError, BicycleParameters, ParameterError, load_model
+from bicycle_mb import BicycleError, BicycleParameters, ParameterError, benchmark_coefficients, load_model
+from bicycle_mb.errors import ParameterWarning
 from bicycle_mb.parameters import PARAMETER_NAMES, validate
 from bicycle_mb.parameters import benchmark_parameters as embedded_benchmark
 
@@ -143,7 +145,7 @@ def test_replace_validates(benchmark_parameters):
 
 def test_direct_construction_validates(benchmark_parameters):
     values = benchmark_parameters.as_dict() | {"rF": 0.0}
-    with pytest.raises(ParameterError, match="front wheel radius rF = 0.0 m must be positive"):
+    with pytest.raises(ParameterError, match=r"parameter rF = 0.0 m is outside its valid range \[1e-30, 100\] m"):
         BicycleParameters(**values)
 
 
@@ -186,7 +188,7 @@ def test_non_finite_value(tmp_path, value, text):
 @pytest.mark.parametrize("key", ["mR", "mB", "mH", "mF"])
 def test_negative_mass(tmp_path, key):
     path = write_model(tmp_path, {key: -0.5})
-    assert_error(path, key, "-0.5", match="negative")
+    assert_error(path, key, "-0.5", match="outside its valid range [0, 1e+30] kg")
 
 
 def test_zero_total_mass(tmp_path):
@@ -198,12 +200,12 @@ def test_zero_total_mass(tmp_path):
 @pytest.mark.parametrize("value", [0.0, -0.3])
 def test_non_positive_length(tmp_path, key, value):
     path = write_model(tmp_path, {key: value})
-    assert_error(path, key, f"{key} = {value!r} m", match="must be positive")
+    assert_error(path, key, f"{key} = {value!r} m", match="outside its valid range [1e-30, 100] m")
 
 
 def test_negative_gravity(tmp_path):
     path = write_model(tmp_path, {"g": -9.81})
-    assert_error(path, "g", "-9.81", match="negative")
+    assert_error(path, "g", "-9.81", match="outside its valid range [0, 1e+30] m/s^2")
 
 
 def test_zero_gravity_is_valid(tmp_path):
@@ -213,7 +215,7 @@ def test_zero_gravity_is_valid(tmp_path):
 @pytest.mark.parametrize("lam", [math.pi / 2, -math.pi / 2, 2.0, -2.0])
 def test_steer_axis_tilt_out_of_range(tmp_path, lam):
     path = write_model(tmp_path, {"lam": lam})
-    assert_error(path, "lam", f"lam = {lam!r} rad", match="outside (-pi/2, pi/2)")
+    assert_error(path, "lam", f"lam = {lam!r} rad", match="outside its valid range (-pi/2, pi/2) rad")
 
 
 @pytest.mark.parametrize("lam", [np.nextafter(math.pi / 2, 0.0), np.nextafter(-math.pi / 2, 0.0), 0.0])
@@ -230,28 +232,79 @@ def test_inertia_not_positive_semidefinite(tmp_path):
 
 def test_negative_wheel_inertia(tmp_path):
     path = write_model(tmp_path, {"IRxx": -0.06})
-    assert_error(path, "IRxx", "IRxx = -0.06", match="not positive semi-definite")
+    assert_error(path, "IRxx", "IRxx = -0.06", match="outside its valid range [0, 1e+30] kg m^2")
 
 
-def test_triangle_inequality_frame(tmp_path):
-    # IByy = 20 exceeds IBxx + IBzz (= 12, the sum of the other two principal moments).
+def test_inertia_not_positive_semidefinite_front_frame(tmp_path):
+    # IHxz^2 = 0.0036 > IHxx IHzz = 0.05892 * 0.00708 = 0.000417: a negative principal moment.
+    path = write_model(tmp_path, {"IHxz": 0.06})
+    error = assert_error(path, "IHxx", "IHxz = 0.06", match="not positive semi-definite")
+    assert "front frame H" in str(error)
+
+
+def one_warning(path: Path) -> str:
+    with pytest.warns(ParameterWarning) as record:
+        load_model(path)
+    messages = [str(w.message) for w in record]
+    assert len(messages) == 1, messages
+    assert messages[0].startswith(f"{path}: "), messages[0]
+    return messages[0]
+
+
+def test_triangle_inequality_frame_is_a_warning(tmp_path):
+    # IByy = 20 exceeds IBxx + IBzz (= 12, the sum of the other two principal moments) by 8.
     path = write_model(tmp_path, {"IByy": 20.0})
-    error = assert_error(path, "IBxx", "IByy = 20.0", match="triangle inequality")
-    assert "rear frame B" in str(error)
+    message = one_warning(path)
+    assert ("inertia of the rear frame B breaks the triangle inequality of the principal moments: IByy = 20.0 "
+            "exceeds IBxx + IBzz = 12.0, by 8 kg m^2; the file gives no uncertainties") in message
 
 
-def test_triangle_inequality_wheel(tmp_path):
-    # A disc has IFyy <= 2 IFxx; 0.3 > 2 * 0.1405.
-    path = write_model(tmp_path, {"IFyy": 0.3})
-    error = assert_error(path, "IFxx", "IFyy = 0.3", match="triangle inequality")
-    assert "front wheel F" in str(error)
+def test_triangle_inequality_in_plane(tmp_path):
+    # In-plane principal moments of [[9.2, 2.4], [2.4, 2.8]]: 6 +- sqrt(3.2^2 + 2.4^2) = 6 +- 4, so
+    # 10 <= 2 + IByy needs IByy >= 8; IByy = 7 breaks it by 1.
+    path = write_model(tmp_path, {"IByy": 7.0})
+    message = one_warning(path)
+    assert "the larger in-plane principal moment 10 exceeds the smaller one plus IByy, 9, by 1 kg m^2" in message
+
+
+def test_triangle_inequality_wheel_is_a_warning(tmp_path):
+    # A disc has IFyy <= 2 IFxx; 0.3 > 2 * 0.1405 = 0.281, by 0.019.
+    message = one_warning(write_model(tmp_path, {"IFyy": 0.3}))
+    assert "front wheel F breaks the triangle inequality" in message and "by 0.019 kg m^2" in message
+
+
+def test_triangle_inequality_with_uncertainties(tmp_path):
+    # IFyy = 0.3 +- 0.01, IFxx = 0.1405 +- 0.002: the margin 2 IFxx - IFyy = -0.019 has standard
+    # deviation sqrt((2 * 0.002)^2 + 0.01^2) = 0.010770, so the violation is 1.764 of them.
+    lines = [f"{k} = {v!r}" for k, v in load_model(BENCHMARK_TOML).as_dict().items() if k not in ("IFxx", "IFyy")]
+    path = tmp_path / "WideBenchmark.txt"
+    path.write_text("\n".join(lines + ["IFxx = 0.1405+/-0.002", "IFyy = 0.3+/-0.01"]) + "\n")
+    message = one_warning(path)
+    assert ("the file's uncertainties of IFxx, IFyy give this margin a standard deviation of 0.0108 kg m^2 "
+            "(taken as independent), so the violation is 1.76 standard deviations, outside the uncertainties") in message
+    path.write_text(path.read_text().replace("IFyy = 0.3+/-0.01", "IFyy = 0.3+/-0.03"))
+    # sqrt(0.004^2 + 0.03^2) = 0.030265: 0.628 standard deviations.
+    assert "0.628 standard deviations, within the uncertainties" in one_warning(path)
+
+
+def test_mass_matrix_must_be_positive_definite(tmp_path):
+    # Massless front frame and wheel with zero trail: M = [[ITxx, 0], [0, 0]].
+    changes = {k: 0.0 for k in ("c", "mH", "mF", "IHxx", "IHxz", "IHyy", "IHzz", "IFxx", "IFyy")}
+    path = write_model(tmp_path, changes)
+    assert_error(path, "M", None, match="is not positive definite: it is singular to double precision")
 
 
 def test_validate_without_a_file():
     values = load_model(BENCHMARK_TOML).as_dict() | {"rR": -1.0}
     with pytest.raises(ParameterError) as info:
         validate(values)
-    assert str(info.value) == "rear wheel radius rR = -1.0 m must be positive"  # no file to name
+    assert str(info.value) == "parameter rR = -1.0 m is outside its valid range [1e-30, 100] m"  # no file to name
+
+
+def test_validate_returns_warnings_unprefixed(benchmark_parameters):
+    assert validate(benchmark_parameters.as_dict()) == []
+    (message,) = validate(benchmark_parameters.as_dict() | {"mB": 1000.0})
+    assert message.startswith("parameter mB = 1000.0 kg is implausible")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -335,21 +388,4 @@ def test_txt_validated_like_toml(tmp_path):
     lines = [f"{k} = {v!r}" for k, v in load_model(BENCHMARK_TOML).as_dict().items() if k != "rF"]
     path = tmp_path / "NoFrontWheelBenchmark.txt"
     path.write_text("\n".join(lines + ["rF = -0.35+/-0.01"]) + "\n")
-    assert_error(path, "rF", "rF = -0.35 m", match="must be positive")
-
-
-def test_bicycleparameters_redundant_symbols_are_accepted_when_implied(tmp_path):
-    """Some BicycleParameters files (Silver) add IRzz, IFzz, yB, yH: the Whipple model implies them
-    (symmetric wheels, laterally symmetric frame), so they load when they agree and are refused,
-    naming key and value, when they do not."""
-    silver = load_model(MODELS / "SilverBenchmark.txt")
-    assert silver.IRxx == 0.078 and silver.IFxx == 0.081 and silver.mB == 12.1
-    text = (MODELS / "SilverBenchmark.txt").read_text()
-    bad = tmp_path / "LopsidedBenchmark.txt"
-    bad.write_text(text.replace("IRzz = 0.078+/-0.0", "IRzz = 0.09+/-0.0"))
-    with pytest.raises(ParameterError) as info:
-        load_model(bad)
-    assert "LopsidedBenchmark.txt" in str(info.value) and "IRzz = 0.09" in str(info.value)
-    bad.write_text(text.replace("yB = 0.0+/-0.0", "yB = 0.01+/-0.0"))
-    with pytest.raises(ParameterError, match="yB = 0.01"):
-        load_model(bad)
+    assert_error(path, "rF", "rF = -0.35 m", match="outside its valid range")
