@@ -14,8 +14,8 @@ Valid ranges, SI units, and why:
   contact lies within ``PITCH_TOLERANCE`` = 1e-13 m of the ground, an absolute tolerance.  The
   contact height is a sum of a few lengths, so its round-off is a few units of eps * L for a
   bicycle of size L (measured: up to 0.6 eps L over random lean and steer); the tolerance is
-  then met up to L = 1e-13 m / (4 eps) = 113 m, rounded down to 100 m.  Beyond about 900 m
-  the pitch solve fails.
+  then met up to L = 1e-13 m / (4 eps) = 113 m, rounded down to 100 m.  At a wheel base of
+  1 km the pitch solve fails for some lean and steer angles.
 * ``w, rR, rF`` are divisors (``c/w``, ``IRyy/rR``, ``IFyy/rF``): at least
   :data:`MIN_DIVISOR` = 1e-30 m, so that those quotients stay finite.
 * Masses 0 to :data:`MAX_MAGNITUDE` = 1e30 kg, the total mass at least :data:`MIN_DIVISOR`
@@ -24,10 +24,15 @@ Valid ranges, SI units, and why:
   products of at most seven such factors (``mu**2 ITzz = (c/w)**2 cos(lam)**2 m x**2`` is the
   deepest), and the eigenvalue problem divides by ``M``, whose condition number is at most
   1/eps (:func:`bicycle_mb.parameters.validate` checks it).  With every factor within 1e+-30
-  and lengths within 100 m, no intermediate comes near the overflow threshold 1.8e308, so no
-  coefficient, eigenvalue or JSON output is ever infinite.
+  and lengths within 100 m, each factor is below 1e32 in magnitude (``c/w`` at most
+  100/1e-30), so no intermediate exceeds 1e(7 * 32 + 16) = 1e240, far below the overflow
+  threshold 1.8e308, and no coefficient, state-matrix entry, eigenvalue or
+  JSON output is infinite.  A seeded sweep over the ends of the ranges checks this
+  (``tests/test_parameter_ranges.py``).
 * Steer axis tilt ``lam`` in the open interval (-pi/2, pi/2): at +-pi/2 the steer axis is
-  horizontal and the front frame's geometry of Appendix A degenerates.
+  horizontal and cos(lam) = 0, so steering no longer turns the front wheel's heading
+  (Appendix A's ``mu``, ``K2`` and the steer coupling of ``C1`` vanish); beyond, the axis points
+  the other way and the steer angle's sign flips.
 * Each body's inertia tensor positive semi-definite (to 1e-12 of its largest entry).
 
 The triangle inequality of the principal moments (each at most the sum of the other two),
@@ -164,7 +169,8 @@ def _tensor(v: dict, body: str) -> tuple[np.ndarray, tuple[str, ...]]:
         x, y = v[f"I{body}xx"], v[f"I{body}yy"]
         return np.diag([x, y, x]), (f"I{body}xx", f"I{body}yy")
     xx, xz, yy, zz = (v[f"I{body}{a}"] for a in ("xx", "xz", "yy", "zz"))
-    return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]]), tuple(f"I{body}{a}" for a in ("xx", "xz", "yy", "zz"))
+    keys = tuple(f"I{body}{a}" for a in ("xx", "xz", "yy", "zz"))
+    return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]]), keys
 
 
 BODIES = {"R": "the rear wheel R", "B": "the rear frame B", "H": "the front frame H", "F": "the front wheel F"}

@@ -150,8 +150,9 @@ def _check_mass_matrix(values: dict[str, float], source: str | None) -> None:
         raise ParameterError(
             f"the mass matrix M = {coeffs.M.tolist()} kg m^2 of the linearized lean-steer equations is not "
             f"positive definite: it is singular to double precision (eigenvalues {eig[0]:.6g}, {eig[1]:.6g}; the "
-            f"smaller must exceed eps = {_EPS:.3g} times the larger): the bicycle has no inertia in lean, in steer or in a combination of the two, "
-            f"e.g. a massless front frame and wheel with zero trail", source=source, key="M",
+            f"smaller must exceed eps = {_EPS:.3g} times the larger): the bicycle has no inertia in lean, in steer "
+            f"or in a combination of the two, e.g. a massless front frame and wheel with zero trail",
+            source=source, key="M",
             value=coeffs.M.tolist())
 
 

@@ -186,10 +186,8 @@ def test_split_rounded_independently_is_accepted(tmp_path, decimals):
         values.update(IHxx=I[0, 0], IHxz=I[0, 2], IHyy=I[1, 1], IHzz=I[2, 2])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ParameterWarning)  # random inertias may break the triangle rule
-            try:
-                load_model(_split_file(tmp_path, values, decimals))
-            except ParameterError as exc:  # only the split check is under test here
-                assert "does not match" not in str(exc), str(exc)
+            split = load_model(_split_file(tmp_path, values, decimals))
+        assert split.mH == round(values["mH"], decimals)
 
 
 @pytest.mark.parametrize("key, change", [("mH", 0.01), ("xH", 0.005), ("zH", -0.005), ("IHxx", 0.002),
@@ -199,6 +197,7 @@ def test_split_mismatch_is_refused(tmp_path, key, change):
     """Rigid printed to 4 decimals, one H value moved by 20 to 100 units of the last digit: far
     beyond what the rounding of the about ten inputs it depends on can explain (a few units)."""
     values = {k: v for k, (v, _) in file_values(RIGID_TXT).items()}
+    assert load_model(_split_file(tmp_path, values, 4)).mH == 5.4  # unchanged, it is accepted
     values[key] += change
     with pytest.raises(ParameterError, match=f"parameter {key} = .* does not match") as info:
         load_model(_split_file(tmp_path, values, 4))

@@ -73,7 +73,8 @@ BAD_FILES = {
 @pytest.mark.parametrize("case", list(BAD_FILES), ids=list(BAD_FILES))
 def test_bad_model_files_are_refused(capsys, tmp_path, command, case):
     make, expected = BAD_FILES[case]
-    if case == "FIFO" and not hasattr(os, "mkfifo") or case == "symlink to /dev/zero" and not Path("/dev/zero").exists():
+    if (case == "FIFO" and not hasattr(os, "mkfifo")) or (case == "symlink to /dev/zero"
+                                                          and not Path("/dev/zero").exists()):
         pytest.skip("not on this system")
     path = make(tmp_path)
     code, out, err = run(capsys, command, path, *COMMANDS[command])

@@ -281,7 +281,8 @@ def test_triangle_inequality_with_uncertainties(tmp_path):
     path.write_text("\n".join(lines + ["IFxx = 0.1405+/-0.002", "IFyy = 0.3+/-0.01"]) + "\n")
     message = one_warning(path)
     assert ("the file's uncertainties of IFxx, IFyy give this margin a standard deviation of 0.0108 kg m^2 "
-            "(taken as independent), so the violation is 1.76 standard deviations, outside the uncertainties") in message
+            "(taken as independent), so the violation is 1.76 standard deviations, outside the uncertainties"
+            ) in message
     path.write_text(path.read_text().replace("IFyy = 0.3+/-0.01", "IFyy = 0.3+/-0.03"))
     # sqrt(0.004^2 + 0.03^2) = 0.030265: 0.628 standard deviations.
     assert "0.628 standard deviations, within the uncertainties" in one_warning(path)
