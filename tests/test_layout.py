@@ -1,6 +1,6 @@
 """The package's layout: subpackages by layer, imports only downward, modules of a readable size.
 
-Layers, from the bottom: ``errors`` (shared by all), ``model``, ``linear``, ``motion``,
+Layers, from the bottom: ``errors`` and ``textfile`` (shared by all), ``model``, ``linear``, ``motion``,
 ``verification``, ``figures``, ``cli``.  A module may import its own layer and the layers below it,
 never one above (function-level imports count too).  The package's ``__init__`` is the public facade
 and may name anything, which it imports lazily.
@@ -15,6 +15,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "bicycle_mb"
 LAYERS = ("errors", "model", "linear", "motion", "verification", "figures", "cli")
+#: Modules at the package's top that every layer shares (the bottom layer).
+SHARED = ("errors", "textfile")
 #: "no module much over 500 lines" (the project's standard): a module past this wants splitting.
 MAX_LINES = 550
 
@@ -32,6 +34,8 @@ def _layer(dotted: str) -> int | None:
     parts = dotted.split(".")
     if len(parts) < 2:
         return None  # the package itself
+    if parts[1] in SHARED:
+        return 0
     return LAYERS.index(parts[1]) if parts[1] in LAYERS else None
 
 

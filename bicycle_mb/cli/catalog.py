@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import tomllib
+import warnings
 
-from ..errors import BicycleError
+from ..errors import BicycleError, ParameterWarning
 from ..model.parameters import benchmark_parameters, load_model
 from ..model.shipped import models_folder, scenarios_folder, shipped_models, shipped_scenarios
 from .registry import print_json
@@ -26,11 +27,18 @@ def add_models_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _model_entry(name, path) -> dict:
-    try:
-        params = load_model(path)
-        description = params.description or params.name
-    except BicycleError as exc:  # a shipped file that no longer loads is listed with its error
-        description = f"does not load: {exc}"
+    """A listing row; the warnings a model gives when loaded (implausible values, measured inertias
+    that break the triangle inequality) are counted here, not printed: they are shown when it is used."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ParameterWarning)
+        try:
+            params = load_model(path)
+            description = params.description or params.name
+        except BicycleError as exc:  # a shipped file that no longer loads is listed with its error
+            description = f"does not load: {exc}"
+    n = sum(issubclass(w.category, ParameterWarning) for w in caught)
+    if n:
+        description += f" ({n} warning{'s' if n > 1 else ''} when loaded)"
     return {"name": name, "path": str(path), "description": description}
 
 

@@ -8,7 +8,9 @@ One module per group of subcommands: :mod:`.linear` (``analytic`` and ``eig``, r
 Every help text states units.  Any :class:`bicycle_mb.errors.BicycleError` (and any
 ``OSError`` from reading or writing a file) raised by a command is reported by :func:`main`
 as ``bicycle-mb: error: <message>`` on stderr with exit status 2, never as a traceback;
-argparse reports bad arguments the same way.
+argparse reports bad arguments the same way.  Warnings issued while a command runs (such as a
+:class:`bicycle_mb.errors.ParameterWarning` for an implausible parameter) are printed on stderr
+as ``bicycle-mb: warning: <message>``, each once, and the command goes on.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ import argparse
 import os
 import re
 import sys
+import warnings
 
-from ..errors import BicycleError
+from ..errors import BicycleError, ParameterWarning
 from . import catalog, evaluate, linear, simulate, verify
 from . import registry
 from .registry import EXIT_USAGE, PROG, register_parser
@@ -83,6 +86,19 @@ def _silence_stdout() -> None:
         pass
 
 
+def _warning_printer():
+    """A ``warnings.showwarning`` that prints each distinct warning once, without a source line."""
+    shown: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        kind = "" if issubclass(category, ParameterWarning) else f"{category.__name__}: "
+        text = f"{PROG}: warning: {kind}{message}"
+        if text not in shown:
+            shown.add(text)
+            print(text, file=sys.stderr)
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 success, 2 bad input)."""
     parser = build_parser()
@@ -90,6 +106,13 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or an argparse error (already printed)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", ParameterWarning)
+        warnings.showwarning = _warning_printer()
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args))
     except BicycleError as exc:
@@ -104,4 +127,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-
