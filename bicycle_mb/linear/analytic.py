@@ -5,11 +5,11 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.composite import composite_quantities
 from ..model.parameters import BicycleParameters
 
 __all__ = ["LinearCoefficients", "benchmark_coefficients"]
@@ -61,38 +61,14 @@ class LinearCoefficients:
 
 
 def benchmark_coefficients(p: BicycleParameters) -> LinearCoefficients:
-    """M, C1, K0, K2 from the Appendix A formulas of Meijaard et al. (2007)."""
-    s, k = math.sin(p.lam), math.cos(p.lam)
-    mT = p.mR + p.mB + p.mH + p.mF
-    xT = (p.xB * p.mB + p.xH * p.mH + p.w * p.mF) / mT
-    zT = (-p.rR * p.mR + p.zB * p.mB + p.zH * p.mH - p.rF * p.mF) / mT
-    IRzz, IFzz = p.IRxx, p.IFxx
-    ITxx = p.IRxx + p.IBxx + p.IHxx + p.IFxx + p.mR * p.rR**2 + p.mB * p.zB**2 + p.mH * p.zH**2 + p.mF * p.rF**2
-    ITxz = p.IBxz + p.IHxz - p.mB * p.xB * p.zB - p.mH * p.xH * p.zH + p.mF * p.w * p.rF
-    ITzz = IRzz + p.IBzz + p.IHzz + IFzz + p.mB * p.xB**2 + p.mH * p.xH**2 + p.mF * p.w**2
-    mA = p.mH + p.mF
-    # With a massless front assembly its mass centre is immaterial (every use is weighted by mA).
-    xA = (p.xH * p.mH + p.w * p.mF) / mA if mA > 0 else 0.0
-    zA = (p.zH * p.mH - p.rF * p.mF) / mA if mA > 0 else 0.0
-    IAxx = p.IHxx + p.IFxx + p.mH * (p.zH - zA) ** 2 + p.mF * (p.rF + zA) ** 2
-    IAxz = p.IHxz - p.mH * (p.xH - xA) * (p.zH - zA) + p.mF * (p.w - xA) * (p.rF + zA)
-    IAzz = p.IHzz + IFzz + p.mH * (p.xH - xA) ** 2 + p.mF * (p.w - xA) ** 2
-    uA = (xA - p.w - p.c) * k - zA * s
-    IAll = mA * uA**2 + IAxx * s**2 + 2 * IAxz * s * k + IAzz * k**2
-    IAlx = -mA * uA * zA + IAxx * s + IAxz * k
-    IAlz = mA * uA * xA + IAxz * s + IAzz * k
-    mu = p.c / p.w * k
-    SR = p.IRyy / p.rR
-    SF = p.IFyy / p.rF
-    ST = SR + SF
-    SA = mA * uA + mu * mT * xT
-
-    M = np.array([[ITxx, IAlx + mu * ITxz],
-                  [IAlx + mu * ITxz, IAll + 2 * mu * IAlz + mu**2 * ITzz]])
+    """M, C1, K0, K2 from the Appendix A formulas of Meijaard et al. (2007) (the composite quantities
+    and M from :func:`bicycle_mb.model.composite.composite_quantities`)."""
+    q = composite_quantities(p)
+    s, k, mT, zT, ST, SA, SF, mu = q.s, q.k, q.mT, q.zT, q.ST, q.SA, q.SF, q.mu
     K0 = np.array([[mT * zT, -SA],
                    [-SA, -SA * s]])
     K2 = np.array([[0.0, (ST - mT * zT) * k / p.w],
                    [0.0, (SA + SF * s) * k / p.w]])
-    C1 = np.array([[0.0, mu * ST + SF * k + ITxz * k / p.w - mu * mT * zT],
-                   [-(mu * ST + SF * k), IAlz * k / p.w + mu * (SA + ITzz * k / p.w)]])
-    return LinearCoefficients(M=M, C1=C1, K0=K0, K2=K2, g=p.g)
+    C1 = np.array([[0.0, mu * ST + SF * k + q.ITxz * k / p.w - mu * mT * zT],
+                   [-(mu * ST + SF * k), q.IAlz * k / p.w + mu * (SA + q.ITzz * k / p.w)]])
+    return LinearCoefficients(M=q.M, C1=C1, K0=K0, K2=K2, g=p.g)
