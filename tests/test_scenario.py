@@ -179,7 +179,7 @@ def test_model_path_is_relative_to_the_scenario_file(tmp_path):
 
 def test_keys_table_covers_the_documented_format():
     assert set(KEYS[""]) == {"model", "description", "mode", "duration", "speed", "fall_lean", "initial", "loads",
-                             "integrator", "output"}
+                             "integrator", "output", "control"}
     assert KEYS["initial"] == ("lean", "steer", "yaw", "lean_rate", "steer_rate")
 
 
@@ -203,7 +203,9 @@ def test_simulate_command_writes_everything(tmp_path, capsys):
     assert header[:17] == ["t"] + coordinates + [c + "_rate" for c in coordinates]
     assert header[17:] == ["speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
                            "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
-                           "applied_power", "front_contact_x", "front_contact_y"]
+                           "applied_power", "front_contact_x", "front_contact_y", "lean_torque", "steer_torque",
+                           "control_lean_torque", "control_steer_torque", "applied_force_x", "applied_force_y",
+                           "applied_force_z", "applied_work"]
     columns = read_trajectory_csv(out / "trajectory.csv")
     assert len(columns["t"]) == 31 and columns["t"][-1] == 0.3
     assert columns["lean_rate"][0] == 0.5  # round-trip precision

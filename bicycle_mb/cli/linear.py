@@ -11,6 +11,7 @@ import json
 from ..errors import BicycleError, ParameterError
 from ..linear.analytic import benchmark_coefficients
 from ..motion.scenario import MODES
+from .control import CONTROL_HELP, run_closed_loop_eig, run_closed_loop_linearize
 from .registry import (add_model_argument, format_complex, format_value, model_path, parse_speeds, print_json,
                        read_model, register)
 
@@ -78,6 +79,7 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="FILE",
                         help="also write a figure of the eigenvalues (1/s) against speed (m/s); format from "
                              "the extension (.png, .pdf, .svg)")
+    parser.add_argument("--control", metavar="FILE", help=CONTROL_HELP)
 
 
 @register("eig", help="eigenvalues (1/s) against forward speed (m/s), weave/capsize/double-root speeds",
@@ -86,6 +88,8 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
                       "labelled weave, capsize, castering, and the characteristic speeds: weave speed v_w, "
                       "capsize speed v_c, double-root speed v_d (m/s) and the self-stable speed range.")
 def cmd_eig(args: argparse.Namespace) -> int:
+    if args.control:
+        return run_closed_loop_eig(args)
     from ..linear.eigen import eigenvalues
 
     params = read_model(args.model)
@@ -146,6 +150,8 @@ def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=0.05, help="first finite-difference step, rad and rad/s (default 0.05)")
     p.add_argument("--levels", type=int, default=4, help="Richardson extrapolation levels (default 4; 0: plain central)")
     p.add_argument("--json", action="store_true", help="print one JSON object (model, mode, M, C1, K0, K2, error_estimate)")
+    p.add_argument("--control", metavar="FILE", help=CONTROL_HELP + "; prints the closed-loop state matrix by finite "
+                   "differences of the nonlinear closed loop beside the analytic one")
     p.set_defaults(run=run_linearize)
     return p
 
@@ -155,6 +161,8 @@ def run_linearize(args) -> int:
         raise BicycleError(f"--speed {args.speed!r}: the linearization needs a positive speed (m/s) to separate C1 and K2")
     if not args.step > 0 or args.levels < 0:
         raise BicycleError(f"--step {args.step!r} must be positive and --levels {args.levels!r} non-negative")
+    if args.control:
+        return run_closed_loop_linearize(args)
     from ..model.dynamics import Bicycle
     from ..linear.linearize import linearize
 

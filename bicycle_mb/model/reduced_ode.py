@@ -20,7 +20,7 @@ from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINA
 from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
-from .control import CONTROL_OUTPUTS, ControllerError, StateView
+from .control import CONTROL_OUTPUTS, ControllerError, PDController, StateView
 from .tree import BODY_JOINTS, BicycleTree
 
 __all__ = ["ReducedODE"]
@@ -167,6 +167,11 @@ class ReducedODE:
         return np.concatenate(parts)
 
     @property
+    def last_loads(self) -> Loads:
+        """The loads of the last evaluation (without the controller's torques, see :attr:`control`)."""
+        return self._loads
+
+    @property
     def control(self) -> tuple[float, float]:
         """The controller's lean and steer torques (N m) at the last evaluation (zeros without one)."""
         return self._control
@@ -264,16 +269,24 @@ class ReducedODE:
     def _controlled(self, t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``tau`` plus the controller's torques at the evaluated state; raises ControllerError if the
         controller fails or returns anything but finite torques."""
-        ws = self._ws[0]
-        try:
-            out = self.controller(t, StateView(self._q, self._qdot, float(ws["x0"]), float(ws["y0"])))
-            lean = float(out.get("lean_torque", 0.0))
-            steer = float(out.get("steer_torque", 0.0))
-            unknown = [k for k in out if k not in CONTROL_OUTPUTS]
-        except ControllerError:
-            raise
-        except Exception as exc:  # the user's code: report what it raised, with the time
-            raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+        unknown = ()
+        if type(self.controller) is PDController:  # the scenarios' law: the same formula, without the mapping
+            c, q, qdot = self.controller, self._q, self._qdot
+            lean = 0.0
+            steer = (c.lean * (q[_I_LEAN] - c.reference_lean) + c.lean_rate * qdot[_I_LEAN] + c.steer * q[_I_STEER]
+                     + c.steer_rate * qdot[_I_STEER])
+            steer = min(max(steer, -c.saturation), c.saturation)
+        else:
+            ws = self._ws[0]
+            try:
+                out = self.controller(t, StateView(self._q, self._qdot, float(ws["x0"]), float(ws["y0"])))
+                lean = float(out.get("lean_torque", 0.0))
+                steer = float(out.get("steer_torque", 0.0))
+                unknown = [k for k in out if k not in CONTROL_OUTPUTS]
+            except ControllerError:
+                raise
+            except Exception as exc:  # the user's code: report what it raised, with the time
+                raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
         if unknown:
             raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
                                   f"{' and '.join(CONTROL_OUTPUTS)} (N m)")
@@ -290,7 +303,7 @@ class ReducedODE:
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of ``y`` (see :meth:`_reduced`)."""
         self.n_evaluations += 1
-        ydot = np.empty(self._nq + self._nu)
+        ydot = np.empty(self._n_state)
         try:
             self._reduced(t, y, ydot)
         except ConfigurationError:

@@ -17,7 +17,7 @@ from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
 
 __all__ = ["COMPLETED", "FELL", "FAILED", "COLUMN_UNITS", "COLUMNS", "ENERGY_BALANCE_TOLERANCE",
-           "ENERGY_BALANCE_TOLERANCE_LOADED", "SimulationResult"]
+           "ENERGY_BALANCE_TOLERANCE_LOADED", "LOAD_COLUMNS", "SimulationResult"]
 
 COMPLETED, FELL, FAILED = "completed", "fell", "failed"
 
@@ -38,17 +38,35 @@ COLUMN_UNITS: dict[str, str] = {
     "applied_power": "W",
     "front_contact_x": "m",
     "front_contact_y": "m",
+    # The applied loads (after the output row: written by the stepper from the evaluation's loads)
+    "lean_torque": "N m",
+    "steer_torque": "N m",
+    "control_lean_torque": "N m",
+    "control_steer_torque": "N m",
+    "applied_force_x": "N",
+    "applied_force_y": "N",
+    "applied_force_z": "N",
+    "applied_work": "J",
 }
 COLUMNS: tuple[str, ...] = tuple(COLUMN_UNITS)
+#: The columns after the output row's: the applied torques (the scenario's and the controller's, N m),
+#: the controller's part, the sum of the forces applied at points (ground axes, N) and the work of every
+#: applied load (drag, forces, torques, controller, and in constant-speed mode the drive torque),
+#: integrated with the motion (J).
+LOAD_COLUMNS: tuple[str, ...] = COLUMNS[COLUMNS.index("lean_torque"):]
 
-#: Largest relative violation of the energy balance ``E(t) - E(0) - W(t)`` accepted without a warning,
-#: without applied power (exact balance; integration error at the default tolerances is ~1e-11) and
-#: with it (the Simpson work over 0.01 s samples closes the balance to ~1e-8 over the 5 s transient).
+#: Largest relative violation of the energy balance ``E(t) - E(0) - W(t)`` accepted without a warning.
+#: The work W is integrated with the motion, so E and W both carry only the integration error (about
+#: 1e-11 relative at the default tolerances on the 5 s transient): 1e-7 leaves four orders for longer
+#: runs and looser tolerances.  The second value applies where W can only be a Simpson quadrature of
+#: sampled power (a trajectory without the ``applied_work`` column): its error over 0.01 s samples is
+#: ~1e-8 on the transient and grows as ``sample_interval**4``.
 ENERGY_BALANCE_TOLERANCE = 1e-7
 ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
 
-# A sample row is the time, then the leading entries of ReducedODE.outputs' row.
-assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES), COLUMNS
+# A sample row is the time, then the leading entries of ReducedODE.outputs' row, then the loads.
+assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES,
+                   *LOAD_COLUMNS), COLUMNS
 
 
 @dataclass
@@ -135,9 +153,12 @@ class SimulationResult:
 
     @property
     def cumulative_applied_work(self) -> np.ndarray:
-        """Work of the applied loads and the drive torque from t = 0 to each sample (J), by Simpson's
-        rule over the samples (error ~ ``sample_interval**4`` while the power is smooth; the trapezoidal
-        rule on scipy < 1.12; exactly zero without applied loads)."""
+        """Work of the applied loads and the drive torque from t = 0 to each sample (J): the
+        ``applied_work`` column, integrated with the motion; for columns without it (an older
+        trajectory read back), Simpson's rule over the samples (error ~ ``sample_interval**4`` while the
+        power is smooth; the trapezoidal rule on scipy < 1.12; exactly zero without applied loads)."""
+        if "applied_work" in self.columns:
+            return self.columns["applied_work"]
         p, t = self.columns["applied_power"], self.t
         simpson = getattr(integrate, "cumulative_simpson", None)  # scipy >= 1.12
         if len(t) < 3 or simpson is None:
@@ -169,14 +190,14 @@ class SimulationResult:
         the work quadrature explain (the motion passed close to a singular configuration, where the
         results stop being trustworthy), else None.
 
-        Threshold: :data:`ENERGY_BALANCE_TOLERANCE` without applied power (the balance is exact then),
-        :data:`ENERGY_BALANCE_TOLERANCE_LOADED` with it (the work is a quadrature over the samples).
+        Threshold: :data:`ENERGY_BALANCE_TOLERANCE` where the work was integrated with the motion (or no
+        load does work), :data:`ENERGY_BALANCE_TOLERANCE_LOADED` where it is a quadrature over the samples.
         """
         if not len(self.t):
             return None
         e = self.columns["total_energy"]
         error = np.abs(e - e[0] - self.cumulative_applied_work) / abs(e[0])
-        loaded = bool(np.any(self.columns["applied_power"] != 0.0))
+        loaded = bool(np.any(self.columns["applied_power"] != 0.0)) and "applied_work" not in self.columns
         limit = ENERGY_BALANCE_TOLERANCE_LOADED if loaded else ENERGY_BALANCE_TOLERANCE
         bad = np.flatnonzero(error > limit)
         if not bad.size:

@@ -54,7 +54,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, ScenarioError
+from ..model.control import PDController
 from ..model.parameters import BicycleParameters, load_model
+from .scenario_loads import parse_control, parse_forces, parse_series
 
 __all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS"]
 
@@ -83,9 +85,10 @@ DEFAULTS: dict[str, Any] = {
 #: Allowed keys, by table ("" for the top level).
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("model", "description", "mode", "duration", "speed", "fall_lean", "initial", "loads", "integrator",
-         "output"),
+         "output", "control"),
     "initial": ("lean", "steer", "yaw", "lean_rate", "steer_rate"),
-    "loads": ("lean_torque", "steer_torque", "drag_area", "air_density", "steer_torque_pulse"),
+    "loads": ("lean_torque", "steer_torque", "drag_area", "air_density", "steer_torque_pulse", "force",
+              "steer_torque_series", "lean_torque_series"),
     "loads.steer_torque_pulse": ("magnitude", "start", "duration"),
     "integrator": ("method", "rtol", "atol", "max_step"),
     "output": ("sample_interval", "plots"),
@@ -120,6 +123,9 @@ class Scenario:
     max_step: float
     sample_interval: float
     plots: bool
+    forces: tuple = ()
+    series: tuple = ()
+    control: PDController | None = None
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -137,15 +143,26 @@ class Scenario:
 
     def loads(self):
         """The applied loads: :class:`~bicycle_mb.model.dynamics.Loads`, or a
-        :class:`~bicycle_mb.motion.simulate.LoadSchedule` when there is a steer-torque pulse."""
+        :class:`~bicycle_mb.motion.schedule.LoadSchedule` when there is a steer-torque pulse, a force or
+        a torque series (their points turned into the bodies' frames by the model's kinematics)."""
         from ..model.dynamics import Loads
-        from .simulate import LoadSchedule, SteerTorquePulse
+        from .schedule import ForcePulse, LoadSchedule, SteerTorquePulse, TorqueSeries
 
         base = Loads(lean_torque=self.lean_torque, steer_torque=self.steer_torque, drag_area=self.drag_area,
                      air_density=self.air_density)
-        if self.pulse is None:
+        if self.pulse is None and not self.forces and not self.series:
             return base
-        return LoadSchedule(base=base, pulse=SteerTorquePulse(*self.pulse))
+        bike = self.bicycle()
+        forces = tuple(ForcePulse(body=f.body, point=tuple(bike.body_point(f.body, f.point)), direction=f.direction,
+                                  magnitude=f.magnitude, start=f.start, duration=f.duration, shape=f.shape)
+                       for f in self.forces)
+        series = tuple(TorqueSeries(s.load, s.times, s.values) for s in self.series)
+        return LoadSchedule(base=base, pulse=None if self.pulse is None else SteerTorquePulse(*self.pulse),
+                            forces=forces, series=series)
+
+    def controller(self):
+        """The ``[control]`` law (a :class:`~bicycle_mb.model.control.PDController`), or None."""
+        return self.control
 
     def as_dict(self) -> dict:
         """The settings, for the run summary."""
@@ -156,7 +173,12 @@ class Scenario:
             "loads": {"lean_torque": self.lean_torque, "steer_torque": self.steer_torque,
                       "drag_area": self.drag_area, "air_density": self.air_density,
                       "steer_torque_pulse": (None if self.pulse is None else
-                                             dict(zip(("magnitude", "start", "duration"), self.pulse)))},
+                                             dict(zip(("magnitude", "start", "duration"), self.pulse))),
+                      "force": [f.as_dict() for f in self.forces],
+                      **{f"{s.load}_series": s.as_dict() for s in self.series}},
+            "control": None if self.control is None else {"kind": "pd", **{
+                k: getattr(self.control, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean",
+                                                      "saturation")}},
             "integrator": {"method": self.method, "rtol": self.rtol, "atol": self.atol, "max_step": self.max_step},
             "output": {"sample_interval": self.sample_interval, "plots": self.plots},
         }
@@ -291,6 +313,11 @@ def load_scenario(path: str | Path) -> Scenario:
                      what="a positive, finite time in s"),
         )
 
+    forces = parse_forces(path, t_loads["force"]) if "force" in t_loads else ()
+    series = tuple(parse_series(path, t_loads[f"{load}_series"], load)
+                   for load in ("steer_torque", "lean_torque") if f"{load}_series" in t_loads)
+    control = parse_control(path, data["control"]) if "control" in data else None
+
     t_int = r.table(data, "integrator")
     if "method" in t_int and not isinstance(t_int["method"], str):
         raise r.error("integrator.method", t_int["method"], "must be a string")
@@ -315,4 +342,5 @@ def load_scenario(path: str | Path) -> Scenario:
                     duration=duration, speed=speed, fall_lean=fall_lean, initial=initial,
                     lean_torque=lean_torque, steer_torque=steer_torque, drag_area=drag_area,
                     air_density=air_density, pulse=pulse, method=method, rtol=rtol, atol=atol,
-                    max_step=max_step, sample_interval=sample_interval, plots=plots)
+                    max_step=max_step, sample_interval=sample_interval, plots=plots, forces=forces, series=series,
+                    control=control)

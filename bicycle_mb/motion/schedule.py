@@ -1,16 +1,29 @@
-"""Loads that change in time: constant loads plus a rectangular steer-torque pulse.
+"""Loads that change in time: constant loads plus a rectangular steer-torque pulse, forces at points of
+the bodies over time windows, and torque records played back.
 
 A loads object with a ``breakpoints`` attribute (such as :class:`LoadSchedule`) makes a run restart its
-solver at each breakpoint, so that no step straddles a jump.
+solver at each breakpoint, so that no step straddles a jump or a kink.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field, replace
 
-from ..model.dynamics import Loads
+import numpy as np
 
-__all__ = ["SteerTorquePulse", "LoadSchedule"]
+from ..model.dynamics import Loads, PointForce
+
+__all__ = ["SteerTorquePulse", "ForcePulse", "TorqueSeries", "LoadSchedule", "FORCE_SHAPES", "SERIES_LOADS",
+           "MAX_SERIES_BREAKPOINTS"]
+
+#: Time shapes of a :class:`ForcePulse`.
+FORCE_SHAPES = ("rectangle", "half-sine")
+#: The loads a :class:`TorqueSeries` can play back.
+SERIES_LOADS = ("steer_torque", "lean_torque")
+#: A series with more samples than this does not restart the solver at each of them (its kinks are
+#: then left to the step-size control).
+MAX_SERIES_BREAKPOINTS = 10_000
 
 
 @dataclass(frozen=True)
@@ -27,31 +40,139 @@ class SteerTorquePulse:
 
 
 @dataclass(frozen=True)
-class LoadSchedule:
-    """Constant loads plus an optional steer-torque pulse; callable ``t -> Loads``.
+class ForcePulse:
+    """A force at a material point of a body over a time window.
 
-    ``breakpoints`` lists the times where the loads jump, where a run restarts its solver.
+    body : str
+        ``rear_frame``, ``front_frame``, ``rear_wheel`` or ``front_wheel``.
+    point : tuple of 3 floats
+        The point in the body's joint frame (m), carried with the body (see
+        :meth:`bicycle_mb.model.dynamics.Bicycle.body_point`).
+    direction : tuple of 3 floats
+        Unit vector in ground axes (x forward, y right, z down).
+    magnitude : float
+        N; the force is ``magnitude * shape(t) * direction``.
+    start, duration : float
+        s; the force acts on ``start <= t < start + duration``.
+    shape : str
+        ``rectangle`` (constant over the window) or ``half-sine`` (``sin(pi (t - start) / duration)``).
+    """
+
+    body: str
+    point: tuple
+    direction: tuple
+    magnitude: float
+    start: float
+    duration: float
+    shape: str = "rectangle"
+
+    def __post_init__(self):
+        if self.shape not in FORCE_SHAPES:
+            raise ValueError(f"shape = {self.shape!r}; the shapes are {', '.join(FORCE_SHAPES)}")
+        d = np.array(self.direction, dtype=float)
+        norm = float(np.linalg.norm(d))
+        if d.shape != (3,) or not (math.isfinite(norm) and norm > 0):
+            raise ValueError(f"direction = {self.direction!r} must be a non-zero finite 3-vector")
+        object.__setattr__(self, "direction", tuple((d / norm).tolist()))
+        if not (self.duration > 0 and math.isfinite(self.duration) and self.start >= 0 and math.isfinite(self.start)
+                and math.isfinite(self.magnitude)):
+            raise ValueError(f"start = {self.start!r} s, duration = {self.duration!r} s, magnitude = "
+                             f"{self.magnitude!r} N: start >= 0, duration > 0 and magnitude finite")
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+    def force_at(self, t: float) -> PointForce | None:
+        """The :class:`PointForce` acting at ``t``, or None outside the window."""
+        if not self.start <= t < self.end:
+            return None
+        factor = 1.0 if self.shape == "rectangle" else math.sin(math.pi * (t - self.start) / self.duration)
+        f = self.magnitude * factor
+        return PointForce(self.body, self.point, tuple(f * c for c in self.direction))
+
+
+@dataclass(frozen=True)
+class TorqueSeries:
+    """A torque record played back: linear interpolation between the samples ``(t, value)``, held at
+    the first value before the first time and at the last value after the last.
+
+    load : str
+        ``steer_torque`` or ``lean_torque`` (N m), added to the constant one.
+    times, values : tuple of float
+        Strictly increasing times (s) and the torques (N m) there.
+    """
+
+    load: str
+    times: tuple
+    values: tuple
+    _t: np.ndarray = field(init=False, repr=False, compare=False)
+    _v: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.load not in SERIES_LOADS:
+            raise ValueError(f"load = {self.load!r}; a series plays back {' or '.join(SERIES_LOADS)}")
+        t = np.array(self.times, dtype=float)
+        v = np.array(self.values, dtype=float)
+        if t.ndim != 1 or t.shape != v.shape or len(t) == 0:
+            raise ValueError("a torque series needs as many values as times, at least one")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+            raise ValueError("a torque series must hold finite times and values")
+        if np.any(np.diff(t) <= 0):
+            k = int(np.argmax(np.diff(t) <= 0))
+            raise ValueError(f"the times must increase strictly: t = {t[k]!r} s is followed by {t[k + 1]!r} s")
+        object.__setattr__(self, "_t", t)
+        object.__setattr__(self, "_v", v)
+
+    def __call__(self, t: float) -> float:
+        return float(np.interp(t, self._t, self._v))
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return tuple(self._t.tolist()) if len(self._t) <= MAX_SERIES_BREAKPOINTS else ()
+
+
+@dataclass(frozen=True)
+class LoadSchedule:
+    """Constant loads plus an optional steer-torque pulse, forces over windows and torque series;
+    callable ``t -> Loads``.
+
+    ``breakpoints`` lists the times where the loads jump or kink, where a run restarts its solver.
     """
 
     base: Loads = Loads()
     pulse: SteerTorquePulse | None = None
+    forces: tuple = ()
+    series: tuple = ()
 
     def __post_init__(self):
         on = None
         if self.pulse is not None:
-            on = Loads(lean_torque=self.base.lean_torque,
-                       steer_torque=self.base.steer_torque + self.pulse.magnitude,
-                       drive_torque=self.base.drive_torque, drag_area=self.base.drag_area,
-                       air_density=self.base.air_density)
+            on = replace(self.base, steer_torque=self.base.steer_torque + self.pulse.magnitude)
         object.__setattr__(self, "_on", on)
+        points = []
+        for item in (self.pulse, *self.forces):
+            if item is not None:
+                points += [item.start, item.end]
+        for s in self.series:
+            points += list(s.breakpoints)
+        object.__setattr__(self, "_breakpoints", tuple(sorted(set(points))))
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
-        return () if self.pulse is None else (self.pulse.start, self.pulse.end)
+        return self._breakpoints
 
     def __call__(self, t: float) -> Loads:
         p = self.pulse
-        if p is not None and p.start <= t < p.end:
-            return self._on
-        return self.base
-
+        loads = self._on if (p is not None and p.start <= t < p.end) else self.base
+        if self.series:
+            extra = {"steer_torque": 0.0, "lean_torque": 0.0}
+            for s in self.series:
+                extra[s.load] += s(t)
+            loads = replace(loads, steer_torque=loads.steer_torque + extra["steer_torque"],
+                            lean_torque=loads.lean_torque + extra["lean_torque"])
+        if self.forces:
+            active = tuple(f for f in (pulse.force_at(t) for pulse in self.forces) if f is not None)
+            if active:
+                loads = replace(loads, forces=loads.forces + active)
+        return loads

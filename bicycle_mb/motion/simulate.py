@@ -61,6 +61,7 @@ from typing import Callable, Mapping
 from scipy import integrate
 
 from ..errors import ConfigurationError
+from ..model.control import ControllerError
 from ..model.dynamics import MODES, Bicycle, Loads
 from ..model.reduced_ode import ReducedODE
 from .result import (COLUMN_UNITS, COLUMNS, COMPLETED, ENERGY_BALANCE_TOLERANCE, ENERGY_BALANCE_TOLERANCE_LOADED,
@@ -139,7 +140,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
              method: str = DEFAULTS["method"], rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
              max_step: float = DEFAULTS["max_step"], sample_interval: float = DEFAULTS["sample_interval"],
              fall_lean: float = DEFAULTS["fall_lean"],
-             progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+             progress: Callable[[float, float], None] | None = None,
+             controller: Callable[[float, Mapping[str, float]], Mapping[str, float]] | None = None) -> SimulationResult:
     """Integrate the rolling bicycle from a consistent initial state.
 
     Parameters
@@ -167,6 +169,12 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         ``|lean|`` (rad) at which the bicycle counts as fallen and the run stops.
     progress : callable (t, duration) -> None, optional
         Called after every accepted step.
+    controller : callable (t, state) -> {"steer_torque": N m, "lean_torque": N m}, optional
+        Feedback evaluated inside the right-hand side at every evaluation (see
+        :mod:`bicycle_mb.model.control`; :class:`~bicycle_mb.model.control.PDController` is the linear
+        law of scenario files).  ``state`` maps the coordinate names and ``<name>_rate`` to their
+        values (rad, m, rad/s, m/s); the returned torques add to ``loads``.  A controller that raises
+        or returns a non-finite torque stops the run with status ``failed``.
 
     Returns
     -------
@@ -177,7 +185,21 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     ValueError
         A bad setting (names it).
     ConfigurationError
-        The initial conditions cannot be made consistent (the run does not start).
+        The initial conditions cannot be made consistent, or the controller fails at them (the run
+        does not start).
+
+    Examples
+    --------
+    A balance controller (steer into the lean) keeping the benchmark bicycle up below its weave speed::
+
+        >>> from bicycle_mb import Bicycle, simulate
+        >>> bike = Bicycle.from_file(None)
+        >>> def steer_into_lean(t, state):
+        ...     return {"steer_torque": 20.0 * state["lean"] + 4.0 * state["lean_rate"]}
+        >>> run = simulate(bike, mode="constant-speed", duration=5.0, speed=2.0,
+        ...                initial={"lean_rate": 0.3}, controller=steer_into_lean)
+        >>> run.status, abs(run.final["lean"]) < 0.05
+        ('completed', True)
     """
     wall0 = time.perf_counter()
     duration, speed, rtol, atol = float(duration), float(speed), float(rtol), float(atol)
@@ -194,7 +216,7 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         raise ValueError(f"initial lean = {initial['lean']!r} rad is already beyond fall_lean = {fall_lean!r} rad")
 
     rear_rate = -speed / bicycle.parameters.rR
-    ode = ReducedODE(bicycle, mode, loads=loads, rear_wheel_rate=rear_rate)
+    ode = ReducedODE(bicycle, mode, loads=loads, rear_wheel_rate=rear_rate, controller=controller, with_work=True)
     try:
         state0 = bicycle.state(**initial, rear_wheel_rate=rear_rate)
         first = bicycle.evaluate(state0, ode.loads_at(0.0), mode)
@@ -205,7 +227,12 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         raise ConfigurationError(
             f"the initial state ({_show(initial)}) violates the constraints by {worst:.3g} "
             f"(tolerance {_START_TOLERANCE:g}); the run does not start")
-    y0 = ode.y_from_state(state0)
+    y0 = ode.y_from_state(state0, work=0.0)
+    if controller is not None:
+        try:
+            ode(0.0, y0)
+        except ControllerError as exc:
+            raise ConfigurationError(f"the controller fails at the initial state ({_show(initial)}): {exc}") from None
 
     stepper = Stepper(ode, METHODS[method], rtol=rtol, atol=atol, max_step=max_step, duration=duration,
                        sample_interval=sample_interval, fall_lean=fall_lean, progress=progress,
@@ -245,7 +272,7 @@ def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = 
         scenario.bicycle(), mode=scenario.mode, duration=scenario.duration, speed=scenario.speed,
         initial=scenario.initial, loads=scenario.loads(), method=scenario.method, rtol=scenario.rtol,
         atol=scenario.atol, max_step=scenario.max_step, sample_interval=scenario.sample_interval,
-        fall_lean=scenario.fall_lean, progress=progress)
+        fall_lean=scenario.fall_lean, progress=progress, controller=scenario.controller())
 
 
 def _show(initial: Mapping[str, float]) -> str:

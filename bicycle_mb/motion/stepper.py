@@ -19,7 +19,8 @@ from ..errors import ConfigurationError
 from ..model import kernels
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE
-from .result import COLUMNS, COMPLETED, FAILED, FELL
+from ..model.control import ControllerError
+from .result import COLUMNS, COMPLETED, FAILED, FELL, LOAD_COLUMNS
 
 __all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense"]
 
@@ -50,8 +51,8 @@ class Stepper:
         self.bounds = [b for b in sorted(set(float(b) for b in breakpoints)) if 0.0 < b < duration] + [duration]
         self.i_lean = ode.index["lean"]
         self.n_steps = 0
-        # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
-        self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
+        # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries), then the loads.
+        self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS + len(LOAD_COLUMNS)))
         self._n = 0
         self._t_last = math.nan  # time of the last row, as a float
         self._next_k = 1
@@ -94,10 +95,16 @@ class Stepper:
         ode = self.ode
         ode.pitch_guess = self._pitch
         try:
-            ode.outputs(t, y, buf[n, 1:])
-        except ConfigurationError as exc:
+            ode.outputs(t, y, buf[n, 1:1 + N_OUTPUTS])
+        except (ConfigurationError, ControllerError) as exc:
             raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
         buf[n, 0] = t
+        loads, (control_lean, control_steer) = ode.last_loads, ode.control
+        force = [0.0, 0.0, 0.0]
+        for f in loads.forces:
+            force = [a + b for a, b in zip(force, f.force)]
+        buf[n, 1 + N_OUTPUTS:] = (loads.lean_torque + control_lean, loads.steer_torque + control_steer, control_lean,
+                                  control_steer, *force, y[-1] if ode.with_work else math.nan)
         self._pitch = ode.pitch_guess
         if n and abs(self._t_last - t) <= 1e-12 * max(1.0, t):
             buf[n - 1] = buf[n]
@@ -121,8 +128,10 @@ class Stepper:
             self._next_k += 1
 
     def columns(self) -> tuple[np.ndarray, dict]:
-        data = self._buf[: self._n, : len(COLUMNS)]
-        columns = {name: data[:, i].copy() for i, name in enumerate(COLUMNS)}
+        rows = self._buf[: self._n]
+        lead = len(COLUMNS) - len(LOAD_COLUMNS)
+        columns = {name: rows[:, i].copy() for i, name in enumerate(COLUMNS[:lead])}
+        columns.update({name: rows[:, 1 + N_OUTPUTS + i].copy() for i, name in enumerate(LOAD_COLUMNS)})
         return columns["t"], columns
 
     # right-hand side per segment ------------------------------------------------------------------
@@ -170,6 +179,10 @@ class Stepper:
                     if solver.status != "running":
                         break
                     message = solver.step()
+                except ControllerError as failure:  # the controller's own failure: retrying cannot help
+                    self._restore_warm_start()
+                    self._record(t, y)
+                    return FAILED, (f"{failure}. The run stopped at t = {t:.6g} s, the last accepted step")
                 except ConfigurationError as failure:  # raised in the right-hand side
                     failure_t = self.ode.failed_t
                     if retries == _RETRIES:

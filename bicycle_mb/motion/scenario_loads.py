@@ -1,0 +1,240 @@
+"""The scenario tables of time-varying loads and feedback: ``[[loads.force]]``,
+``[loads.steer_torque_series]`` / ``[loads.lean_torque_series]`` and ``[control]``.
+
+Format (SI units; an unknown key is an error naming file, key and value)::
+
+    [[loads.force]]                 # any number of them
+    body = "rear_frame"             # rear_frame, front_frame, rear_wheel or front_wheel
+    point = [0.3, 0.0, -0.9]        # m, ground axes at the reference configuration (upright, zero
+                                    # steer, rear contact at the origin), carried with the body;
+                                    # or "mass_centre" (the body's)
+    direction = [0.0, 1.0, 0.0]     # ground axes (x forward, y right, z down); normalized; not zero
+    magnitude = 100.0               # N
+    start = 0.5                     # s, >= 0
+    duration = 0.1                  # s, > 0
+    shape = "half-sine"             # or "rectangle" (default)
+
+    [loads.steer_torque_series]     # and/or [loads.lean_torque_series]
+    file = "steer_torque_record.csv"  # CSV, relative to the scenario file: columns t (s) and
+                                      # steer_torque (or lean_torque), N m; t strictly increasing;
+                                      # linear between samples, held at the first and last value
+
+    [control]                       # steer-torque feedback inside the right-hand side
+    kind = "pd"
+    reference_lean = 0.0            # rad (optional)
+    saturation = 20.0               # N m (optional; none by default)
+    [control.gains]                 # T = lean (lean - reference_lean) + lean_rate lean' + steer steer
+    lean = 80.0                     #     + steer_rate steer'  (N m/rad, N m s/rad; no hidden sign)
+    lean_rate = 18.0
+    steer = -18.0
+    steer_rate = -2.0
+
+The forces and torques are added to the constant ``[loads]``; their power goes into the energy
+balance (the work is integrated with the motion).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ScenarioError
+from ..model.control import PDController
+from ..textfile import read_text
+
+__all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
+           "parse_forces", "parse_series", "parse_control", "read_series", "load_control"]
+
+BODIES = ("rear_frame", "front_frame", "rear_wheel", "front_wheel")
+FORCE_KEYS = ("body", "point", "direction", "magnitude", "start", "duration", "shape")
+SERIES_KEYS = ("file",)
+CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation")
+GAIN_KEYS = ("lean", "lean_rate", "steer", "steer_rate")
+_SHAPES = ("rectangle", "half-sine")
+
+
+@dataclass(frozen=True)
+class ForceSpec:
+    """A ``[[loads.force]]`` entry, validated; ``point`` is three floats (m, ground axes at the
+    reference configuration) or ``"mass_centre"``."""
+
+    body: str
+    point: tuple | str
+    direction: tuple
+    magnitude: float
+    start: float
+    duration: float
+    shape: str
+
+    def as_dict(self) -> dict:
+        return {"body": self.body, "point": self.point if isinstance(self.point, str) else list(self.point),
+                "direction": list(self.direction), "magnitude": self.magnitude, "start": self.start,
+                "duration": self.duration, "shape": self.shape}
+
+
+@dataclass(frozen=True)
+class SeriesSpec:
+    """A torque series table, validated, with its samples read."""
+
+    load: str
+    file: Path
+    times: tuple
+    values: tuple
+
+    def as_dict(self) -> dict:
+        return {"file": str(self.file), "samples": len(self.times), "t_first": self.times[0],
+                "t_last": self.times[-1]}
+
+
+def _fail(path, key, value, problem) -> ScenarioError:
+    shown = f" = {value!r}" if value is not None else ""
+    return ScenarioError(f"{path}: {key}{shown}: {problem}")
+
+
+def _number(path, key, value, *, check=lambda v: True, what="a finite number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(path, key, value, f"must be {what}")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise _fail(path, key, value, f"must be {what}") from None
+    if not (math.isfinite(number) and check(number)):
+        raise _fail(path, key, value, f"must be {what}")
+    return number
+
+
+def _vector(path, key, value) -> tuple:
+    if not (isinstance(value, list) and len(value) == 3):
+        raise _fail(path, key, value, "must be a list of three numbers [x, y, z]")
+    return tuple(_number(path, f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
+def _keys(path, table, name, allowed) -> None:
+    if not isinstance(table, dict):
+        raise _fail(path, name, table, f"must be a table ([{name}])")
+    for k, v in table.items():
+        if k not in allowed:
+            raise _fail(path, f"{name}.{k}", v, f"unknown key; [{name}] takes {', '.join(allowed)}")
+
+
+def parse_forces(path: Path, value) -> tuple[ForceSpec, ...]:
+    """The ``[[loads.force]]`` array of tables."""
+    if not (isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+        raise _fail(path, "loads.force", value, "must be an array of tables ([[loads.force]])")
+    out = []
+    for i, table in enumerate(value):
+        name = f"loads.force[{i}]"
+        _keys(path, table, name, FORCE_KEYS)
+        for k in ("body", "point", "direction", "magnitude", "start", "duration"):
+            if k not in table:
+                raise _fail(path, f"{name}.{k}", None, "missing (required)")
+        body = table["body"]
+        if body not in BODIES:
+            raise _fail(path, f"{name}.body", body, f"unknown body; the bodies are {', '.join(BODIES)}")
+        point = table["point"]
+        if isinstance(point, str):
+            if point != "mass_centre":
+                raise _fail(path, f"{name}.point", point, 'must be [x, y, z] (m) or "mass_centre"')
+        else:
+            point = _vector(path, f"{name}.point", point)
+        direction = _vector(path, f"{name}.direction", table["direction"])
+        if not math.hypot(*direction) > 0:
+            raise _fail(path, f"{name}.direction", table["direction"], "must not be zero")
+        shape = table.get("shape", "rectangle")
+        if shape not in _SHAPES:
+            raise _fail(path, f"{name}.shape", shape, f"unknown shape; choose {' or '.join(_SHAPES)}")
+        out.append(ForceSpec(
+            body=body, point=point, direction=direction,
+            magnitude=_number(path, f"{name}.magnitude", table["magnitude"], what="a finite force in N"),
+            start=_number(path, f"{name}.start", table["start"], check=lambda v: v >= 0, what="a finite time >= 0 in s"),
+            duration=_number(path, f"{name}.duration", table["duration"], check=lambda v: v > 0,
+                             what="a positive, finite time in s"),
+            shape=shape))
+    return tuple(out)
+
+
+def read_series(path: Path, key: str, file: Path, column: str) -> tuple[tuple, tuple]:
+    """Times and values of a torque record: a CSV with a header naming ``t`` and ``column``."""
+    where = f"{key}.file = {str(file)!r}"
+    try:
+        text = read_text(file, error=ScenarioError, what="torque series file")
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {where}: {exc}") from None
+    rows = list(csv.reader(io.StringIO(text)))
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise ScenarioError(f"{path}: {where}: the file is empty; it needs a header row with t and {column}")
+    header = [c.strip() for c in rows[0]]
+    for name in ("t", column):
+        if name not in header:
+            raise ScenarioError(f"{path}: {where}: no column {name!r} in the header {header!r}")
+    it, iv = header.index("t"), header.index(column)
+    times, values = [], []
+    for lineno, row in enumerate(rows[1:], start=2):
+        try:
+            t, v = float(row[it]), float(row[iv])
+        except (IndexError, ValueError):
+            raise ScenarioError(f"{path}: {where}: line {lineno}: {row!r} has no number in column t or "
+                                f"{column}") from None
+        if not (math.isfinite(t) and math.isfinite(v)):
+            raise ScenarioError(f"{path}: {where}: line {lineno}: t = {t!r}, {column} = {v!r}: not finite")
+        if times and not t > times[-1]:
+            raise ScenarioError(f"{path}: {where}: line {lineno}: t = {t!r} s does not increase (previous "
+                                f"{times[-1]!r} s): the times must increase strictly")
+        times.append(t)
+        values.append(v)
+    if not times:
+        raise ScenarioError(f"{path}: {where}: the file has a header but no samples")
+    return tuple(times), tuple(values)
+
+
+def parse_series(path: Path, table, load: str) -> SeriesSpec:
+    """A ``[loads.<load>_series]`` table; reads its file."""
+    name = f"loads.{load}_series"
+    _keys(path, table, name, SERIES_KEYS)
+    file = table.get("file")
+    if not isinstance(file, str) or not file:
+        raise _fail(path, f"{name}.file", file, "missing or not a file name (a CSV relative to the scenario)")
+    resolved = Path(file) if Path(file).is_absolute() else (Path(path).parent / file)
+    times, values = read_series(path, name, resolved, load)
+    return SeriesSpec(load=load, file=resolved, times=times, values=values)
+
+
+def parse_control(path: Path, table) -> PDController:
+    """The ``[control]`` table as a :class:`~bicycle_mb.model.control.PDController`."""
+    _keys(path, table, "control", CONTROL_KEYS)
+    kind = table.get("kind")
+    if kind != "pd":
+        raise _fail(path, "control.kind", kind, 'missing or unknown; the one kind is "pd"')
+    gains = table.get("gains")
+    if gains is None:
+        raise _fail(path, "control.gains", None, "missing (required): [control.gains] lean, lean_rate, steer, "
+                                                 "steer_rate")
+    _keys(path, gains, "control.gains", GAIN_KEYS)
+    values = {k: _number(path, f"control.gains.{k}", gains.get(k, 0.0),
+                         what="a finite gain (N m/rad or N m s/rad)") for k in GAIN_KEYS}
+    reference = _number(path, "control.reference_lean", table.get("reference_lean", 0.0),
+                        check=lambda v: abs(v) < math.pi / 2, what="a lean angle in rad, |reference_lean| < pi/2")
+    saturation = math.inf
+    if "saturation" in table:
+        saturation = _number(path, "control.saturation", table["saturation"], check=lambda v: v > 0,
+                             what="a positive, finite torque in N m")
+    return PDController(**values, reference_lean=reference, saturation=saturation)
+
+
+def load_control(path) -> PDController:
+    """The ``[control]`` table of any TOML file (a scenario or a file holding only that table)."""
+    import tomllib
+
+    path = Path(path)
+    text = read_text(path, error=ScenarioError, what="control file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    if "control" not in data:
+        raise ScenarioError(f"{path}: control: missing: the file has no [control] table")
+    return parse_control(path, data["control"])
