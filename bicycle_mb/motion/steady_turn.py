@@ -54,12 +54,16 @@ from ..model.reduced_ode import ReducedODE
 from .turn_linearization import TurnLinearization, linearize_turn
 
 __all__ = ["SteadyTurn", "SteadyTurnError", "TurnEquations", "steady_turns", "make_turn", "check_lean",
-           "STEER_POINTS", "STEER_LIMIT", "MAX_SPEED", "ACCEPT_RESIDUAL"]
+           "STEER_POINTS", "STEER_LIMIT", "LEAN_MULTIPLES", "MAX_SPEED", "ACCEPT_RESIDUAL"]
 
 #: Steer angles sampled for the search (over ``[-STEER_LIMIT, STEER_LIMIT]``, 0.5 degree apart).
 STEER_POINTS = 361
 #: Half-width of the steer search range (rad): just inside pi/2.
 STEER_LIMIT = math.pi / 2 - 1e-6
+#: Near straight running the turns have steer about ``r * lean`` (``r`` of order one, the static
+#: solution's or the null vector's ratio), closer together than the sampling at small leans: the
+#: search samples ``|steer| <= LEAN_MULTIPLES * |lean|`` as finely as ``|lean| / 2`` as well.
+LEAN_MULTIPLES = 20
 #: Upper end of the hands-free speed search range (m/s).
 MAX_SPEED = 30.0
 #: A candidate is a turn when its independent accelerations are below this (rad/s^2).  Solutions
@@ -201,22 +205,23 @@ def _safe_det(eq, lean, speed, steer) -> float:
 def _roots(eq: TurnEquations, lean: float, speed: float | None, points: int) -> list[float]:
     """Steer angles where ``det[a0, b]`` vanishes, from the sampled sign changes and minima."""
     steers = np.linspace(-STEER_LIMIT, STEER_LIMIT, points)
+    if lean != 0.0:  # near straight running the roots are steer = r * lean: sample those finely too
+        near = abs(lean) * np.linspace(-LEAN_MULTIPLES, LEAN_MULTIPLES, 4 * LEAN_MULTIPLES + 1)
+        steers = np.unique(np.concatenate([steers, near[np.abs(near) < STEER_LIMIT]]))
+        points = steers.size
     values = np.array([_safe_det(eq, lean, speed, s) for s in steers])
 
     def f(s):
         return _det(eq, lean, speed, s)
 
-    roots = []
-    for i in range(points):
-        d = values[i]
-        if d == 0.0:
-            roots.append(float(steers[i]))
-            continue
-        if i + 1 < points and d * values[i + 1] < 0:  # false for a nan on either side
+    roots = [float(steers[i]) for i in range(points) if values[i] == 0.0]
+    for i in range(points - 1):
+        if values[i] * values[i + 1] < 0:  # false for a nan on either side
             roots.append(_brent(f, steers[i], steers[i + 1]))
-        if 0 < i < points - 1 and np.isfinite(values[i - 1:i + 2]).all() and d * values[i - 1] > 0 \
-                and d * values[i + 1] > 0 and abs(d) < abs(values[i - 1]) and abs(d) < abs(values[i + 1]):
-            roots.extend(_pair_near_minimum(f, steers[i - 1], steers[i], steers[i + 1], math.copysign(1.0, d)))
+    for i in range(1, points - 1):
+        w = values[i - 1:i + 2]
+        if np.isfinite(w).all() and w[0] * w[2] > 0 and abs(w[1]) < min(abs(w[0]), abs(w[2])):
+            roots.extend(_pair_near_minimum(f, steers[i - 1], steers[i + 1], math.copysign(1.0, w[0])))
     return roots
 
 
@@ -227,7 +232,7 @@ def _brent(f, a: float, b: float) -> float:
         return math.nan
 
 
-def _pair_near_minimum(f, left, mid, right, sign) -> list[float]:
+def _pair_near_minimum(f, left, right, sign) -> list[float]:
     """Two close roots hidden between samples of the same sign: minimize ``sign * f`` there."""
     try:
         res = minimize_scalar(lambda s: sign * f(s), bounds=(left, right), method="bounded",
@@ -241,7 +246,8 @@ def _pair_near_minimum(f, left, mid, right, sign) -> list[float]:
 
 def _solve_parameter(eq: TurnEquations, lean: float, speed: float | None, steer: float) -> float:
     a0, b = eq.pair(lean, steer, speed)
-    return float(-(a0 @ b) / (b @ b))
+    bb = float(b @ b)
+    return float(-(a0 @ b) / bb) if bb > 0 else math.nan
 
 
 def _polish(eq: TurnEquations, lean, steer, speed, torque, hands_free):
@@ -327,6 +333,8 @@ def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
             continue
         try:
             p = _solve_parameter(eq, lean, speed, steer)
+            if not math.isfinite(p):
+                continue
             if hands_free:
                 if not 0 < p <= MAX_SPEED**2:
                     continue

@@ -49,6 +49,10 @@ VARIABLES = {
 #: First finite-difference step (rad, rad/s) and Richardson levels: 0.02 halved three times leaves
 #: a truncation error far below the round-off of the finest difference (about 1e-12 1/s).
 STEP, LEVELS = 0.02, 3
+#: A turn is stable when its leading real part is below ``-MARGIN_FACTOR * |error estimate|``
+#: (Frobenius norm of the Jacobian's error estimate): a well-conditioned eigenvalue moves by at
+#: most about the norm of the perturbation, and the factor allows for the eigenvectors' condition.
+MARGIN_FACTOR = 100.0
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,8 @@ class TurnLinearization:
     leading_real_part : float
         Largest real part of the eigenvalues that decide stability (1/s).
     stable : bool
-        ``leading_real_part < 0``.
+        ``leading_real_part < -MARGIN_FACTOR * |error_estimate|`` (a leading real part within the
+        differences' error of zero, as at a bifurcation, is not stable).
     n_evaluations : int
     """
 
@@ -173,7 +178,9 @@ def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float,
             family = residual = None
             others = values = _sorted(np.linalg.eigvals(J))
         leading = float(np.max(others.real))
+        # an eigenvalue moves by about |dJ| when J does: within that of zero the verdict is not stable
+        margin = MARGIN_FACTOR * float(np.linalg.norm(E))
         out[mode] = TurnLinearization(mode=mode, variables=names, jacobian=J, error_estimate=E, eigenvalues=values,
                                       family_eigenvalue=family, family_residual=residual,
-                                      leading_real_part=leading, stable=bool(leading < 0), n_evaluations=n)
+                                      leading_real_part=leading, stable=bool(leading < -margin), n_evaluations=n)
     return out
