@@ -36,6 +36,14 @@ _LAZY = {
     "SimulationResult": "bicycle_mb.motion.result",
     "load_scenario": "bicycle_mb.motion.scenario",
     "verify": "bicycle_mb.verification.verify",
+    "steady_turns": "bicycle_mb.motion.steady_turn",
+    "SteadyTurn": "bicycle_mb.motion.steady_turn",
+    "SteadyTurnError": "bicycle_mb.motion.steady_turn",
+    "linearize_turn": "bicycle_mb.motion.turn_linearization",
+    "TurnLinearization": "bicycle_mb.motion.turn_linearization",
+    "turn_family": "bicycle_mb.motion.turn_family",
+    "TurnFamily": "bicycle_mb.motion.turn_family",
+    "bifurcations": "bicycle_mb.motion.turn_family",
 }
 
 __all__ = [

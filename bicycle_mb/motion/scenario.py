@@ -17,6 +17,10 @@ an unknown key is an error)::
     lean_rate = 0.5
     steer_rate = 0.0
 
+    [initial.steady_turn]                             # optional: start on a steady turn (see below)
+    lean = 0.3                                        # rad
+    hands_free = false                                # true: the speed is the turn's
+
     [loads]
     lean_torque = 0.0                                 # constant, N m, on the rear frame about its heading
     steer_torque = 0.0                                # constant, N m, between rear and front frame
@@ -40,6 +44,13 @@ an unknown key is an error)::
 
 ``speed`` sets the initial rear-wheel rotation rate relative to the rear frame to ``-speed / rR``, in
 both modes (SPACAR's ``ed 4 1``); in constant-speed mode that rate is then held for the whole run.
+
+``[initial.steady_turn]`` starts the run on a steady turn (:mod:`bicycle_mb.motion.turn_start`): the
+initial lean, steer and speed are the turn's, and its steer torque acts for the whole run unless
+``[loads]`` gives ``steer_torque``.  ``[initial]`` may then not give ``lean`` or ``steer``; its ``yaw``,
+``lean_rate`` and ``steer_rate`` are added to the turn's (zero) values.  With ``hands_free = true``
+``speed`` is optional: given, it picks the hands-free turn nearest to it (and the run starts at the
+turn's own speed); without it there must be exactly one hands-free turn at that lean.
 
 Every error is a :class:`~bicycle_mb.errors.ScenarioError` whose message names the scenario file, the
 key and the value.
@@ -84,7 +95,8 @@ DEFAULTS: dict[str, Any] = {
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("model", "description", "mode", "duration", "speed", "fall_lean", "initial", "loads", "integrator",
          "output"),
-    "initial": ("lean", "steer", "yaw", "lean_rate", "steer_rate"),
+    "initial": ("lean", "steer", "yaw", "lean_rate", "steer_rate", "steady_turn"),
+    "initial.steady_turn": ("lean", "hands_free"),
     "loads": ("lean_torque", "steer_torque", "drag_area", "air_density", "steer_torque_pulse"),
     "loads.steer_torque_pulse": ("magnitude", "start", "duration"),
     "integrator": ("method", "rtol", "atol", "max_step"),
@@ -121,6 +133,8 @@ class Scenario:
     sample_interval: float
     plots: bool
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
+    #: ``[initial.steady_turn]``: None, or ``{"lean": rad, "hands_free": bool, "steer_torque_given": bool}``.
+    steady_turn: dict | None = None
 
     @property
     def name(self) -> str:
@@ -152,7 +166,7 @@ class Scenario:
         return {
             "scenario": str(self.path), "model": str(self.model), "model_name": self.parameters.name,
             "description": self.description, "mode": self.mode, "duration": self.duration, "speed": self.speed,
-            "fall_lean": self.fall_lean, "initial": dict(self.initial),
+            "fall_lean": self.fall_lean, "initial": dict(self.initial), "steady_turn": self.steady_turn,
             "loads": {"lean_torque": self.lean_torque, "steer_torque": self.steer_torque,
                       "drag_area": self.drag_area, "air_density": self.air_density,
                       "steer_torque_pulse": (None if self.pulse is None else
@@ -243,8 +257,9 @@ def load_scenario(path: str | Path) -> Scenario:
     for k, v in data.items():
         if k not in KEYS[""]:
             raise r.error(k, v, f"unknown key; a scenario takes {', '.join(KEYS[''])}")
+    steady = _steady_turn_table(r, data)
     for k in _REQUIRED:
-        if k not in data:
+        if k not in data and not (k == "speed" and steady is not None and steady["hands_free"]):
             raise r.error(k, _MISSING, "missing (required)")
 
     # Model first: a scenario naming a missing model fails before anything else is looked at.
@@ -260,14 +275,20 @@ def load_scenario(path: str | Path) -> Scenario:
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
     duration = r.number(data, "", "duration", check=lambda v: 0 < v < math.inf, what="a positive, finite time in s")
-    speed = r.number(data, "", "speed", check=_finite, what="a finite speed in m/s")
+    speed = r.number(data, "", "speed", math.nan if "speed" not in data else None, check=_finite,
+                     what="a finite speed in m/s")
     fall_lean = r.number(data, "", "fall_lean", DEFAULTS["fall_lean"], check=lambda v: 0 < v < math.pi / 2,
                          what="an angle in rad, 0 < fall_lean < pi/2")
 
     t_initial = r.table(data, "initial")
     initial = {k: r.number(t_initial, "initial", k, 0.0, check=_finite,
                            what="finite (rad/s)" if k.endswith("_rate") else "finite (rad)")
-               for k in KEYS["initial"]}
+               for k in KEYS["initial"] if k != "steady_turn"}
+    if steady is not None:
+        for k in ("lean", "steer"):
+            if k in t_initial:
+                raise r.error(f"initial.{k}", t_initial[k], "conflicts with [initial.steady_turn], which sets it")
+        steady["steer_torque_given"] = "steer_torque" in data.get("loads", {})
     if not abs(initial["lean"]) < fall_lean:
         raise r.error("initial.lean", initial["lean"], f"already beyond fall_lean = {fall_lean!r} rad")
 
@@ -315,4 +336,18 @@ def load_scenario(path: str | Path) -> Scenario:
                     duration=duration, speed=speed, fall_lean=fall_lean, initial=initial,
                     lean_torque=lean_torque, steer_torque=steer_torque, drag_area=drag_area,
                     air_density=air_density, pulse=pulse, method=method, rtol=rtol, atol=atol,
-                    max_step=max_step, sample_interval=sample_interval, plots=plots)
+                    max_step=max_step, sample_interval=sample_interval, plots=plots, steady_turn=steady)
+
+
+def _steady_turn_table(r: _Reader, data: dict) -> dict | None:
+    """``[initial.steady_turn]`` checked: ``{"lean", "hands_free"}``, or None when absent."""
+    initial = data.get("initial", {})
+    if not isinstance(initial, dict) or "steady_turn" not in initial:
+        return None
+    table = r.table(initial, "initial.steady_turn")
+    lean = r.number(table, "initial.steady_turn", "lean", check=lambda v: abs(v) < math.pi / 2,
+                    what="an angle in rad, |lean| < pi/2")
+    hands_free = table.get("hands_free", False)
+    if not isinstance(hands_free, bool):
+        raise r.error("initial.steady_turn.hands_free", hands_free, "must be true or false")
+    return {"lean": lean, "hands_free": hands_free}

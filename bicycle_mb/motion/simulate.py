@@ -240,10 +240,16 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
 
 
 def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = None) -> SimulationResult:
-    """Run a :class:`bicycle_mb.motion.scenario.Scenario` (any object with its attributes)."""
+    """Run a :class:`bicycle_mb.motion.scenario.Scenario` (any object with its attributes); one with
+    ``[initial.steady_turn]`` starts on that turn (:func:`bicycle_mb.motion.turn_start.start_on_turn`)."""
+    speed, initial, loads = scenario.speed, scenario.initial, scenario.loads()
+    if getattr(scenario, "steady_turn", None) is not None:
+        from .turn_start import start_on_turn
+
+        speed, initial, loads, _ = start_on_turn(scenario)
     return simulate(
-        scenario.bicycle(), mode=scenario.mode, duration=scenario.duration, speed=scenario.speed,
-        initial=scenario.initial, loads=scenario.loads(), method=scenario.method, rtol=scenario.rtol,
+        scenario.bicycle(), mode=scenario.mode, duration=scenario.duration, speed=speed,
+        initial=initial, loads=loads, method=scenario.method, rtol=scenario.rtol,
         atol=scenario.atol, max_step=scenario.max_step, sample_interval=scenario.sample_interval,
         fall_lean=scenario.fall_lean, progress=progress)
 
