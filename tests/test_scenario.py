@@ -180,7 +180,8 @@ def test_model_path_is_relative_to_the_scenario_file(tmp_path):
 def test_keys_table_covers_the_documented_format():
     assert set(KEYS[""]) == {"model", "description", "mode", "duration", "speed", "fall_lean", "initial", "loads",
                              "integrator", "output"}
-    assert KEYS["initial"] == ("lean", "steer", "yaw", "lean_rate", "steer_rate")
+    assert KEYS["initial"] == ("lean", "steer", "yaw", "lean_rate", "steer_rate", "steady_turn")
+    assert KEYS["initial.steady_turn"] == ("lean", "hands_free")
 
 
 # ------------------------------------------------------------------------------------------------

@@ -324,8 +324,8 @@ def make_turn(bicycle: Bicycle, lean: float, steer: float, speed: float, steer_t
 def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
                   points: int = STEER_POINTS) -> list[tuple[float, float, float]]:
     """Every steady turn at one lean in the search range, as ``(steer, speed, torque)`` triples:
-    ``speed`` given, the torque problem; None, the hands-free one.  Sorted by steer (torque problem)
-    or speed (hands-free)."""
+    ``speed`` given, the torque problem; None, the hands-free one.  Sorted by ``|steer|`` (torque
+    problem) or speed (hands-free)."""
     hands_free = speed is None
     found = []
     for steer in _roots(eq, lean, speed, points):
@@ -351,7 +351,7 @@ def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
         if any(abs(sol[0] - s[0]) < 1e-9 for s in found):
             continue
         found.append(sol)
-    found.sort(key=(lambda s: s[1]) if hands_free else (lambda s: s[0]))
+    found.sort(key=(lambda s: s[1]) if hands_free else (lambda s: abs(s[0])))
     return found
 
 
@@ -377,7 +377,7 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
     Returns
     -------
     list of SteadyTurn
-        Sorted by steer (given speed; usually one turn, plus one near 90 degrees of steer at small
+        Sorted by ``|steer|`` (given speed; usually one turn, plus one near 90 degrees of steer at small
         leans) or by speed (hands-free).
 
     Raises

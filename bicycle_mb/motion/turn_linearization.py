@@ -53,6 +53,9 @@ STEP, LEVELS = 0.02, 3
 #: (Frobenius norm of the Jacobian's error estimate): a well-conditioned eigenvalue moves by at
 #: most about the norm of the perturbation, and the factor allows for the eigenvectors' condition.
 MARGIN_FACTOR = 100.0
+#: Allowance for the amplification of round-off in the constrained solve, as in
+#: :func:`bicycle_mb.linear.linearize.central_difference`.
+ROUNDOFF_FACTOR = 8.0
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,13 @@ def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pit
     h = min(step, 0.25 * (math.pi / 2 - abs(lean)))
     J = np.empty((len(names), len(names)))
     E = np.empty_like(J)
+    # The right-hand side vanishes at the turn in exact arithmetic, so its value there measures the
+    # evaluations' round-off noise; the finest difference divides that by 2 h / 2**levels.  (Near an
+    # equilibrium the values differenced are small, and central_difference's own round-off floor,
+    # taken from them, would miss it.)
+    ode.pitch_guess = pitch
+    noise = float(np.max(np.abs(ode(0.0, y0)[cols])))
+    floor = ROUNDOFF_FACTOR * noise / (2 * h / 2**levels)
     for k, i in enumerate(cols):
         def f(d, i=i):
             ode.pitch_guess = pitch
@@ -126,6 +136,7 @@ def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pit
             return ode(0.0, y)[cols]
 
         J[:, k], E[:, k] = central_difference(f, h, levels)
+    E = np.maximum(E, floor)
     return names, J, E, ode.n_evaluations
 
 
