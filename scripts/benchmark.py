@@ -12,6 +12,11 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   alongside, and the same run without the output samples and with DOP853 for comparison);
 * ``linearize``: one full finite-difference linearization, each mode (s);
 * ``eig_sweep_1000``: analytic eigenvalues at 1000 speeds (s);
+* ``steady_turn``: one steady-turn problem at 5 m/s and 0.3 rad of lean, the search over the whole
+  steer range with every turn found linearized in both modes (s; ``steady_turn_details`` gives the
+  count), and the same hands-free (``steady_turn_hands_free``);
+* ``turn_family_100``: the family at 5 m/s by continuation, 100 leans from 0 to 0.7 rad, every turn
+  linearized and the stability changes located (s; ``turn_family_details`` gives the turn count);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
   scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
   ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
@@ -48,6 +53,8 @@ from bicycle_mb.linear.eigen import eigenvalues
 from bicycle_mb.linear.linearize import linearize
 from bicycle_mb.model.parameters import benchmark_parameters
 from bicycle_mb.motion.simulate import simulate
+from bicycle_mb.motion.steady_turn import steady_turns
+from bicycle_mb.motion.turn_family import turn_family
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "transient_4p6_constant_energy.toml"
@@ -122,6 +129,26 @@ def time_eig_sweep(repeat: int) -> list[float]:
     return out
 
 
+def time_steady_turn(bike: Bicycle, repeat: int, **kw) -> tuple[list[float], int]:
+    turns = steady_turns(bike, lean=0.3, **kw)  # untimed: loads the compiled kernels
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        steady_turns(bike, lean=0.3, **kw)
+        out.append(time.perf_counter() - t0)
+    return out, len(turns)
+
+
+def time_turn_family(bike: Bicycle, repeat: int) -> tuple[list[float], int]:
+    leans = np.linspace(0.0, 0.7, 100)
+    out, n = [], 0
+    for _ in range(max(1, min(repeat, 3))):
+        t0 = time.perf_counter()
+        n = len(turn_family(bike, leans, speed=5.0).turns)
+        out.append(time.perf_counter() - t0)
+    return out, n
+
+
 def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]:
     """A whole ``bicycle-mb simulate`` process on the transient scenario with plots off.  The shipped
     scenario is copied with its model path made absolute and ``[output] plots = false``.  With
@@ -178,6 +205,16 @@ def main(argv=None) -> int:
         result["linearize"][k], result["spread"][f"linearize.{k}"] = _stats(time_linearize(bike, mode, args.repeat))
     say("eigenvalue sweep")
     result["eig_sweep_1000"], result["spread"]["eig_sweep_1000"] = _stats(time_eig_sweep(args.repeat))
+    say("steady turn")
+    samples, n = time_steady_turn(bike, args.repeat, speed=5.0)
+    result["steady_turn"], result["spread"]["steady_turn"] = _stats(samples)
+    samples, n_free = time_steady_turn(bike, args.repeat, hands_free=True)
+    result["steady_turn_hands_free"], result["spread"]["steady_turn_hands_free"] = _stats(samples)
+    result["steady_turn_details"] = {"turns": n, "turns_hands_free": n_free}
+    say("turn family")
+    samples, n = time_turn_family(bike, args.repeat)
+    result["turn_family_100"], result["spread"]["turn_family_100"] = _stats(samples)
+    result["turn_family_details"] = {"leans": 100, "turns": n}
     say("simulate process")
     result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
     if args.empty_cache:
@@ -194,6 +231,9 @@ def main(argv=None) -> int:
     rows += [(f"transient {m}", result["transient"][_key(m)], f"transient.{_key(m)}") for m in MODES]
     rows += [(f"linearize {m}", result["linearize"][_key(m)], f"linearize.{_key(m)}") for m in MODES]
     rows += [("eig sweep, 1000 speeds", result["eig_sweep_1000"], "eig_sweep_1000"),
+             ("steady turn (search + linearizations)", result["steady_turn"], "steady_turn"),
+             ("steady turn, hands-free", result["steady_turn_hands_free"], "steady_turn_hands_free"),
+             ("turn family, 100 leans", result["turn_family_100"], "turn_family_100"),
              ("simulate process", result["simulate_process"], "simulate_process")]
     for label, median, key in rows:
         lo, hi = result["spread"][key]
@@ -207,13 +247,18 @@ def main(argv=None) -> int:
               f"{d['max_nonholonomic_residual']:.1e} m/s, energy drift {d['energy_drift_relative']:.1e}; "
               f"{_fmt(d['without_samples_s'])} without the samples, {_fmt(d['dop853_s'])} with DOP853 "
               f"({d['dop853_n_rhs']} evaluations)")
+    d = result["steady_turn_details"]
+    print(f"steady turn: {d['turns']} turns at 5 m/s, {d['turns_hands_free']} hands-free, at lean 0.3 rad; "
+          f"turn family: {result['turn_family_details']['turns']} turns at 100 leans")
     print("targets: " + ", ".join(f"{k} {'met' if v['met'] else 'MISSED'}" for k, v in result["targets"].items()))
     return 0
 
 
 #: The issue's targets on this machine (s): right-hand side, transient, linearization (each mode),
-#: 1000-speed eigen sweep, whole simulate process.
-TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5}
+#: 1000-speed eigen sweep, whole simulate process; issue 13: one steady turn with its linearization
+#: (well under 50 ms), a family of 100 turns (2 s).
+TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5,
+           "steady_turn": 50e-3, "turn_family_100": 2.0}
 
 
 def _targets(result: dict) -> dict:
