@@ -51,7 +51,7 @@ from ..errors import BicycleError, ConfigurationError
 from ..model.contact import wheel_contact
 from ..model.dynamics import CONSTANT_ENERGY, Bicycle, Loads
 from ..model.reduced_ode import ReducedODE
-from .turn_linearization import TurnLinearization, linearize_turn
+from .turn_linearization import linearize_turn
 
 __all__ = ["SteadyTurn", "SteadyTurnError", "TurnEquations", "steady_turns", "make_turn", "check_lean",
            "STEER_POINTS", "STEER_LIMIT", "LEAN_MULTIPLES", "MAX_SPEED", "ACCEPT_RESIDUAL"]
