@@ -42,7 +42,7 @@ from scipy.optimize import brentq
 from ..errors import ConfigurationError
 from ..linear.linearize import central_difference
 from ..model.dynamics import MODES, Bicycle
-from .steady_turn import (MAX_SPEED, STEER_LIMIT, SteadyTurn, SteadyTurnError, TurnEquations, check_lean, make_turn,
+from .steady_turn import (MAX_SPEED, STEER_LIMIT, SteadyTurnError, TurnEquations, check_lean, make_turn,
                           solve_at_lean)
 from .turn_linearization import linearize_turn
 
