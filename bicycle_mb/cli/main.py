@@ -22,7 +22,7 @@ import sys
 import warnings
 
 from ..errors import BicycleError, ParameterWarning
-from . import catalog, evaluate, linear, simulate, verify
+from . import catalog, evaluate, linear, simulate, steady_turn, verify
 from . import registry
 from .registry import EXIT_USAGE, PROG, register_parser
 
@@ -34,6 +34,8 @@ register_parser(verify.add_verify_parser)
 register_parser(simulate.add_parser)
 register_parser(catalog.add_models_parser)
 register_parser(catalog.add_scenarios_parser)
+register_parser(steady_turn.add_turn_parser)
+register_parser(steady_turn.add_family_parser)
 
 
 # --------------------------------------------------------------------------------------------
