@@ -183,12 +183,15 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
                              "v >= 0, with a finer sweep")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object: speeds (m/s), eigenvalues (1/s; per speed a list of "
-                             "[re, im] pairs), modes (labels in the same order), weave_speed, capsize_speed, "
+                             "[re, im] pairs, listed by branch: each position is one continuous branch), "
+                             "modes (the names in the same order; null where a name does not apply), "
+                             "branches (the branch number 0-3 of each eigenvalue), naming_speed (m/s at which "
+                             "the branches were named, null if they could not be), weave_speed, capsize_speed, "
                              "double_root_speed (m/s, null if not in the range), double_root (1/s), "
                              "weave_frequency (rad/s), stable_range (list of [start, stop] in m/s)")
     parser.add_argument("--plot", metavar="FILE",
-                        help="also write a figure of the eigenvalues (1/s) against speed (m/s); format from "
-                             "the extension (.png, .pdf, .svg)")
+                        help="also write a figure of the eigenvalue branches (1/s) against speed (m/s), with "
+                             "v_d, v_w and v_c marked; format from the extension (.png, .pdf, .svg)")
 
 
 @register("eig", help="eigenvalues (1/s) against forward speed (m/s), weave/capsize/double-root speeds",
@@ -197,6 +200,7 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
                       "labelled weave, capsize, castering, and the characteristic speeds: weave speed v_w, "
                       "capsize speed v_c, double-root speed v_d (m/s) and the self-stable speed range.")
 def cmd_eig(args: argparse.Namespace) -> int:
+    from .branches import NAMING_SPEEDS
     from .eigen import eigenvalues
 
     params = load_model(args.model)
@@ -213,25 +217,31 @@ def cmd_eig(args: argparse.Namespace) -> int:
         return 0
     found = result.characteristic
     print(f"model: {params.name} ({params.path})")
-    print("eigenvalues (1/s) of M s^2 + v C1 s + g K0 + v^2 K2, by mode")
-    headers = ("v (m/s)",) + tuple(f"{m} {k}" if m == "weave" else m
-                                   for m, k in zip(result.modes[0], ("1", "2", "", "")))
-    widths = (10, 36, 36, 22, 22)
+    print("eigenvalues (1/s) of M s^2 + v C1 s + g K0 + v^2 K2, by branch (each column continuous in v)")
+    if result.naming_speed is None:
+        print(f"the modes are distinct at none of the naming speeds ({', '.join(f'{v:g}' for v in NAMING_SPEEDS)} "
+              f"m/s): the branches are not named")
+    headers = ("v (m/s)",) + tuple(f"branch {b}" if m is None else f"{m} {k}" if m == "weave" else m
+                                   for b, (m, k) in enumerate(zip(result.names, ("1", "2", "", ""))))
+    widths = (10, 36, 36, 36, 36)
     print("  ".join(f"{h:>{w}s}" for h, w in zip(headers, widths)))
-    for v, row in zip(result.speeds, result.eigenvalues):
-        cells = (f"{v:.6g}",) + tuple(_fmt_complex(z) for z in row)
+    for v, row, modes in zip(result.speeds, result.eigenvalues, result.modes):
+        cells = (f"{v:.6g}",) + tuple(_fmt_complex(z) + ("*" if m is None and n is not None else "")
+                                      for z, m, n in zip(row, modes, result.names))
         print("  ".join(f"{c:>{w}s}" for c, w in zip(cells, widths)))
+    if any(m is None and n is not None for row in result.modes for m, n in zip(row, result.names)):
+        print("* one of a complex pair of two branches of different names: neither name applies at that speed")
     print()
     lo, hi = found.search_range
     print(f"characteristic speeds, searched for {lo!r} <= v <= {hi!r} m/s:")
     weave = _fmt(found.weave_speed, "m/s")
     if found.weave_frequency is not None:
-        weave += f" (weave eigenvalues +-{found.weave_frequency!r}i 1/s)"
+        weave += f" (weave eigenvalues +-{float(found.weave_frequency)!r}i 1/s)"
     print(f"  weave speed v_w:       {weave}")
     print(f"  capsize speed v_c:     {_fmt(found.capsize_speed, 'm/s')}")
     double = _fmt(found.double_root_speed, "m/s")
     if found.double_root is not None:
-        double += f" (double root {found.double_root!r} 1/s)"
+        double += f" (double root {float(found.double_root)!r} 1/s)"
     print(f"  double-root speed v_d: {double}")
     if found.stable_range:
         ranges = ", ".join(f"{a!r} to {b!r}" for a, b in found.stable_range)

@@ -19,21 +19,15 @@ characteristic speeds of Meijaard et al. (2007) are zeros of polynomials derived
 
 Nothing here is specific to a bicycle's numbers: everything follows from ``M, C1, K0, K2, g``.
 
-Mode labels
------------
-Every speed has four eigenvalues, stored in the column order (weave, weave, capsize,
-castering), :data:`MODE_NAMES`.  The rule:
-
-1. a complex-conjugate pair is the weave (positive imaginary part first);
-2. when all four eigenvalues are real (below the double-root speed, where the weave pair is
-   born from two real roots) the two largest are the weave branches, larger first;
-3. of the two remaining real eigenvalues the more negative is castering, the other capsize;
-4. should there be two complex pairs (not the case for the benchmark bicycles), the pair
-   with the larger real part is labelled weave and the other capsize/castering.
-
-This is what Table 3 of the paper's supplement does: at ``v = 0`` its capsize and castering
-eigenvalues are the negative roots ``-3.32`` and ``-5.70``, the positive two being the
-(real) weave branches.
+Branches and mode labels
+------------------------
+The four eigenvalues are continuous functions of v: :mod:`bicycle_mb.branches` follows them along
+speed and names each branch by what it is at high speed (weave: the complex pair; capsize: the
+real root nearer zero; castering: the large negative one), withholding a name (``None``) where it
+does not apply.  Results list the eigenvalues by branch, in the order of :data:`MODE_NAMES`.  On
+the benchmark bicycles this is Table 3 of the paper's supplement: at ``v = 0`` its capsize and
+castering eigenvalues are the negative roots ``-3.32`` and ``-5.70``, the positive two being the
+(real) weave branches, which meet at the double-root speed v_d.
 """
 
 from __future__ import annotations
@@ -45,6 +39,7 @@ from numpy.polynomial import polynomial as npoly
 from scipy.optimize import brentq
 
 from .analytic import LinearCoefficients
+from .branches import MODE_NAMES, follow_branches, label_eigenvalues
 from .errors import ParameterError
 
 __all__ = [
@@ -56,9 +51,6 @@ __all__ = [
     "eigenvalues",
     "label_eigenvalues",
 ]
-
-#: Mode of each eigenvalue column, for every speed.
-MODE_NAMES: tuple[str, str, str, str] = ("weave", "weave", "capsize", "castering")
 
 #: Default number of speeds of the sweep that brackets the characteristic speeds.
 DEFAULT_SEARCH_POINTS = 1001
@@ -116,31 +108,50 @@ class CharacteristicSpeeds:
 
 @dataclass(frozen=True)
 class EigenResult:
-    """Eigenvalues of the linearized bicycle over a set of speeds.
+    """Eigenvalues of the linearized bicycle over a set of speeds, by branch.
 
     Attributes
     ----------
     speeds : ndarray, shape (n,)
-        Forward speeds v (m/s).
+        Forward speeds v (m/s), as given.
     eigenvalues : ndarray, shape (n, 4), complex
-        Eigenvalues (1/s) per speed, columns in the order of :data:`MODE_NAMES`.
-    modes : ndarray, shape (n, 4), str
-        Mode label of each eigenvalue ('weave', 'capsize' or 'castering').
+        Eigenvalues (1/s) per speed; column b is branch b, a continuous function of v (see
+        :mod:`bicycle_mb.branches`), named ``names[b]``.
+    modes : ndarray, shape (n, 4), object
+        Name of each eigenvalue ('weave', 'capsize', 'castering'), or ``None`` where its branch's
+        name does not apply at that speed (it is in a complex pair with a branch of another name)
+        or the branches could not be named.
     characteristic : CharacteristicSpeeds or None
         Characteristic speeds searched over ``[max(0, min(speeds)), max(speeds)]``, or ``None``
         if they were not requested.
+    names : tuple of 4 str or None
+        Name of each branch: :data:`MODE_NAMES`, or four ``None`` if the modes are distinct at no
+        naming speed.
+    naming_speed : float or None
+        Speed (m/s) at which the branches were named, ``None`` if they were not.
     """
 
     speeds: np.ndarray
     eigenvalues: np.ndarray
     modes: np.ndarray
     characteristic: CharacteristicSpeeds | None = None
+    names: tuple = MODE_NAMES
+    naming_speed: float | None = None
+
+    @property
+    def branches(self) -> np.ndarray:
+        """Branch number (0-3) of each eigenvalue, shape (n, 4): the columns are the branches."""
+        return np.broadcast_to(np.arange(4), self.eigenvalues.shape)
 
     def mode(self, name: str) -> np.ndarray:
-        """Eigenvalues of one mode, shape (n, 2) for 'weave' and (n,) for the others."""
-        columns = [i for i, label in enumerate(MODE_NAMES) if label == name]
-        if not columns:
+        """Eigenvalues of the branches named ``name``, shape (n, 2) for 'weave' and (n,) for the
+        others, including the speeds at which the name does not apply (see ``modes``)."""
+        if name not in MODE_NAMES:
             raise ValueError(f"unknown mode {name!r}; the modes are weave, capsize, castering")
+        columns = [i for i, label in enumerate(self.names) if label == name]
+        if not columns:
+            raise ValueError(f"no branch is named {name!r}: the modes of this bicycle are not distinct at any "
+                             f"naming speed (see bicycle_mb.branches)")
         values = self.eigenvalues[:, columns]
         return values if len(columns) > 1 else values[:, 0]
 
@@ -151,11 +162,14 @@ class EigenResult:
 
     def as_dict(self) -> dict:
         """Plain-Python dict for JSON: ``speeds``, ``eigenvalues`` (per speed, a list of
-        ``[re, im]`` pairs), ``modes`` and, if computed, the characteristic speeds."""
+        ``[re, im]`` pairs, by branch), ``modes`` (names or ``None``), ``branches`` (the branch
+        number of each eigenvalue), ``naming_speed`` and, if computed, the characteristic speeds."""
         out = {
             "speeds": [float(v) for v in self.speeds],
             "eigenvalues": [[[float(z.real), float(z.imag)] for z in row] for row in self.eigenvalues],
-            "modes": [[str(m) for m in row] for row in self.modes],
+            "modes": [[None if m is None else str(m) for m in row] for row in self.modes],
+            "branches": [[int(b) for b in row] for row in self.branches],
+            "naming_speed": None if self.naming_speed is None else float(self.naming_speed),
         }
         if self.characteristic is not None:
             out.update(self.characteristic.as_dict())
@@ -232,27 +246,6 @@ def _p_and_derivatives(P: np.ndarray, s: float, v: float) -> tuple[float, float,
 # Eigenvalues and labels
 
 
-def label_eigenvalues(eigs: np.ndarray) -> np.ndarray:
-    """Sort eigenvalues into the column order (weave, weave, capsize, castering).
-
-    Parameters
-    ----------
-    eigs : ndarray, shape (..., 4), complex
-        Eigenvalues of the lean-steer state matrix, any order.
-
-    Returns
-    -------
-    ndarray, shape (..., 4), complex
-        The same eigenvalues, sorted by the rule in the module docstring: complex ones first,
-        then by decreasing real part, then by decreasing imaginary part.
-    """
-    eigs = np.asarray(eigs, dtype=complex)
-    is_real = (eigs.imag == 0.0).astype(int)
-    # np.lexsort: the last key is the primary one.
-    order = np.lexsort((-eigs.imag, -eigs.real, is_real), axis=-1)
-    return np.take_along_axis(eigs, order, axis=-1)
-
-
 def _check_mass_matrix(coeffs: LinearCoefficients) -> None:
     """Raise ParameterError unless M is finite and invertible (the state matrix needs M^-1)."""
     matrices = (coeffs.M, coeffs.C1, coeffs.K0, coeffs.K2)
@@ -264,21 +257,33 @@ def _check_mass_matrix(coeffs: LinearCoefficients) -> None:
                              f"assembly with zero trail), so it has no eigenvalues", key="M", value=coeffs.M.tolist())
 
 
+def _raw_eigenvalues(coeffs: LinearCoefficients):
+    """``v -> eigenvalues (1/s), shape (m, 4), in LAPACK's order``, all speeds at once."""
+    return lambda speeds: np.linalg.eigvals(coeffs.state_matrix(np.asarray(speeds, dtype=float)))
+
+
 def _sweep(coeffs: LinearCoefficients, speeds: np.ndarray) -> np.ndarray:
-    """Labelled eigenvalues, shape (n, 4), of the state matrices at all ``speeds`` at once."""
+    """Eigenvalues, shape (n, 4), of the state matrices at all ``speeds``, sorted by value
+    (:func:`label_eigenvalues`; not by branch)."""
     return label_eigenvalues(np.linalg.eigvals(coeffs.state_matrix(speeds)))
+
+
+def _follow(coeffs: LinearCoefficients, speeds: np.ndarray):
+    """:func:`bicycle_mb.branches.follow_branches` for these coefficients."""
+    return follow_branches(_raw_eigenvalues(coeffs), speeds)
 
 
 def eigenvalues(coeffs: LinearCoefficients, speeds, *, characteristic: bool = True,
                 search_points: int = DEFAULT_SEARCH_POINTS) -> EigenResult:
-    """Eigenvalues and mode labels at many speeds, in one batched eigenvalue computation.
+    """Eigenvalues by branch and mode labels at many speeds, in one batched eigenvalue computation
+    (and a few more where the branches must be followed between the speeds or to the naming speed).
 
     Parameters
     ----------
     coeffs : LinearCoefficients
         The linearized equations.
     speeds : float or array_like, shape (n,)
-        Forward speeds v (m/s).
+        Forward speeds v (m/s), finite, in any order.
     characteristic : bool
         Also search the characteristic speeds over ``[max(0, min(speeds)), max(speeds)]``
         (see :func:`characteristic_speeds`); a few milliseconds.
@@ -296,15 +301,15 @@ def eigenvalues(coeffs: LinearCoefficients, speeds, *, characteristic: bool = Tr
     """
     _check_mass_matrix(coeffs)
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-    if speeds.ndim != 1 or speeds.size == 0:
-        raise ValueError("speeds must be a non-empty 1-D array of speeds (m/s)")
-    eigs = _sweep(coeffs, speeds)
-    modes = np.broadcast_to(np.array(MODE_NAMES), eigs.shape)
+    if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)):
+        raise ValueError("speeds must be a non-empty 1-D array of finite speeds (m/s)")
+    followed = _follow(coeffs, speeds)
     found = None
     if characteristic:
         found = characteristic_speeds(coeffs, float(max(0.0, speeds.min())), float(speeds.max()),
                                       n=search_points)
-    return EigenResult(speeds=speeds, eigenvalues=eigs, modes=modes, characteristic=found)
+    return EigenResult(speeds=speeds, eigenvalues=followed.eigenvalues, modes=followed.modes, characteristic=found,
+                       names=followed.names, naming_speed=followed.naming_speed)
 
 
 # --------------------------------------------------------------------------------------------
@@ -342,19 +347,20 @@ def _refine(f, a: float, b: float) -> float | None:
     return float(brentq(f, a, b, xtol=np.finfo(float).tiny, rtol=4 * _EPS, maxiter=200))
 
 
-def _weave_crossings(P: np.ndarray, speeds: np.ndarray, eigs: np.ndarray) -> list[tuple[float, float]]:
+def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
+                     weave_pair: np.ndarray) -> list[tuple[float, float]]:
     """(speed, w) where the complex weave pair crosses the imaginary axis, increasing speed.
 
-    Brackets are sweep intervals in which the weave's real part changes sign while the weave
-    is complex at both ends; each is refined on the Hurwitz determinant.
+    ``weave`` (n,) is the weave branch with positive imaginary part, ``weave_pair`` (n,) whether
+    the two weave branches are a complex pair there.  Brackets are sweep intervals in which the
+    weave's real part changes sign while it is a complex pair at both ends; each is refined on
+    the Hurwitz determinant.
     """
     a1, a3 = P[1], P[3]
     hurwitz = _hurwitz_polynomial(P)
-    weave = eigs[:, 0]
-    complex_weave = weave.imag != 0.0
     negative = weave.real < 0.0
     crossings = []
-    for i in np.flatnonzero((negative[:-1] != negative[1:]) & complex_weave[:-1] & complex_weave[1:]):
+    for i in np.flatnonzero((negative[:-1] != negative[1:]) & weave_pair[:-1] & weave_pair[1:]):
         v = _refine(lambda x: _polyval(hurwitz, x), float(speeds[i]), float(speeds[i + 1]))
         if v is None:
             continue
@@ -371,8 +377,14 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
     The Jacobian ``[[p_s, p_v], [p_ss, p_sv]]`` is regular at a simple double root
     (``p_s = 0`` there and ``p_v p_ss != 0``), so Newton converges quadratically.  If it
     leaves the bracket, the bracket is first narrowed by bisection on whether the weave pair
-    is complex, then Newton is tried again.
+    is complex, then Newton is tried again.  The weave pair at a speed is the two eigenvalues
+    nearest ``s_guess``: in the bracket they are apart from the other two (the branches were
+    followed on the sweep with that separation).
     """
+    def weave_pair(v):
+        at = np.linalg.eigvals(coeffs.state_matrix(v))
+        return at[np.argsort(np.abs(at - s_guess))[:2]]
+
     def newton(s, v):
         # Near the solution the steps fall to the rounding noise of p (a few ulps) and may
         # then alternate between neighbouring doubles: stop once they are that small, after
@@ -395,22 +407,21 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
                     return best
         return None
 
+    s_guess = float(s_guess)
     width = v_hi - v_lo
     found = newton(s_guess, 0.5 * (v_lo + v_hi))
     if found is not None and v_lo - 1e-9 * width <= found[0] <= v_hi + 1e-9 * width:
-        return found
+        return float(found[0]), float(found[1])
     lo, hi = v_lo, v_hi
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        weave = _sweep(coeffs, np.array([mid]))[0, 0]
-        if weave.imag != 0.0:
+        if np.any(weave_pair(mid).imag != 0.0):
             hi = mid
         else:
             lo = mid
-    s_guess = _sweep(coeffs, np.array([hi]))[0, 0].real
-    found = newton(s_guess, 0.5 * (lo + hi))
+    found = newton(float(weave_pair(hi)[0].real), 0.5 * (lo + hi))
     if found is not None and v_lo <= found[0] <= v_hi:
-        return found
+        return float(found[0]), float(found[1])
     return None
 
 
@@ -464,7 +475,9 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
     double precision from the characteristic polynomial (see the module docstring).  Speeds
     are searched for ``v >= 0`` only.  A speed that does not occur in the searched range is
     ``None``; so are all of them if the range is empty.  Events closer together than the
-    sweep's spacing ``(v_max - v_min) / (n - 1)`` can be missed: increase ``n``.
+    sweep's spacing ``(v_max - v_min) / (n - 1)`` can be missed: increase ``n``.  The weave and
+    capsize events are those of the branches so named (:mod:`bicycle_mb.branches`): on a
+    bicycle whose branches cannot be named the weave, capsize and double-root speeds are ``None``.
 
     Parameters
     ----------
@@ -489,23 +502,25 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
     if not v_max > v_min:
         return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max)))
     speeds = np.linspace(v_min, v_max, max(int(n), 2))
-    eigs = _sweep(coeffs, speeds)
     P = characteristic_polynomial(coeffs)
+    candidates = _capsize_candidates(P, v_min, v_max)
+    followed = _follow(coeffs, np.concatenate([speeds, candidates]))
+    eigs, modes = followed.eigenvalues[:speeds.size], followed.modes[:speeds.size]
+    named = followed.names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
 
     # Capsize: roots of det(g K0 + v^2 K2) at which the capsize eigenvalue is the zero one.
-    capsize_roots = []
-    for v in _capsize_candidates(P, v_min, v_max):
-        at = _sweep(coeffs, np.array([v]))[0]
-        if int(np.argmin(np.abs(at))) == MODE_NAMES.index("capsize"):
-            capsize_roots.append(v)
+    capsize = MODE_NAMES.index("capsize")
+    capsize_roots = [v for v, at in zip(candidates, followed.eigenvalues[speeds.size:])
+                     if named and int(np.argmin(np.abs(at))) == capsize]
     capsize_speed = capsize_roots[0] if capsize_roots else None
 
-    crossings = _weave_crossings(P, speeds, eigs)
+    # Where the two weave branches are a complex pair (the weave's name applies to both).
+    weave_pair = (modes[:, 0] == "weave") & (eigs[:, 0].imag != 0.0) if named else np.zeros(speeds.size, bool)
+    crossings = _weave_crossings(P, speeds, eigs[:, 0], weave_pair)
     weave_speed, weave_frequency = crossings[0] if crossings else (None, None)
 
     double_root_speed = double_root = None
-    complex_weave = eigs[:, 0].imag != 0.0
-    births = np.flatnonzero(~complex_weave[:-1] & complex_weave[1:])
+    births = np.flatnonzero(~weave_pair[:-1] & weave_pair[1:] & np.all(eigs[:-1, :2].imag == 0.0, axis=1))
     if births.size:
         i = int(births[0])
         # Mean of the two real weave branches before, real part of the pair after.

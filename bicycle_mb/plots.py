@@ -16,10 +16,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .eigen import MODE_NAMES, EigenResult  # noqa: E402
+from .eigen import EigenResult  # noqa: E402
 from .errors import BicycleError  # noqa: E402
 
-__all__ = ["MODE_COLORS", "plot_eigenvalues", "supported_formats"]
+__all__ = ["MODE_COLORS", "UNNAMED_COLOR", "draw_eigenvalues", "plot_eigenvalues", "supported_formats"]
 
 #: Colour of each mode in every figure.
 MODE_COLORS: dict[str, str] = {"weave": "tab:blue", "capsize": "tab:red", "castering": "tab:green"}
@@ -45,17 +45,112 @@ def _output_path(path) -> Path:
     return path
 
 
-def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Path:
-    """Eigenvalues against forward speed, in the style of Meijaard et al. (2007), figure 3.
+#: Colour of a branch where its name does not apply (or the branches are not named).
+UNNAMED_COLOR = "0.55"
 
-    Real parts solid, imaginary parts dashed (the weave's positive one; the other modes
-    are real), one colour per mode, labelled.  If ``result.characteristic`` is set, the
-    self-stable speed range is shaded and the weave and capsize speeds are marked.
+
+def _branch_color(name) -> str:
+    return UNNAMED_COLOR if name is None else MODE_COLORS[name]
+
+
+def draw_eigenvalues(ax, result: EigenResult, *, label: bool = True) -> dict:
+    """Draw the eigenvalue branches against speed on ``ax``, in the style of Meijaard et al. (2007),
+    figure 3.
+
+    Each branch is one continuous line: its real part solid, its imaginary part dashed where
+    positive (so each complex pair shows one imaginary line), in its mode's colour where its name
+    applies and grey where it does not (:mod:`bicycle_mb.branches`).  If ``result.characteristic``
+    is set, the self-stable range is shaded and the double-root, weave and capsize speeds are
+    marked.  The speeds are drawn in increasing order, whatever their order in ``result``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    result : EigenResult
+        From :func:`bicycle_mb.eigen.eigenvalues`.
+    label : bool
+        Give the lines legend labels and name the modes on the curves.
+
+    Returns
+    -------
+    dict
+        ``{"real": [4 Line2D], "imag": [4 Line2D], "speeds": {name: v}}``: the line of each
+        branch's real and imaginary part (arrays of the whole sorted speed range, ``nan`` where
+        a part is not drawn) and the characteristic speeds marked (m/s).
+    """
+    order = np.argsort(result.speeds, kind="stable")
+    v = result.speeds[order]
+    eigs = result.eigenvalues[order]
+    modes = result.modes[order]
+    names = result.names
+    marked = {}
+    found = result.characteristic
+    if found is not None:
+        for k, (start, stop) in enumerate(found.stable_range):
+            ax.axvspan(start, stop, color="0.88", zorder=0, label="self-stable" if k == 0 and label else None)
+        # v_w label to the left of its line, v_c to the right: they may be close.  v_d lower down.
+        for speed, name, dx, dy, ha in ((found.double_root_speed, "v_d", 3, -26, "left"),
+                                        (found.weave_speed, "v_w", -3, -12, "right"),
+                                        (found.capsize_speed, "v_c", 3, -12, "left")):
+            if speed is not None:
+                marked[name] = float(speed)
+                ax.axvline(speed, color="0.4", lw=0.8, ls=":", gid=name)
+                ax.annotate(f"${name}$ = {speed:.3f} m/s", (speed, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(dx, dy), textcoords="offset points", fontsize=8, color="0.3", ha=ha)
+    real_lines, imag_lines, labelled = [], [], set()
+    for b, name in enumerate(names):
+        applies = np.array([m is not None for m in modes[:, b]])
+        # Grey underneath for the whole branch, the mode's colour on top where the name applies.
+        (line,) = ax.plot(v, eigs[:, b].real, color=UNNAMED_COLOR, lw=1.6, gid=f"branch {b} real")
+        real_lines.append(line)
+        upper = np.where(eigs[:, b].imag > 0.0, eigs[:, b].imag, np.nan)
+        (line,) = ax.plot(v, upper, color=UNNAMED_COLOR, lw=1.2, ls="--", gid=f"branch {b} imag")
+        imag_lines.append(line)
+        if name is None:
+            continue
+        text = None
+        if label and name not in labelled:
+            text = f"{name} (real part)"
+            labelled.add(name)
+        ax.plot(v, np.where(applies, eigs[:, b].real, np.nan), color=_branch_color(name), lw=1.6, label=text)
+        if name == "weave":
+            ax.plot(v, np.where(applies, upper, np.nan), color=_branch_color(name), lw=1.2, ls="--",
+                    label="weave (imaginary part)" if label and b == 0 else None)
+    if label and any(m is None for m in modes.ravel()):
+        ax.plot([], [], color=UNNAMED_COLOR, lw=1.6, label="no name applies" if names[0] is not None
+                else "branches not named")
+    if label and names[0] is not None:
+        # Weave below its curve, capsize above: at high speed the two run close together.
+        for col, dy, va in ((0, -4, "top"), (2, 4, "bottom"), (3, 4, "bottom")):
+            target = len(v) // 8 if names[col] == "castering" else (3 * len(v)) // 4
+            applies = np.flatnonzero([m is not None for m in modes[:, col]])
+            if not applies.size:
+                continue
+            later = applies[applies >= target]
+            i = int(later[0] if later.size else applies[-1])  # a speed at which the name applies
+            ax.annotate(names[col], (v[i], eigs[i, col].real), xytext=(0, dy), textcoords="offset points",
+                        color=MODE_COLORS[names[col]], fontsize=9, ha="center", va=va)
+    ax.axhline(0.0, color="k", lw=0.6)
+    # Frame the weave and capsize branches; castering runs off the bottom, as in the paper.
+    framed = [b for b, name in enumerate(names) if name in ("weave", "capsize")] or list(range(4))
+    upper = eigs[:, framed].imag[eigs[:, framed].imag > 0.0]
+    shown = np.concatenate([eigs[:, framed].real.ravel(), upper])
+    if shown.size and np.all(np.isfinite(shown)):
+        top = max(float(np.max(np.abs(shown))), 1e-12)
+        ax.set_ylim(-1.1 * top, 1.1 * top)
+    ax.set_xlim(float(v[0]), float(v[-1]) if v[-1] > v[0] else float(v[0]) + 1.0)
+    ax.set_xlabel("forward speed v (m/s)")
+    ax.set_ylabel("eigenvalue real part (solid), imaginary part (dashed) (1/s)")
+    return {"real": real_lines, "imag": imag_lines, "speeds": marked}
+
+
+def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Path:
+    """Eigenvalue branches against forward speed (see :func:`draw_eigenvalues`), written to a file.
 
     Parameters
     ----------
     result : EigenResult
-        From :func:`bicycle_mb.eigen.eigenvalues`; its speeds should be increasing.
+        From :func:`bicycle_mb.eigen.eigenvalues`; its speeds may be in any order.
     path : str or Path
         Output image file; the format follows the extension (.png, .pdf, .svg, ...).
     title : str, optional
@@ -67,44 +162,9 @@ def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Pat
         The file written.
     """
     path = _output_path(path)
-    v = result.speeds
-    eigs = result.eigenvalues
     fig, ax = plt.subplots(figsize=(7.0, 4.8), layout="constrained")
     try:
-        found = result.characteristic
-        if found is not None:
-            for k, (start, stop) in enumerate(found.stable_range):
-                ax.axvspan(start, stop, color="0.88", zorder=0, label="self-stable" if k == 0 else None)
-            # v_w label to the left of its line, v_c to the right: they may be close.
-            for speed, name, dx, ha in ((found.weave_speed, "$v_w$", -3, "right"),
-                                        (found.capsize_speed, "$v_c$", 3, "left")):
-                if speed is not None:
-                    ax.axvline(speed, color="0.4", lw=0.8, ls=":")
-                    ax.annotate(f"{name} = {speed:.3f} m/s", (speed, 1.0), xycoords=("data", "axes fraction"),
-                                xytext=(dx, -12), textcoords="offset points", fontsize=8, color="0.3", ha=ha)
-        labelled = set()
-        for col, mode in enumerate(MODE_NAMES):
-            color = MODE_COLORS[mode]
-            ax.plot(v, eigs[:, col].real, color=color, lw=1.6,
-                    label=f"{mode} (real part)" if mode not in labelled else None)
-            labelled.add(mode)
-        weave_im = np.abs(eigs[:, 0].imag)
-        weave_im = np.where(weave_im > 0.0, weave_im, np.nan)  # no imaginary part while real
-        ax.plot(v, weave_im, color=MODE_COLORS["weave"], lw=1.2, ls="--", label="weave (imaginary part)")
-        # Weave below its curve, capsize above: at high speed the two run close together.
-        for col, mode, dy, va in ((0, "weave", -4, "top"), (2, "capsize", 4, "bottom"), (3, "castering", 4, "bottom")):
-            i = len(v) // 8 if mode == "castering" else (3 * len(v)) // 4
-            ax.annotate(mode, (v[i], eigs[i, col].real), xytext=(0, dy), textcoords="offset points",
-                        color=MODE_COLORS[mode], fontsize=9, ha="center", va=va)
-        ax.axhline(0.0, color="k", lw=0.6)
-        # Frame the weave and capsize branches; castering runs off the bottom, as in the paper.
-        shown = np.concatenate([eigs[:, :3].real.ravel(), weave_im[np.isfinite(weave_im)]])
-        if shown.size and np.all(np.isfinite(shown)):
-            top = max(float(np.max(np.abs(shown))), 1e-12)
-            ax.set_ylim(-1.1 * top, 1.1 * top)
-        ax.set_xlim(float(v.min()), float(v.max()) if v.max() > v.min() else float(v.min()) + 1.0)
-        ax.set_xlabel("forward speed v (m/s)")
-        ax.set_ylabel("eigenvalue real part (solid), imaginary part (dashed) (1/s)")
+        draw_eigenvalues(ax, result)
         if title:
             ax.set_title(title)
         ax.legend(fontsize=8, loc="lower right")
