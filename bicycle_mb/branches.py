@@ -176,6 +176,14 @@ def _partners(Z: np.ndarray):
     return d, nearest, mutual & (both_real | conjugate)
 
 
+def _upper(Z: np.ndarray, partner: np.ndarray) -> np.ndarray:
+    """Whether each eigenvalue is the upper one of its partner pair: positive imaginary part, or
+    the larger real one; of two equal real ones (a double root sampled exactly) the first."""
+    other = np.take_along_axis(Z.real, partner, axis=0)
+    larger = (Z.real > other) | ((Z.real == other) & (_ID[:, None] < partner))
+    return np.where(Z.imag != 0.0, Z.imag > 0.0, larger)
+
+
 def _match(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Match the eigenvalues at m intervals' starts ``A`` to those at their ends ``B`` (both (4, m)).
 
@@ -190,8 +198,7 @@ def _match(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d_end, nearest_end, partners_end = _partners(end)
     partners = partners_start & partners_end & (nearest == nearest_end)
     # The convention for partners: larger real <-> positive imaginary part (both ends alike).
-    key_start = np.where(A.imag != 0.0, A.imag > 0.0, A.real > np.take_along_axis(A.real, nearest, axis=0))
-    key_end = np.where(end.imag != 0.0, end.imag > 0.0, end.real > np.take_along_axis(end.real, nearest, axis=0))
+    key_start, key_end = _upper(A, nearest), _upper(end, nearest)
     i, r = np.nonzero(partners & (_ID[:, None] < nearest) & (key_start != key_end))
     if i.size:
         j = nearest[i, r]
@@ -229,7 +236,8 @@ def _link_neighbours(eig_fn, speeds: np.ndarray, values: np.ndarray) -> np.ndarr
     those at the next.
 
     Most neighbours need no reordering (the eigenvalues are sorted alike at both): that match is
-    tested first, with each speed's distances computed once; :func:`_link` matches the others.
+    tested first, with each speed's distances computed once, and kept where it is accepted and no
+    eigenvalue turns from real to complex or back; :func:`_link` matches the others.
     """
     d, nearest, partner = _partners(values)
     nearest_two = np.partition(d, 1, axis=1)
@@ -239,7 +247,9 @@ def _link_neighbours(eig_fn, speeds: np.ndarray, values: np.ndarray) -> np.ndarr
     step = np.diff(values, axis=1)
     moved = step.real**2 + step.imag**2
     perms = np.broadcast_to(_ID[:, None], moved.shape).copy()
-    others = np.flatnonzero(~np.all(moved <= MATCH_FRACTION**2 * separation, axis=0))
+    real = values.imag == 0.0
+    same = np.all(moved <= MATCH_FRACTION**2 * separation, axis=0) & np.all(real[:, :-1] == real[:, 1:], axis=0)
+    others = np.flatnonzero(~same)
     if others.size:
         perms[:, others] = _link(eig_fn, speeds[others], speeds[others + 1], values[:, others], values[:, others + 1])
     return perms

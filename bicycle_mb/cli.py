@@ -223,11 +223,11 @@ def cmd_eig(args: argparse.Namespace) -> int:
               f"m/s): the branches are not named")
     headers = ("v (m/s)",) + tuple(f"branch {b}" if m is None else f"{m} {k}" if m == "weave" else m
                                    for b, (m, k) in enumerate(zip(result.names, ("1", "2", "", ""))))
-    widths = (10, 36, 36, 36, 36)
-    print("  ".join(f"{h:>{w}s}" for h, w in zip(headers, widths)))
-    for v, row, modes in zip(result.speeds, result.eigenvalues, result.modes):
-        cells = (f"{v:.6g}",) + tuple(_fmt_complex(z) + ("*" if m is None and n is not None else "")
-                                      for z, m, n in zip(row, modes, result.names))
+    rows = [(f"{v:.6g}",) + tuple(_fmt_complex(z) + ("*" if m is None and n is not None else "")
+                                  for z, m, n in zip(row, modes, result.names))
+            for v, row, modes in zip(result.speeds, result.eigenvalues, result.modes)]
+    widths = [max(len(c) for c in column) for column in zip(("v (m/s)".rjust(10),) + headers[1:], *rows)]
+    for cells in [headers, *rows]:
         print("  ".join(f"{c:>{w}s}" for c, w in zip(cells, widths)))
     if any(m is None and n is not None for row in result.modes for m, n in zip(row, result.names)):
         print("* one of a complex pair of two branches of different names: neither name applies at that speed")

@@ -13,7 +13,7 @@ import pytest
 
 from bicycle_mb import BicycleError, benchmark_coefficients, load_model
 from bicycle_mb.cli import SUBCOMMANDS, Subcommand, build_parser, main, parse_speeds
-from bicycle_mb.eigen import characteristic_speeds
+from bicycle_mb.eigen import characteristic_speeds, eigenvalues
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK_TOML = MODELS / "meijaard2007_benchmark.toml"
@@ -84,6 +84,40 @@ def test_eig_json(capsys):
     assert data["capsize_speed"] == found.capsize_speed
     assert data["double_root_speed"] == found.double_root_speed
     assert data["stable_range"] == [[found.weave_speed, found.capsize_speed]]
+
+
+def test_eig_json_branches_on_fisher(capsys):
+    """Issue 11: at 0.4 m/s the unstable real roots are the weave branches; the stable complex pair
+    (of the capsize and castering branches) has no name; each branch is continuous in v."""
+    code, out, _ = run(capsys, "eig", MODELS / "FisherBenchmark.txt", "--json", "--speeds", "0:10:1001")
+    assert code == 0
+    data = json.loads(out)
+    assert data["branches"] == [[0, 1, 2, 3]] * 1001 and data["naming_speed"] == 10.0
+    at = data["speeds"].index(0.4)
+    assert data["modes"][at] == ["weave", "weave", None, None]
+    weave = [complex(*z) for z in data["eigenvalues"][at][:2]]
+    assert all(z.imag == 0.0 and z.real > 0.0 for z in weave)
+    assert data["modes"][-1] == ["weave", "weave", "capsize", "castering"]
+    # Continuity itself is proved in test_branches.py; here: the JSON lists the same branches.
+    result = eigenvalues(benchmark_coefficients(load_model(MODELS / "FisherBenchmark.txt")),
+                         np.linspace(0, 10, 1001), characteristic=False)
+    assert data["eigenvalues"] == [[[z.real, z.imag] for z in row] for row in result.eigenvalues.tolist()]
+    assert "null" in out and "NaN" not in out
+
+
+@pytest.mark.parametrize("name", ["meijaard2007_benchmark.toml", "meijaard2007_simplified.toml",
+                                  "CrescendoBenchmark.txt", "FisherBenchmark.txt", "PistaBenchmark.txt",
+                                  "SilverBenchmark.txt"])
+def test_eig_text_prints_plain_floats(capsys, name):
+    code, out, _ = run(capsys, "eig", MODELS / name)
+    assert code == 0
+    assert "np." not in out and "float64" not in out
+    found = characteristic_speeds(benchmark_coefficients(load_model(MODELS / name)), 0.0, 10.0)
+    assert f"(double root {found.double_root!r} 1/s)" in out
+    # The names of the columns are the branches'; unnamed cells are marked and explained.
+    assert "weave 1" in out and "castering" in out
+    marked = name in ("CrescendoBenchmark.txt", "FisherBenchmark.txt", "PistaBenchmark.txt")
+    assert ("i*" in out) == marked and ("neither name applies" in out) == marked
 
 
 def test_eig_json_null_outside_the_range(capsys):

@@ -14,7 +14,7 @@ quoted are ``sum_ij |d ln(x) / d ln(A_ij)|`` over the nonzero entries of M, C1, 
 
 from __future__ import annotations
 
-import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -248,6 +248,36 @@ def test_eigenvalues_at_characteristic_speeds(model, request):
     assert at[2, 0].real == pytest.approx(found.double_root, rel=1e-7)
 
 
+@pytest.mark.parametrize("name", ["meijaard2007_benchmark.toml", "meijaard2007_simplified.toml",
+                                  "CrescendoBenchmark.txt", "FisherBenchmark.txt", "PistaBenchmark.txt",
+                                  "SilverBenchmark.txt"])
+def test_double_root_speed_is_the_weaves(name):
+    """v_d is where the two weave branches meet (on Crescendo, Fisher and Pista the capsize and
+    castering branches meet first, at a lower speed: that is not v_d)."""
+    from bicycle_mb import benchmark_coefficients, load_model
+
+    coeffs = benchmark_coefficients(load_model(Path(__file__).resolve().parent.parent / "models" / name))
+    found = characteristic_speeds(coeffs)
+    # Near v_d the weave pair is s_d +- c sqrt(v - v_d): a relative 1e-6 away it is split by ~1e-3 c,
+    # far more than the sqrt(eps) ~ 1e-8 by which round-off splits it at v_d itself (test above).
+    delta = 1e-6 * found.double_root_speed
+    result = eigenvalues(coeffs, [found.double_root_speed - delta, found.double_root_speed + delta],
+                         characteristic=False)
+    below, above = result.eigenvalues[:, :2]
+    assert np.all(below.imag == 0.0) and above[0] == np.conj(above[1]) and above[0].imag > 0.0
+    assert list(result.modes[1, :2]) == ["weave", "weave"]
+    # And it is near the double root: p ~ p_ss (s - s_d)^2 / 2 + p_v (v - v_d), so |s - s_d| ~
+    # sqrt(2 |p_v / p_ss| delta), up to relative terms of order sqrt(delta) (a factor 2 covers them).
+    P = characteristic_polynomial(coeffs)
+    p_v = np.polynomial.polynomial.polyval2d(found.double_root, found.double_root_speed,
+                                             np.polynomial.polynomial.polyder(P, axis=1))
+    p_ss = np.polynomial.polynomial.polyval2d(found.double_root, found.double_root_speed,
+                                              np.polynomial.polynomial.polyder(P, 2, axis=0))
+    reach = np.sqrt(2.0 * abs(p_v / p_ss) * delta)
+    assert np.all(np.abs(result.eigenvalues[:, :2] - found.double_root) < 2.0 * reach)
+    assert type(found.double_root) is float and type(found.double_root_speed) is float
+
+
 def test_characteristic_speeds_do_not_depend_on_sweep_resolution(benchmark_coeffs):
     coarse = characteristic_speeds(benchmark_coeffs, 0.0, 10.0, n=21)
     fine = characteristic_speeds(benchmark_coeffs, 0.0, 10.0, n=5001)
@@ -284,12 +314,12 @@ def test_zero_gravity_has_no_capsize_speed(benchmark_parameters):
 # Labels, layout, polynomial, speed
 
 
-def test_label_rule():
-    # all real: the two largest are weave, then capsize, then the most negative castering
+def test_sort_by_value():
+    # all real: decreasing (the branches, not this sort, decide the names: see test_branches.py)
     assert label_eigenvalues(np.array([-1.0, 3.0, -5.0, 2.0])).tolist() == [3, 2, -1, -5]
-    # one complex pair: the pair is weave (positive imaginary part first)
+    # one complex pair first (positive imaginary part first), then the real ones
     assert label_eigenvalues(np.array([-5, 1 - 2j, -1, 1 + 2j])).tolist() == [1 + 2j, 1 - 2j, -1, -5]
-    # two pairs: the pair with the larger real part is weave
+    # two pairs: the larger real part first
     assert label_eigenvalues(np.array([-3 + 1j, 1 - 2j, -3 - 1j, 1 + 2j])).tolist() == [1 + 2j, 1 - 2j, -3 + 1j,
                                                                                           -3 - 1j]
     # batched
@@ -306,9 +336,12 @@ def test_result_layout(benchmark_coeffs):
     np.testing.assert_array_equal(result.stable, np.all(result.eigenvalues.real < 0, axis=1))
     with pytest.raises(ValueError, match="unknown mode"):
         result.mode("wobble")
+    np.testing.assert_array_equal(result.branches, np.broadcast_to(np.arange(4), (7, 4)))
+    assert result.names == MODE_NAMES and result.naming_speed == 10.0
     d = result.as_dict()
-    assert set(d) >= {"speeds", "eigenvalues", "modes", "weave_speed", "capsize_speed", "double_root_speed",
-                      "stable_range"}
+    assert set(d) >= {"speeds", "eigenvalues", "modes", "branches", "naming_speed", "weave_speed", "capsize_speed",
+                      "double_root_speed", "stable_range"}
+    assert d["branches"] == [[0, 1, 2, 3]] * 7 and d["naming_speed"] == 10.0
     assert d["eigenvalues"][3][0] == [result.eigenvalues[3, 0].real, result.eigenvalues[3, 0].imag]
 
 
@@ -329,19 +362,6 @@ def test_characteristic_polynomial_is_the_determinant(benchmark_coeffs):
         p = sum(P[i, j] * s**i * v**j for i in range(5) for j in range(5))
         # Two evaluations of the same sums of products: agreement to round-off of the terms.
         assert p == pytest.approx(np.linalg.det(A), rel=1e-12, abs=1e-9)
-
-
-def test_sweep_is_fast(benchmark_coeffs):
-    speeds = np.linspace(0.0, 10.0, 1000)
-    eigenvalues(benchmark_coeffs, speeds)  # warm up
-    best = np.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        eigenvalues(benchmark_coeffs, speeds, characteristic=False)
-        best = min(best, time.perf_counter() - start)
-    # About 3 ms on a laptop core; 50 ms leaves room for a slow, loaded machine while still
-    # failing if the sweep falls back to a Python loop over speeds with per-speed overhead.
-    assert best < 0.05
 
 
 def test_singular_mass_matrix_is_a_parameter_error(simplified_parameters):

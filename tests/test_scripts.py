@@ -1,11 +1,13 @@
 """The scripts in scripts/ run as scripts/README.md says and write what it says (no timing assertions:
 performance targets live in the benchmark's output, not in tests)."""
 
+import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,6 +25,63 @@ def test_figure_scripts_write_their_png(script, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert out.stat().st_size > 20_000  # a real figure, not an empty canvas
     assert f"wrote {out}" in proc.stdout
+
+
+def load_script(name):
+    spec = importlib.util.spec_from_file_location(name.removesuffix(".py"), ROOT / "scripts" / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("model", ["FisherBenchmark.txt", "meijaard2007_benchmark.toml"])
+def test_eigenvalue_figure_draws_the_analytic_branches(model, check_branches):
+    """What figure 3's script draws: each analytic line is one branch, proved continuous (conftest's
+    Rouche check), and the lines at each speed are the eigenvalues of the state matrix there (computed
+    here directly); v_d is marked where the weave pair turns complex; the markers are the eigenvalues of
+    the numerical linearizations."""
+    from bicycle_mb import benchmark_coefficients
+    from bicycle_mb.dynamics import MODES, Bicycle
+    from bicycle_mb.linearize import linearize
+
+    script = load_script("eigenvalues_vs_speed.py")
+    bike = Bicycle.from_file(ROOT / "models" / model)
+    fig, drawn = script.build_figure(bike)
+    try:
+        coeffs = benchmark_coefficients(bike.parameters)
+        v = script.FINE_SPEEDS
+        proved = check_branches(coeffs, v)
+        real = np.array([line.get_ydata() for line in drawn["lines"]["real"]]).T
+        upper = np.array([line.get_ydata() for line in drawn["lines"]["imag"]]).T
+        for line in drawn["lines"]["real"] + drawn["lines"]["imag"]:
+            np.testing.assert_array_equal(line.get_xdata(), v)
+        np.testing.assert_array_equal(real, proved.eigenvalues.real)
+        np.testing.assert_array_equal(upper, np.where(proved.eigenvalues.imag > 0, proved.eigenvalues.imag, np.nan))
+        # Independently: the eigenvalues of the state matrix, speed by speed (backward-stable LAPACK:
+        # a few ulps of the spectral radius; 4e-15 of it, see EIG_RELATIVE_ROUNDOFF in test_eigen.py).
+        direct = np.linalg.eigvals(coeffs.state_matrix(v))
+        tol = 4e-15 * np.max(np.abs(direct), axis=1, keepdims=True)
+        assert np.all(np.abs(np.sort(real, axis=1) - np.sort(direct.real, axis=1)) <= tol)
+        drawn_upper = np.sort(np.nan_to_num(upper, nan=0.0), axis=1)
+        assert np.all(np.abs(drawn_upper - np.sort(np.maximum(direct.imag, 0.0), axis=1)) <= tol)
+        # v_d: marked, and the weave's imaginary line starts at the first speed past it.
+        found = drawn["analytic"].characteristic
+        assert drawn["lines"]["speeds"]["v_d"] == found.double_root_speed
+        (mark,) = [line for line in fig.axes[0].get_lines() if line.get_gid() == "v_d"]
+        assert list(mark.get_xdata()) == [found.double_root_speed] * 2
+        assert v[np.flatnonzero(np.isfinite(upper[:, 0]))[0]] == v[v > found.double_root_speed][0]
+        # The markers: the eigenvalues of each mode's finite-difference linearization at the coarse speeds.
+        lines = {line.get_gid(): line for line in fig.axes[0].get_lines()}
+        for mode in MODES:
+            numerical = np.linalg.eigvals(linearize(bike, speed=5.0, mode=mode).coefficients.state_matrix(
+                script.COARSE_SPEEDS))
+            drawn_real = lines[f"numerical {mode} real"].get_ydata().reshape(-1, 4)
+            tol = 4e-15 * np.max(np.abs(numerical), axis=1, keepdims=True)
+            assert np.all(np.abs(np.sort(drawn_real, axis=1) - np.sort(numerical.real, axis=1)) <= tol)
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
 
 
 def test_transient_script_reports_both_modes(tmp_path):
