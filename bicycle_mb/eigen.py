@@ -257,20 +257,9 @@ def _check_mass_matrix(coeffs: LinearCoefficients) -> None:
                              f"assembly with zero trail), so it has no eigenvalues", key="M", value=coeffs.M.tolist())
 
 
-def _raw_eigenvalues(coeffs: LinearCoefficients):
-    """``v -> eigenvalues (1/s), shape (m, 4), in LAPACK's order``, all speeds at once."""
-    return lambda speeds: np.linalg.eigvals(coeffs.state_matrix(np.asarray(speeds, dtype=float)))
-
-
-def _sweep(coeffs: LinearCoefficients, speeds: np.ndarray) -> np.ndarray:
-    """Eigenvalues, shape (n, 4), of the state matrices at all ``speeds``, sorted by value
-    (:func:`label_eigenvalues`; not by branch)."""
-    return label_eigenvalues(np.linalg.eigvals(coeffs.state_matrix(speeds)))
-
-
 def _follow(coeffs: LinearCoefficients, speeds: np.ndarray):
-    """:func:`bicycle_mb.branches.follow_branches` for these coefficients."""
-    return follow_branches(_raw_eigenvalues(coeffs), speeds)
+    """:func:`bicycle_mb.branches.follow_branches` on the state matrices, all speeds at once."""
+    return follow_branches(lambda v: np.linalg.eigvals(coeffs.state_matrix(np.asarray(v, dtype=float))), speeds)
 
 
 def eigenvalues(coeffs: LinearCoefficients, speeds, *, characteristic: bool = True,
@@ -448,7 +437,7 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
         f = (lambda x: _polyval(a0, x)) if crossing_is_real else (lambda x: _polyval(hurwitz, x))
         v = _refine(f, lo, hi)
         if v is None:  # fall back on the largest real part itself (continuous in v)
-            v = _refine(lambda x: float(_sweep(coeffs, np.array([x]))[0].real.max()), lo, hi)
+            v = _refine(lambda x: float(np.linalg.eigvals(coeffs.state_matrix(x)).real.max()), lo, hi)
         return v if v is not None else 0.5 * (lo + hi)
 
     intervals = []
