@@ -6,7 +6,8 @@ and by comparing nonlinear small-deviation runs at constant speed and constant e
 digits).  :func:`verify` does the same for any bicycle and says how many digits it got:
 
 1. ``linearization``: the finite-difference linearization (:mod:`bicycle_mb.linearize`) in both
-   modes against the Appendix A coefficients, per entry;
+   modes against the Appendix A coefficients, per entry (and its own check that the state matrix
+   linearized at the verification speed agrees with the one assembled from the coefficients);
 2. ``modes``: constant-speed against constant-energy linearization (scaled by the analytic entries);
 3. ``eigenvalues``: eigenvalues from the numerical matrices against the analytic ones over a speed
    range, and the weave and capsize speeds from both;
@@ -208,6 +209,11 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
             f"linearization_{mode.replace('-', '_')}", f"{mode} linearization at {speed:g} m/s vs Appendix A",
             lin.coefficients, analytic, thresholds.coefficient))
         checks[-1].details["error_estimate"] = {k: v.tolist() for k, v in lin.error_estimate.items()}
+        # The state matrix linearized at the asked speed must agree with the one assembled from the
+        # coefficients (extracted at the reference speed), within their error bounds.
+        checks[-1].details["speed_check"] = {"ratio": lin.speed_check.ratio, "passed": lin.speed_check.passed,
+                                             "reference_speed": lin.reference_speed}
+        checks[-1].passed = checks[-1].passed and lin.speed_check.passed
     checks.append(_coefficient_check(
         "modes", "constant-speed vs constant-energy linearization", lins[CONSTANT_SPEED].coefficients,
         lins[CONSTANT_ENERGY].coefficients, thresholds.coefficient, scale_from=analytic))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -22,40 +23,55 @@ def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
         "linearize", help="recover M, C1, K0, K2 from the nonlinear model by finite differences",
         description="Linearize the nonlinear constrained equations of motion numerically about upright "
                     "straight-ahead running (central differences with Richardson extrapolation through the "
-                    "same first-order system the simulations integrate).  M in kg m^2, C1 in kg m (times v), "
-                    "K0 in kg m (times g), K2 in kg (times v^2).")
+                    "same first-order system the simulations integrate), with a bound on the error of each "
+                    "entry.  C1 and K2 are extracted at the reference speed 2 sqrt(g w), where they are well "
+                    "conditioned; the state matrix at --speed is linearized too and checked against the one "
+                    "assembled from M, C1, K0, K2 (exit 1 if they disagree).  M in kg m^2, C1 in kg m "
+                    "(times v), K0 in kg m (times g), K2 in kg (times v^2).")
     p.add_argument("model", metavar="MODEL", help=MODEL_FILE_HELP)
-    p.add_argument("--speed", type=float, default=5.0, help="forward speed v of the reference motion, m/s (default 5)")
+    p.add_argument("--speed", type=float, default=5.0,
+                   help="forward speed v (m/s, >= 0) at which the state matrix is checked (default 5)")
     p.add_argument("--mode", choices=MODES, default="constant-speed",
                    help="constant-speed: rear-wheel rate prescribed (as SPACAR); constant-energy: rear wheel free")
     p.add_argument("--step", type=float, default=0.05, help="first finite-difference step, rad and rad/s (default 0.05)")
     p.add_argument("--levels", type=int, default=4, help="Richardson extrapolation levels (default 4; 0: plain central)")
-    p.add_argument("--json", action="store_true", help="print one JSON object (model, mode, M, C1, K0, K2, error_estimate)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (model, mode, M, C1, K0, K2, error_estimate, speed_check, ...)")
     p.set_defaults(run=run_linearize)
     return p
 
 
 def run_linearize(args) -> int:
-    if not args.speed > 0:
-        raise BicycleError(f"--speed {args.speed!r}: the linearization needs a positive speed (m/s) to separate C1 and K2")
-    if not args.step > 0 or args.levels < 0:
+    if not (math.isfinite(args.speed) and args.speed >= 0):
+        raise BicycleError(f"--speed {args.speed!r}: the reference motion needs a finite speed >= 0 (m/s)")
+    if not (math.isfinite(args.step) and args.step > 0) or args.levels < 0:
         raise BicycleError(f"--step {args.step!r} must be positive and --levels {args.levels!r} non-negative")
     from .dynamics import Bicycle
     from .linearize import linearize
 
     bike = Bicycle.from_file(args.model)
     lin = linearize(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
+    check = lin.speed_check
     if args.json:
         print(json.dumps(lin.as_dict()))
-        return 0
-    print(f"{lin.model}: {lin.mode} linearization at v = {lin.speed:g} m/s "
-          f"(step {lin.step:g}, {lin.levels} Richardson levels, {lin.n_evaluations} evaluations)")
-    for name in ("M", "C1", "K0", "K2"):
-        value, err = getattr(lin.coefficients, name), lin.error_estimate[name]
-        for i in range(2):
-            label = name if i == 0 else ""
-            cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(2))
-            print(f"  {label:<3} {cells}")
+    else:
+        print(f"{lin.model}: {lin.mode} linearization, C1 and K2 extracted at v_r = {lin.reference_speed:.6g} m/s "
+              f"(step {lin.step:g}, {lin.levels} Richardson levels, {lin.n_evaluations} evaluations); "
+              f"+- bounds the error of each entry")
+        for name in ("M", "C1", "K0", "K2"):
+            value, err = getattr(lin.coefficients, name), lin.error_estimate[name]
+            for i in range(2):
+                label = name if i == 0 else ""
+                cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(2))
+                print(f"  {label:<3} {cells}")
+        print(f"state matrix at v = {lin.speed:g} m/s, linearized there, against the one assembled from M, C1, K0, "
+              f"K2: largest difference {check.ratio:.2g} of the sum of their bounds "
+              f"({'consistent' if check.passed else 'INCONSISTENT'})")
+    if not check.passed:
+        print(f"bicycle-mb: the state matrix linearized at v = {lin.speed:g} m/s differs from the one assembled from "
+              f"M, C1, K0, K2 by {check.ratio:.3g} times the sum of their error bounds: the model is not of the form "
+              f"M q'' + v C1 q' + (g K0 + v^2 K2) q = f at this speed", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -66,3 +66,22 @@ def test_linearize_json(capsys):
 def test_linearize_rejects_bad_speed(capsys):
     assert main(["linearize", str(ROOT / BENCHMARK_FILES[0]), "--speed", "-1"]) == 2
     assert "--speed" in capsys.readouterr().err
+
+
+def test_linearize_at_zero_speed_reports_its_check(capsys):
+    """v = 0 is a valid reference motion: C1 and K2 come from the reference speed, and the state
+    matrix at rest (its damping block zero) is checked against the assembled one."""
+    assert main(["linearize", str(ROOT / BENCHMARK_FILES[0]), "--speed", "0", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["speed"] == 0.0 and data["speed_check"]["passed"]
+    assert data["reference_speed"] == pytest.approx(2 * (9.81 * 1.02) ** 0.5, rel=1e-15)
+    assert main(["linearize", str(ROOT / BENCHMARK_FILES[0]), "--speed", "0.001"]) == 0
+    out = capsys.readouterr().out
+    assert "extracted at v_r = 6.32652 m/s" in out and "(consistent)" in out
+
+
+@pytest.mark.parametrize("speed", ["nan", "inf"])
+def test_linearize_rejects_non_finite_speed(capsys, speed):
+    assert main(["linearize", str(ROOT / BENCHMARK_FILES[0]), "--speed", speed]) == 2
+    err = capsys.readouterr().err
+    assert "--speed" in err and "Traceback" not in err

@@ -94,3 +94,12 @@ def test_thresholds_are_the_issue_targets():
 def test_other_models_pass(model):
     report = verify(Bicycle(load_model(MODELS / model)), **FAST)
     assert report.passed, format_table(report)
+
+
+def test_linearization_check_includes_the_speed_check(benchmark_report):
+    """The linearization checks carry the linearizer's own consistency check at the verification
+    speed (state matrix linearized there against the assembled one), and pass only with it."""
+    for c in benchmark_report.checks[:2]:
+        check = c.details["speed_check"]
+        assert check["passed"] and 0 <= check["ratio"] <= 1
+        assert check["reference_speed"] == pytest.approx(2 * np.sqrt(9.81 * 1.02), rel=1e-15)
