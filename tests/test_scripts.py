@@ -50,3 +50,14 @@ def test_benchmark_json_has_the_issue_keys():
     assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process"}
     for item in data["targets"].values():
         assert item["target_s"] > 0 and item["worst_median_s"] > 0 and isinstance(item["met"], bool)
+
+
+def test_linearizer_bound_sweep_reports_ratios_and_digits():
+    proc = run_script("linearizer_bound_sweep.py", "--bicycles", "2", "--speeds", "0,1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["linearizations"] == 2 * 2 * 2  # bicycles x modes x speeds
+    for stats in data["ratio_true_error_to_bound"].values():
+        assert 0 <= stats["min"] <= stats["median"] <= stats["max"] <= 1 and stats["fraction_failed"] == 0
+    assert set(data["worst_relative_error"]) == {"0.0", "1.0"}
+    assert 0 <= data["worst_speed_check_ratio"] <= 1
