@@ -7,6 +7,7 @@ Each function takes the sampled columns by name (``SimulationResult.columns``, o
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Mapping
 
@@ -15,9 +16,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..linear.analytic import benchmark_coefficients
+from ..errors import ScenarioError
 from ..linear.eigen import characteristic_speeds
+from ..motion.output import SUMMARY_FILE
 
-__all__ = ["plot_lean_steer", "plot_speed", "plot_energy", "plot_ground_tracks", "plot_all", "draw_run_figures", "FIGURES"]
+__all__ = ["plot_lean_steer", "plot_speed", "plot_energy", "plot_ground_tracks", "plot_pitch_yaw",
+           "plot_contact_forces", "plot_all", "draw_run_figures", "draw_recorded_run_figures", "FIGURES"]
 
 #: File name of each figure that :func:`plot_all` writes.
 FIGURES = {
@@ -25,7 +29,12 @@ FIGURES = {
     "speed": "speed.png",
     "energy": "energy.png",
     "ground_tracks": "ground_tracks.png",
+    "pitch_yaw": "pitch_yaw.png",
+    "contact_forces": "contact_forces.png",
 }
+
+#: At most this many samples are re-evaluated for the contact-force figure (every k-th beyond it).
+MAX_FORCE_SAMPLES = 5000
 
 
 def _figure(rows: int = 1, height: float = 3.6) -> tuple[Figure, list]:
@@ -83,22 +92,98 @@ def plot_speed(columns: Mapping[str, np.ndarray], path, *, title: str | None = N
     return _save(fig, path)
 
 
-def plot_energy(columns: Mapping[str, np.ndarray], path, *, title: str | None = None) -> Path:
-    """Kinetic, potential and total energy (J), and the total's change relative to its initial value."""
-    fig, (ax, ax_rel) = _figure(2, 3.0)
+def plot_energy(columns: Mapping[str, np.ndarray], path, *, title: str | None = None,
+                applied_work: np.ndarray | None = None) -> Path:
+    """Kinetic, potential and total energy E (J), and E's change relative to its initial value.
+
+    With ``applied_work`` (J, shape (n,): the work W of the applied loads and the drive torque from
+    t = 0, :attr:`bicycle_mb.motion.result.SimulationResult.cumulative_applied_work`) and loads that
+    do work, also ``E - W`` (flat for a correct run: the energy balance) and a third panel with the
+    balance ``(E - W - E(0)) / |E(0)|`` alone, on its own scale.
+    """
     t = columns["t"]
     total = columns["total_energy"]
+    loaded = applied_work is not None and bool(np.any(columns["applied_power"] != 0.0))
+    fig, axes = _figure(3 if loaded else 2, 3.0)
+    ax, ax_rel = axes[0], axes[1]
     ax.plot(t, columns["kinetic_energy"], label="kinetic")
     ax.plot(t, columns["potential_energy"], label="potential")
-    ax.plot(t, total, label="total", color="k")
+    ax.plot(t, total, label="total E", color="k")
+    e0 = total[0] if len(total) else 1.0
+    ax_rel.plot(t, (total - e0) / abs(e0), color="k", label="total E")
+    if loaded:
+        balance = total - applied_work
+        ax.plot(t, balance, color="C3", ls="--", label="E - W (W: work of the loads and the drive torque)")
+        ax_rel.plot(t, (balance - e0) / abs(e0), color="C3", ls="--", label="E - W")
+        ax_rel.legend(loc="best", fontsize=8)
+        ax_bal = axes[2]
+        ax_bal.plot(t, (balance - e0) / abs(e0), color="C3")
+        ax_bal.set_ylabel("(E - W - E(0)) / |E(0)|")
+        ax_bal.set_title("energy balance on its own scale: zero for a correct run, up to the error of W "
+                         "(Simpson's rule over the samples)", fontsize=8)
+        ax_bal.set_xlabel("t (s)")
+    else:
+        ax_rel.set_xlabel("t (s)")
     ax.set_ylabel("energy (J)")
     ax.legend(loc="best", fontsize=8)
-    e0 = total[0] if len(total) else 1.0
-    ax_rel.plot(t, (total - e0) / abs(e0), color="k")
     ax_rel.set_ylabel("(E - E(0)) / |E(0)|")
-    ax_rel.set_xlabel("t (s)")
-    for a in (ax, ax_rel):
+    for a in axes:
         a.grid(alpha=0.3)
+    _title(fig, title)
+    return _save(fig, path)
+
+
+def plot_pitch_yaw(columns: Mapping[str, np.ndarray], path, *, title: str | None = None) -> Path:
+    """Yaw (heading, rad; positive turning right) and pitch of the rear frame (rad; positive nose
+    up, the front contact condition fixes it) against time (s)."""
+    fig, (ax_yaw, ax_pitch) = _figure(2, 3.0)
+    t = columns["t"]
+    ax_yaw.plot(t, columns["yaw"], color="C2")
+    ax_yaw.set_ylabel("yaw (rad)")
+    ax_yaw.set_title("yaw: heading of the rear frame about the downward z axis, positive turning right", fontsize=8)
+    ax_pitch.plot(t, columns["pitch"], color="C4")
+    ax_pitch.set_ylabel("pitch (rad)")
+    ax_pitch.set_title("pitch: rear frame about its lateral axis, positive nose up, 0 upright "
+                       "(fixed by the front contact)", fontsize=8)
+    ax_pitch.set_xlabel("t (s)")
+    for ax in (ax_yaw, ax_pitch):
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.grid(alpha=0.3)
+    _title(fig, title)
+    return _save(fig, path)
+
+
+def plot_contact_forces(forces: Mapping[str, np.ndarray], path, *, title: str | None = None,
+                        every: int = 1) -> Path:
+    """The ground's force on each wheel (N) against time (s): normal (-F_z, positive pressing),
+    lateral (along the horizontal projection of the wheel's axle, positive to the wheel's right) and
+    longitudinal (along the wheel's heading on the ground, positive forward).
+
+    ``forces`` holds ``t`` and :data:`bicycle_mb.motion.replay.FORCE_COLUMNS`
+    (:func:`bicycle_mb.motion.replay.contact_forces`); ``every`` > 1 notes that only every
+    ``every``-th sample was evaluated.
+    """
+    fig, axes = _figure(3, 2.6)
+    t = forces["t"]
+    what = {
+        "normal": "normal force -F_z (N)",
+        "lateral": "lateral force (N)",
+        "longitudinal": "longitudinal force (N)",
+    }
+    notes = {
+        "normal": "normal: the wheel's load on the ground, positive pressing (negative: a real wheel would lift off)",
+        "lateral": "lateral: along the horizontal projection of the wheel's axle, positive to the wheel's right",
+        "longitudinal": "longitudinal: along the wheel's heading on the ground, positive forward",
+    }
+    for ax, kind in zip(axes, what):
+        for wheel, color in (("rear", "C0"), ("front", "C1")):
+            ax.plot(t, forces[f"{wheel}_{kind}_force"], color=color, label=f"{wheel} wheel")
+        ax.set_ylabel(what[kind])
+        ax.set_title(notes[kind], fontsize=8)
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("t (s)" + (f"; every {every}th sample" if every > 1 else ""))
     _title(fig, title)
     return _save(fig, path)
 
@@ -124,16 +209,25 @@ def plot_ground_tracks(columns: Mapping[str, np.ndarray], path, *, title: str | 
 
 
 def plot_all(columns: Mapping[str, np.ndarray], folder, *, title: str | None = None,
-             weave_speed: float | None = None, capsize_speed: float | None = None) -> list[Path]:
-    """Write every figure of :data:`FIGURES` into ``folder``; returns their paths."""
+             weave_speed: float | None = None, capsize_speed: float | None = None,
+             applied_work: np.ndarray | None = None, forces: Mapping[str, np.ndarray] | None = None,
+             forces_every: int = 1) -> list[Path]:
+    """Write the figures of :data:`FIGURES` into ``folder``; returns their paths.  The contact-force
+    figure needs ``forces`` (see :func:`plot_contact_forces`) and is left out without them; the
+    energy figure shows the energy balance with ``applied_work`` (see :func:`plot_energy`)."""
     folder = Path(folder)
-    return [
+    paths = [
         plot_lean_steer(columns, folder / FIGURES["lean_steer"], title=title),
         plot_speed(columns, folder / FIGURES["speed"], title=title, weave_speed=weave_speed,
                    capsize_speed=capsize_speed),
-        plot_energy(columns, folder / FIGURES["energy"], title=title),
+        plot_energy(columns, folder / FIGURES["energy"], title=title, applied_work=applied_work),
         plot_ground_tracks(columns, folder / FIGURES["ground_tracks"], title=title),
+        plot_pitch_yaw(columns, folder / FIGURES["pitch_yaw"], title=title),
     ]
+    if forces is not None:
+        paths.append(plot_contact_forces(forces, folder / FIGURES["contact_forces"], title=title,
+                                         every=forces_every))
+    return paths
 
 
 def _characteristic_speeds(parameters):
@@ -145,13 +239,52 @@ def _characteristic_speeds(parameters):
         return None, None
 
 
+def _run_title(name: str, mode: str | None, status: str | None, t_end: float) -> str:
+    return f"{name} ({mode or 'mode not recorded'}, {status or 'status not recorded'} at t = {t_end:.3f} s)"
+
+
+def _forces(bicycle, mode, loads, columns) -> tuple[dict, int]:
+    from ..motion.replay import contact_forces  # the dynamics: only when a run is drawn
+
+    every = max(1, math.ceil(len(columns["t"]) / MAX_FORCE_SAMPLES))
+    return contact_forces(bicycle, mode, loads, columns, every=every), every
+
+
 def draw_run_figures(result, folder, scenario=None) -> list[Path]:
-    """Every figure of :data:`FIGURES` of a finished run into ``folder``, titled after the scenario
-    (if given) with the weave and capsize speeds of its bicycle marked on the speed plot; returns
-    their paths.  The ``figures`` argument of :func:`bicycle_mb.motion.output.write_results`."""
+    """Every figure of :data:`FIGURES` of a finished run into ``folder``; returns their paths.  The
+    ``figures`` argument of :func:`bicycle_mb.motion.output.write_results`.
+
+    With the scenario, the figures are titled after it, the speed plot marks the weave and capsize
+    speeds of its bicycle and the contact forces are re-derived from the recorded states
+    (:func:`bicycle_mb.motion.replay.contact_forces`); without it the contact-force figure is left out.
+    """
     weave = capsize = None
-    title = None
+    title = forces = None
+    every = 1
     if scenario is not None:
         weave, capsize = _characteristic_speeds(scenario.parameters)
-        title = f"{scenario.name} ({scenario.mode}, {result.status} at t = {result.t_end:.3f} s)"
-    return plot_all(result.columns, folder, title=title, weave_speed=weave, capsize_speed=capsize)
+        title = _run_title(scenario.name, scenario.mode, result.status, result.t_end)
+        forces, every = _forces(scenario.bicycle(), scenario.mode, scenario.loads(), result.columns)
+    return plot_all(result.columns, folder, title=title, weave_speed=weave, capsize_speed=capsize,
+                    applied_work=result.cumulative_applied_work, forces=forces, forces_every=every)
+
+
+def draw_recorded_run_figures(run, folder, *, bicycle=None) -> list[Path]:
+    """Every figure of :data:`FIGURES` of a run read back from its folder
+    (:func:`bicycle_mb.motion.replay.load_run`) into ``folder``; returns their paths.
+
+    ``bicycle`` is the run's bicycle (default: the model file its summary names).  The contact forces
+    are re-derived from the recorded states with the recorded mode and loads; a model or loads that do
+    not reproduce the recorded normal forces, drive torque, applied power and energy raise
+    ScenarioError.
+    """
+    bicycle = bicycle if bicycle is not None else run.bicycle()
+    if run.mode is None:
+        raise ScenarioError(f"{run.folder / SUMMARY_FILE}: mode: not recorded, so the contact forces cannot be "
+                            f"re-derived")
+    result = run.result()
+    weave, capsize = _characteristic_speeds(bicycle.parameters)
+    forces, every = _forces(bicycle, run.mode, run.loads(), run.columns)
+    return plot_all(run.columns, folder, title=_run_title(run.name, run.mode, run.status, result.t_end),
+                    weave_speed=weave, capsize_speed=capsize, applied_work=result.cumulative_applied_work,
+                    forces=forces, forces_every=every)

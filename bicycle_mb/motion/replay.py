@@ -1,0 +1,266 @@
+"""A finished run read back from its folder, and what its ``trajectory.csv`` does not hold re-derived
+from the recorded states.
+
+``trajectory.csv`` holds every coordinate and rate, so each sample is a complete state of the run.
+The ground forces' horizontal components are not columns; :func:`contact_forces` re-evaluates the
+integrated system (:meth:`bicycle_mb.model.reduced_ode.ReducedODE.evaluate`, the same code that
+wrote the samples) at each recorded state, with the run's model, mode and loads (from
+``summary.json``), and splits each wheel's ground force into its normal, lateral and longitudinal
+components.  The columns it re-computes that the CSV does hold (normal forces, drive torque, applied
+power, total energy) are compared with the recorded ones: a mismatch means the model file or the
+loads are not those of the run, and is an error rather than a figure of another bicycle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..model.conventions import COORDINATE_NAMES, INDEX, RATE_NAMES
+from ..model.dynamics import MODES, Bicycle, Loads, State
+from ..model.placements import WHEELS, body_placements
+from .output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv
+from .result import COLUMNS, SimulationResult
+from .schedule import LoadSchedule, SteerTorquePulse
+
+__all__ = ["RecordedRun", "load_run", "contact_forces", "FORCE_COLUMNS", "REPLAY_TOLERANCE"]
+
+#: The re-derived force columns (N): per wheel the normal force (-F_z), the lateral force (along the
+#: horizontal projection of the wheel's axle, positive to the wheel's right) and the longitudinal force
+#: (along the wheel's heading on the ground, positive forward).
+FORCE_COLUMNS: tuple[str, ...] = tuple(f"{w}_{k}_force" for w in WHEELS for k in ("normal", "lateral", "longitudinal"))
+
+#: Largest difference between a re-computed and a recorded quantity, relative to the bicycle's weight
+#: (forces; torques per metre, power per m/s and energies per metre alike), accepted as the same run.
+#: Re-evaluating the recorded state repeats the recording's arithmetic except for the pitch, re-solved by
+#: Newton to ~1e-17 m (PITCH_TOLERANCE 1e-13 m at worst); the CSV holds every value to round-trip
+#: precision.  Agreement is then at round-off (measured ~1e-15); 1e-9 leaves room for a
+#: differently compiled kernel while a changed parameter or load (1e-6 relative or more) is caught.
+REPLAY_TOLERANCE = 1e-9
+
+
+@dataclass
+class RecordedRun:
+    """A run folder read back: ``trajectory.csv`` and, where present, ``summary.json``.
+
+    Attributes
+    ----------
+    folder : Path
+    columns : dict of str -> ndarray, shape (n,)
+        The CSV's columns by name (:data:`bicycle_mb.motion.result.COLUMNS`).
+    summary : dict or None
+        ``summary.json``, or None if the folder has none.
+    """
+
+    folder: Path
+    columns: dict
+    summary: dict | None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["t"]
+
+    @property
+    def scenario(self) -> dict:
+        """The scenario settings recorded in the summary (empty without one)."""
+        return (self.summary or {}).get("scenario") or {}
+
+    @property
+    def name(self) -> str:
+        """The scenario's name (its file's stem), else the folder's name."""
+        path = self.scenario.get("scenario")
+        return Path(path).stem if path else self.folder.name
+
+    @property
+    def mode(self) -> str | None:
+        mode = (self.summary or {}).get("mode") or self.scenario.get("mode")
+        return mode if mode in MODES else None
+
+    @property
+    def status(self) -> str | None:
+        return (self.summary or {}).get("status")
+
+    @property
+    def model_path(self) -> str | None:
+        return self.scenario.get("model")
+
+    def result(self) -> SimulationResult:
+        """The run as a :class:`~bicycle_mb.motion.result.SimulationResult` (its energy balance and
+        applied work exactly as the run computed them)."""
+        s = self.summary or {}
+        return SimulationResult(status=s.get("status", "completed"), message=s.get("message", ""), t=self.t,
+                                columns=self.columns, mode=self.mode or "constant-energy",
+                                method=s.get("method", ""), n_rhs=int(s.get("n_rhs", 0)),
+                                n_steps=int(s.get("n_steps", 0)), wall_time_s=float(s.get("wall_time_s", 0.0)),
+                                settings=s.get("settings", {}))
+
+    def loads(self):
+        """The run's loads from the summary: a :class:`~bicycle_mb.model.dynamics.Loads`, or a
+        :class:`~bicycle_mb.motion.schedule.LoadSchedule` with the steer-torque pulse.
+
+        Raises ScenarioError naming ``summary.json`` and the key when they are not recorded."""
+        where = self.folder / SUMMARY_FILE
+        if self.summary is None:
+            raise ScenarioError(f"{where}: not found, so the run's model and loads are unknown")
+        table = self.scenario.get("loads")
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: scenario.loads = {table!r}: not recorded")
+        values = {}
+        for key in ("lean_torque", "steer_torque", "drag_area", "air_density"):
+            value = table.get(key, 1.225 if key == "air_density" else 0.0)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ScenarioError(f"{where}: scenario.loads.{key} = {value!r}: not a finite number")
+            values[key] = float(value)
+        base = Loads(**values)
+        pulse = table.get("steer_torque_pulse")
+        if pulse is None:
+            return base
+        try:
+            return LoadSchedule(base=base, pulse=SteerTorquePulse(float(pulse["magnitude"]), float(pulse["start"]),
+                                                                  float(pulse["duration"])))
+        except (KeyError, TypeError, ValueError):
+            raise ScenarioError(f"{where}: scenario.loads.steer_torque_pulse = {pulse!r}: not magnitude, start "
+                                f"and duration") from None
+
+    def bicycle(self, model=None) -> Bicycle:
+        """The run's bicycle: ``model`` (a parameter file) if given, else the model file the summary
+        names.  Raises ScenarioError when neither is available."""
+        if model is None:
+            model = self.model_path
+            if model is None:
+                raise ScenarioError(f"{self.folder / SUMMARY_FILE}: scenario.model: not recorded (give the model "
+                                    f"file)")
+            if not Path(model).is_file():
+                raise ScenarioError(f"{self.folder / SUMMARY_FILE}: scenario.model = {model!r}: the model file is "
+                                    f"no longer there (give the model file)")
+        return Bicycle.from_file(model)
+
+
+def load_run(folder) -> RecordedRun:
+    """Read a run folder written by ``bicycle-mb simulate``.
+
+    Raises
+    ------
+    ScenarioError
+        The folder or its ``trajectory.csv`` is missing, the CSV lacks a column of
+        :data:`~bicycle_mb.motion.result.COLUMNS` or holds no rows, or ``summary.json`` is not JSON.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder}: not a run folder (no such folder)")
+    csv = folder / TRAJECTORY_FILE
+    if not csv.is_file():
+        raise ScenarioError(f"{csv}: not found: {folder} holds no run of bicycle-mb simulate")
+    try:
+        columns = read_trajectory_csv(csv)
+    except ValueError as exc:
+        raise ScenarioError(f"{csv}: not a trajectory table: {exc}") from None
+    missing = [c for c in COLUMNS if c not in columns]
+    if missing:
+        raise ScenarioError(f"{csv}: column {missing[0]!r} missing (a trajectory has {', '.join(COLUMNS)})")
+    if not len(columns["t"]):
+        raise ScenarioError(f"{csv}: no samples")
+    summary = None
+    path = folder / SUMMARY_FILE
+    if path.is_file():
+        try:
+            summary = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ScenarioError(f"{path}: not valid JSON: {exc}") from None
+        if not isinstance(summary, dict):
+            raise ScenarioError(f"{path}: not a run summary (a JSON object)")
+    return RecordedRun(folder=folder, columns=columns, summary=summary)
+
+
+def _components(force: np.ndarray, axle: np.ndarray) -> tuple[float, float, float]:
+    """Normal (-F_z), lateral (along the axle's horizontal projection) and longitudinal (along that
+    projection x e_z, the wheel's heading) components of a ground force."""
+    lateral = np.array([axle[0], axle[1], 0.0])
+    lateral /= math.hypot(axle[0], axle[1])
+    forward = np.array([lateral[1], -lateral[0], 0.0])  # lateral x e_z
+    return -float(force[2]), float(force @ lateral), float(force @ forward)
+
+
+def _as_sampled(loads):
+    """The loads as the samples were recorded with: a run integrates each stretch between two load
+    jumps separately (:class:`bicycle_mb.motion.stepper.Stepper`), so a sample exactly at a jump ends
+    the stretch before it and carries the loads just before the jump."""
+    jumps = {float(b) for b in getattr(loads, "breakpoints", ()) if b > 0.0}
+    if not callable(loads) or not jumps:
+        return loads
+    return lambda t: loads(math.nextafter(t, -math.inf) if t in jumps else t)
+
+
+def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 1,
+                   tolerance: float = REPLAY_TOLERANCE) -> dict[str, np.ndarray]:
+    """Ground forces on both wheels at the recorded samples, re-derived from the recorded states.
+
+    Parameters
+    ----------
+    bicycle : Bicycle
+        The run's bicycle.
+    mode : {"constant-energy", "constant-speed"}
+    loads : Loads or callable t -> Loads
+        The run's loads.
+    columns : mapping of str -> ndarray, shape (n,)
+        The run's columns (``SimulationResult.columns`` or a ``trajectory.csv`` read back).
+    every : int
+        Evaluate every ``every``-th sample only (and the last), for long runs.
+    tolerance : float
+        See :data:`REPLAY_TOLERANCE`.
+
+    Returns
+    -------
+    dict of str -> ndarray, shape (m,)
+        ``t`` (s) and the :data:`FORCE_COLUMNS` (N) at the evaluated samples.
+
+    Raises
+    ------
+    ScenarioError
+        When a re-computed normal force, drive torque, applied power or total energy differs from the
+        recorded one by more than ``tolerance`` relative to the weight: the model or the loads are not
+        the run's.
+    """
+    from ..model.reduced_ode import ReducedODE
+
+    t = np.asarray(columns["t"], dtype=float)
+    rows = np.arange(0, len(t), max(1, int(every)))
+    if len(t) and rows[-1] != len(t) - 1:
+        rows = np.append(rows, len(t) - 1)
+    # In constant-speed mode the rear-wheel rate is held at its initial value (not a state variable).
+    held = float(columns["rear_wheel_rate"][0]) if len(t) else 0.0
+    ode = ReducedODE(bicycle, mode, loads=_as_sampled(loads), rear_wheel_rate=held)
+    weight = bicycle.parameters.total_mass * bicycle.parameters.g
+    out = {name: np.empty(len(rows)) for name in FORCE_COLUMNS}
+    out["t"] = t[rows]
+    worst, where = 0.0, None
+    for j, i in enumerate(rows):
+        q = np.array([columns[n][i] for n in COORDINATE_NAMES])
+        qdot = np.array([columns[n][i] for n in RATE_NAMES])
+        y = ode.y_from_state(State(q=q, qdot=qdot))
+        ode.pitch_guess = float(q[INDEX["pitch"]])
+        ev = ode.evaluate(float(t[i]), y)
+        pose = body_placements(bicycle, q)
+        for w in WHEELS:
+            normal, lateral, longitudinal = _components(ev.contact_forces[w], pose.wheels[w].axle)
+            out[f"{w}_normal_force"][j], out[f"{w}_lateral_force"][j] = normal, lateral
+            out[f"{w}_longitudinal_force"][j] = longitudinal
+        for name, value in (("rear_normal_force", ev.normal_force("rear")),
+                            ("front_normal_force", ev.normal_force("front")),
+                            ("drive_torque", ev.drive_torque), ("applied_power", ev.applied_power),
+                            ("total_energy", ev.total_energy)):
+            error = abs(value - float(columns[name][i])) / weight
+            if not error <= worst:
+                worst, where = error, (name, float(t[i]), value, float(columns[name][i]))
+    if where is not None and not worst <= tolerance:
+        name, ti, value, recorded = where
+        raise ScenarioError(f"re-evaluating the recorded states with model {bicycle.name!r} and the recorded loads "
+                            f"gives {name} = {value!r} at t = {ti:.6g} s where the run recorded {recorded!r} "
+                            f"({worst:.3g} of the weight, above {tolerance:g}): the model or the loads are not "
+                            f"those of the run")
+    return out
