@@ -20,6 +20,7 @@ import sys
 
 from ..errors import BicycleError
 from . import evaluate, linear, simulate, verify
+from . import animate, draw, plot
 from . import registry
 from .registry import EXIT_USAGE, PROG, register_parser
 
@@ -29,6 +30,9 @@ register_parser(evaluate.add_parser)
 register_parser(linear.add_linearize_parser)
 register_parser(verify.add_verify_parser)
 register_parser(simulate.add_parser)
+register_parser(plot.add_parser)
+register_parser(animate.add_parser)
+register_parser(draw.add_parser)
 
 
 # --------------------------------------------------------------------------------------------
