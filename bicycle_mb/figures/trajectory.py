@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from ..linear.analytic import benchmark_coefficients
 from ..errors import ScenarioError
 from ..linear.eigen import characteristic_speeds
-from ..motion.output import SUMMARY_FILE
+from ..motion.output import SUMMARY_FILE, TRAJECTORY_FILE
 
 __all__ = ["plot_lean_steer", "plot_speed", "plot_energy", "plot_ground_tracks", "plot_pitch_yaw",
            "plot_contact_forces", "plot_all", "draw_run_figures", "draw_recorded_run_figures", "FIGURES"]
@@ -243,11 +243,11 @@ def _run_title(name: str, mode: str | None, status: str | None, t_end: float) ->
     return f"{name} ({mode or 'mode not recorded'}, {status or 'status not recorded'} at t = {t_end:.3f} s)"
 
 
-def _forces(bicycle, mode, loads, columns) -> tuple[dict, int]:
+def _forces(bicycle, mode, loads, columns, source=None) -> tuple[dict, int]:
     from ..motion.replay import contact_forces  # the dynamics: only when a run is drawn
 
     every = max(1, math.ceil(len(columns["t"]) / MAX_FORCE_SAMPLES))
-    return contact_forces(bicycle, mode, loads, columns, every=every), every
+    return contact_forces(bicycle, mode, loads, columns, every=every, source=source), every
 
 
 def draw_run_figures(result, folder, scenario=None) -> list[Path]:
@@ -284,7 +284,7 @@ def draw_recorded_run_figures(run, folder, *, bicycle=None) -> list[Path]:
                             f"re-derived")
     result = run.result()
     weave, capsize = _characteristic_speeds(bicycle.parameters)
-    forces, every = _forces(bicycle, run.mode, run.loads(), run.columns)
+    forces, every = _forces(bicycle, run.mode, run.loads(), run.columns, source=run.folder / TRAJECTORY_FILE)
     return plot_all(run.columns, folder, title=_run_title(run.name, run.mode, run.status, result.t_end),
                     weave_speed=weave, capsize_speed=capsize, applied_work=result.cumulative_applied_work,
                     forces=forces, forces_every=every)

@@ -25,7 +25,7 @@ from ..model.conventions import COORDINATE_NAMES, INDEX, RATE_NAMES
 from ..model.dynamics import MODES, Bicycle, Loads, State
 from ..model.placements import WHEELS, body_placements
 from .output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv
-from .result import COLUMNS, SimulationResult
+from .result import COLUMN_UNITS, COLUMNS, SimulationResult
 from .schedule import LoadSchedule, SteerTorquePulse
 
 __all__ = ["RecordedRun", "load_run", "contact_forces", "FORCE_COLUMNS", "REPLAY_TOLERANCE"]
@@ -197,7 +197,7 @@ def _as_sampled(loads):
 
 
 def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 1,
-                   tolerance: float = REPLAY_TOLERANCE) -> dict[str, np.ndarray]:
+                   tolerance: float = REPLAY_TOLERANCE, source=None) -> dict[str, np.ndarray]:
     """Ground forces on both wheels at the recorded samples, re-derived from the recorded states.
 
     Parameters
@@ -213,6 +213,8 @@ def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 
         Evaluate every ``every``-th sample only (and the last), for long runs.
     tolerance : float
         See :data:`REPLAY_TOLERANCE`.
+    source : path, optional
+        Where the columns were read from, named in the error.
 
     Returns
     -------
@@ -259,8 +261,10 @@ def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 
                 worst, where = error, (name, float(t[i]), value, float(columns[name][i]))
     if where is not None and not worst <= tolerance:
         name, ti, value, recorded = where
-        raise ScenarioError(f"re-evaluating the recorded states with model {bicycle.name!r} and the recorded loads "
-                            f"gives {name} = {value!r} at t = {ti:.6g} s where the run recorded {recorded!r} "
-                            f"({worst:.3g} of the weight, above {tolerance:g}): the model or the loads are not "
-                            f"those of the run")
+        unit = COLUMN_UNITS[name]
+        where = f"{source}: " if source is not None else ""
+        raise ScenarioError(f"{where}re-evaluating the recorded states with model {bicycle.name!r} and the recorded "
+                            f"loads gives {name} = {value:.10g} {unit} at t = {ti:.6g} s where the run recorded "
+                            f"{recorded:.10g} {unit} (difference / weight m g = {worst:.3g}, accepted up to {tolerance:g}; "
+                            f"m g = {weight:.6g} N): the model or the loads are not those of the run")
     return out
