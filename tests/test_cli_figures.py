@@ -60,7 +60,8 @@ def test_plot_redraws_every_figure(capsys, run_folder, tmp_path):
 
 
 def test_plot_refuses_a_model_that_is_not_the_runs(capsys, run_folder, tmp_path):
-    code, out, err = run(capsys, "plot", run_folder, "--out", tmp_path, "--model", ROOT / "models" / "PistaBenchmark.txt")
+    pista = ROOT / "models" / "PistaBenchmark.txt"
+    code, out, err = run(capsys, "plot", run_folder, "--out", tmp_path, "--model", pista)
     assert code == 2 and out == ""
     assert "trajectory.csv: re-evaluating the recorded states with model 'Pista'" in err and "Traceback" not in err
 

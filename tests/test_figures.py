@@ -343,3 +343,13 @@ def test_load_run_refuses_a_broken_folder(loaded_folder, tmp_path, break_it, mes
     break_it(tmp_path)
     with pytest.raises(ScenarioError, match=message):
         load_run(tmp_path)
+
+
+def test_wheel_axles_are_those_of_the_placements(bike, leaning_run):
+    from bicycle_mb.model.placements import wheel_axles
+
+    cols = leaning_run.columns
+    q = np.array([cols[n][-1] for n in ("x", "y", "yaw", "lean", "pitch", "rear_wheel", "steer", "front_wheel")])
+    axles, pose = wheel_axles(bike, q), body_placements(bike, q)
+    for wheel in ("rear", "front"):
+        assert np.array_equal(axles[wheel], pose.wheels[wheel].axle)

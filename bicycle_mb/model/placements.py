@@ -27,7 +27,7 @@ from .contact import wheel_contact
 from .conventions import N_COORDINATES
 from .tree import BODY_JOINTS
 
-__all__ = ["WheelPose", "BodyPlacements", "body_placements", "BODIES", "WHEELS", "HEAD_TOP_HEIGHT_IN_WHEEL_DIAMETERS"]
+__all__ = ["WheelPose", "BodyPlacements", "body_placements", "wheel_axles", "BODIES", "WHEELS", "HEAD_TOP_HEIGHT_IN_WHEEL_DIAMETERS"]
 
 #: The four bodies, in the order of the paper (rear frame with rider B, rear wheel R, front frame H,
 #: front wheel F); names of :data:`bicycle_mb.model.tree.BODY_JOINTS`.
@@ -157,3 +157,12 @@ def body_placements(bicycle, q) -> BodyPlacements:
         rear_frame_lines=np.array([rear_axle, head_low, head_top, rear_axle]),
         front_frame_lines=np.array([head_top, head_low, wheels["front"].centre]))
 
+
+
+def wheel_axles(bicycle, q) -> dict[str, np.ndarray]:
+    """The unit axle of each wheel at configuration ``q`` (ground axes), ``"rear"``, ``"front"`` ->
+    ndarray shape (3,): the wheel joint's y axis, as in :mod:`bicycle_mb.model.contact` (the cheap part
+    of :func:`body_placements`; placements only, no Jacobians).  Uses ``bicycle.data`` as scratch."""
+    tree, data = bicycle.tree, bicycle.data
+    pin.forwardKinematics(bicycle.model, data, np.asarray(q, dtype=float))
+    return {w: np.array(data.oMi[tree.wheel_joint(w)].rotation[:, 1]) for w in WHEELS}

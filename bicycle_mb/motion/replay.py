@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import ScenarioError
 from ..model.conventions import COORDINATE_NAMES, INDEX, RATE_NAMES
 from ..model.dynamics import MODES, Bicycle, Loads, State
-from ..model.placements import WHEELS, body_placements
+from ..model.placements import WHEELS, wheel_axles
 from .output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv
 from .result import COLUMN_UNITS, COLUMNS, SimulationResult
 from .schedule import LoadSchedule, SteerTorquePulse
@@ -247,9 +247,9 @@ def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 
         y = ode.y_from_state(State(q=q, qdot=qdot))
         ode.pitch_guess = float(q[INDEX["pitch"]])
         ev = ode.evaluate(float(t[i]), y)
-        pose = body_placements(bicycle, q)
+        axles = wheel_axles(bicycle, q)
         for w in WHEELS:
-            normal, lateral, longitudinal = _components(ev.contact_forces[w], pose.wheels[w].axle)
+            normal, lateral, longitudinal = _components(ev.contact_forces[w], axles[w])
             out[f"{w}_normal_force"][j], out[f"{w}_lateral_force"][j] = normal, lateral
             out[f"{w}_longitudinal_force"][j] = longitudinal
         for name, value in (("rear_normal_force", ev.normal_force("rear")),
@@ -265,6 +265,6 @@ def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 
         where = f"{source}: " if source is not None else ""
         raise ScenarioError(f"{where}re-evaluating the recorded states with model {bicycle.name!r} and the recorded "
                             f"loads gives {name} = {value:.10g} {unit} at t = {ti:.6g} s where the run recorded "
-                            f"{recorded:.10g} {unit} (difference / weight m g = {worst:.3g}, accepted up to {tolerance:g}; "
-                            f"m g = {weight:.6g} N): the model or the loads are not those of the run")
+                            f"{recorded:.10g} {unit} (difference / weight m g = {worst:.3g}, accepted up to "
+                            f"{tolerance:g}; m g = {weight:.6g} N): the model or the loads are not those of the run")
     return out
