@@ -179,7 +179,7 @@ def test_drawn_wheels_touch_the_ground_at_the_recorded_contacts(bike, leaning_ru
             assert np.max(np.abs(lowest - recorded[wheel])) <= CONTACT_TOL, (view, k, wheel)
             artist = animator.artists[f"{wheel}_wheel"]
             drawn = np.array(artist.get_data_3d() if view == "3d" else artist.get_data(), dtype=float)
-            expected = np.array(animator._to_plot(rim, geo))
+            expected = np.array(animator.project(rim, geo))
             assert np.array_equal(drawn, expected), (view, k, wheel)
     assert geo.lean == columns["lean"][-1] and abs(geo.lean) > 0.4  # the last frame is the run's end, leaned
 
@@ -353,3 +353,14 @@ def test_wheel_axles_are_those_of_the_placements(bike, leaning_run):
     axles, pose = wheel_axles(bike, q), body_placements(bike, q)
     for wheel in ("rear", "front"):
         assert np.array_equal(axles[wheel], pose.wheels[wheel].axle)
+
+
+def test_recorded_loads_are_not_guessed(loaded_folder, tmp_path):
+    """A summary whose loads lack a key is refused, naming it, rather than given a default."""
+    folder, _ = loaded_folder
+    (tmp_path / "trajectory.csv").write_text((folder / "trajectory.csv").read_text())
+    summary = json.loads((folder / SUMMARY_FILE).read_text())
+    del summary["scenario"]["loads"]["air_density"]
+    (tmp_path / SUMMARY_FILE).write_text(json.dumps(summary))
+    with pytest.raises(ScenarioError, match=r"summary.json: scenario.loads.air_density = None"):
+        load_run(tmp_path).loads()

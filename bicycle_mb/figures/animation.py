@@ -248,8 +248,10 @@ class Animator:
         if title:
             self.figure.suptitle(title, fontsize=9, x=0.99, ha="right")
 
-    def _to_plot(self, pts: np.ndarray, geo: FrameGeometry) -> tuple:
-        """Paper-axis points (n, 3) -> the view's plot coordinates."""
+    def project(self, pts: np.ndarray, geo: FrameGeometry) -> tuple:
+        """Paper-axis points, shape (n, 3), -> the view's plot coordinates: (x, -y, -z) in 3d (a rotation,
+        height up), (x, y) from the top (y drawn down the page), and (across the heading from the rear
+        contact, height) from the rear; a tuple of arrays of shape (n,)."""
         pts = np.atleast_2d(pts)
         if self.view == "3d":
             return pts[:, 0], -pts[:, 1], -pts[:, 2]  # x, y, z -> x, -y, -z: a rotation, z up on screen
@@ -260,7 +262,7 @@ class Animator:
         return (pts - rear) @ right, -pts[:, 2]
 
     def _put(self, name: str, pts: np.ndarray, geo: FrameGeometry) -> None:
-        coords = self._to_plot(pts, geo)
+        coords = self.project(pts, geo)
         artist = self.artists[name]
         if self.view == "3d":
             artist.set_data_3d(*coords)

@@ -112,7 +112,7 @@ class RecordedRun:
             raise ScenarioError(f"{where}: scenario.loads = {table!r}: not recorded")
         values = {}
         for key in ("lean_torque", "steer_torque", "drag_area", "air_density"):
-            value = table.get(key, 1.225 if key == "air_density" else 0.0)
+            value = table.get(key)  # a run's summary records them all; a missing one is not guessed
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ScenarioError(f"{where}: scenario.loads.{key} = {value!r}: not a finite number")
             values[key] = float(value)
