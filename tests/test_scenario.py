@@ -204,7 +204,9 @@ def test_simulate_command_writes_everything(tmp_path, capsys):
     assert header[:17] == ["t"] + coordinates + [c + "_rate" for c in coordinates]
     assert header[17:] == ["speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
                            "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
-                           "applied_power", "front_contact_x", "front_contact_y", "lean_torque", "steer_torque",
+                           "applied_power", "front_contact_x", "front_contact_y", "rear_ground_force_x",
+                           "rear_ground_force_y", "front_ground_force_x", "front_ground_force_y",
+                           "front_ground_force_z", "lean_torque", "steer_torque",
                            "control_lean_torque", "control_steer_torque", "applied_force_x", "applied_force_y",
                            "applied_force_z", "applied_work"]
     columns = read_trajectory_csv(out / "trajectory.csv")

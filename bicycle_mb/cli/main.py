@@ -22,7 +22,7 @@ import sys
 import warnings
 
 from ..errors import BicycleError, ParameterWarning
-from . import catalog, evaluate, linear, simulate, steady_turn, verify
+from . import animate, catalog, draw, evaluate, linear, plot, simulate, steady_turn, verify
 from . import registry
 from .registry import EXIT_USAGE, PROG, register_parser
 
@@ -36,6 +36,9 @@ register_parser(catalog.add_models_parser)
 register_parser(catalog.add_scenarios_parser)
 register_parser(steady_turn.add_turn_parser)
 register_parser(steady_turn.add_family_parser)
+register_parser(plot.add_parser)
+register_parser(animate.add_parser)
+register_parser(draw.add_parser)
 
 
 # --------------------------------------------------------------------------------------------

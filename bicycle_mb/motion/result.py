@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import integrate
 
+from ..model.contact import CONSTRAINT_ROWS
 from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
 from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
@@ -38,6 +39,13 @@ COLUMN_UNITS: dict[str, str] = {
     "applied_power": "W",
     "front_contact_x": "m",
     "front_contact_y": "m",
+    # The ground's force on each wheel, ground axes (the multipliers of the contact rows; the rear wheel's
+    # vertical component is -rear_normal_force)
+    "rear_ground_force_x": "N",
+    "rear_ground_force_y": "N",
+    "front_ground_force_x": "N",
+    "front_ground_force_y": "N",
+    "front_ground_force_z": "N",
     # The applied loads (after the output row: written by the stepper from the evaluation's loads)
     "lean_torque": "N m",
     "steer_torque": "N m",
@@ -66,7 +74,7 @@ ENERGY_BALANCE_TOLERANCE_LOADED = 1e-4
 
 # A sample row is the time, then the leading entries of ReducedODE.outputs' row, then the loads.
 assert COLUMNS == ("t", *COORDINATE_NAMES, *(c.rate_name for c in COORDINATES), *OUTPUT_QUANTITIES,
-                   *LOAD_COLUMNS), COLUMNS
+                   *(f"{w}_ground_force_{c}" for w, c in (r.split("_") for r in CONSTRAINT_ROWS)), *LOAD_COLUMNS), COLUMNS
 
 
 @dataclass
