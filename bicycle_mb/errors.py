@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["BicycleError", "ParameterError", "ConfigurationError", "ScenarioError"]
+__all__ = ["BicycleError", "ParameterError", "ConfigurationError", "ScenarioError", "OutputError"]
 
 
 class BicycleError(Exception):
@@ -30,3 +30,18 @@ class ConfigurationError(BicycleError, ValueError):
 
 class ScenarioError(BicycleError, ValueError):
     """A scenario file is invalid (unknown or bad key, missing model, unwritable output)."""
+
+
+class OutputError(BicycleError, OSError):
+    """A file of a run's output could not be written (disk full, permission, a vanished folder).
+
+    The message names the file; ``path`` holds it.  The command line exits with its own status for
+    it (``EXIT_IO``), distinct from bad input.
+    """
+
+    def __init__(self, path, reason: str):
+        self.path = str(path)
+        super().__init__(f"{path}: cannot be written: {reason}")
+
+    def __str__(self) -> str:  # OSError's own str would show the args tuple
+        return self.args[0]

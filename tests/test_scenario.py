@@ -209,7 +209,11 @@ def test_simulate_command_writes_everything(tmp_path, capsys):
     assert columns["lean_rate"][0] == 0.5  # round-trip precision
     for png in ("lean_steer.png", "speed.png", "energy.png", "ground_tracks.png"):
         assert (out / png).stat().st_size > 1000, png
-    assert set(summary["files"]) >= {"trajectory.csv", "summary.json", "lean_steer.png"}
+    # The other files with their sizes (the summary, written last, lists them).
+    assert set(summary["files"]) == {"trajectory.csv", "lean_steer.png", "speed.png", "energy.png",
+                                     "ground_tracks.png"}
+    for name, size in summary["files"].items():
+        assert (out / name).stat().st_size == size, name
 
 
 def test_simulate_command_default_folder_and_text_output(tmp_path, capsys, monkeypatch):
@@ -224,17 +228,19 @@ def test_simulate_command_default_folder_and_text_output(tmp_path, capsys, monke
     assert not (elsewhere / "out" / "short_run" / "lean_steer.png").exists()
 
 
-def test_simulate_command_fell_and_failed(tmp_path, capsys):
+def test_simulate_command_fell_and_singular(tmp_path, capsys):
     fell = SHORT.replace("duration = 0.3", "duration = 5.0").replace("speed = 4.6", "speed = 2.8\nfall_lean = 0.5")
     code, stdout, _ = run(capsys, "simulate", write(tmp_path, fell, "fell.toml"), "--out", tmp_path / "fell", "--json")
     assert code == 0 and json.loads(stdout)["status"] == "fell"
-    failed = SHORT.replace("speed = 4.6", "speed = 4.0").replace("lean_rate = 0.5", "steer = 1.5\nsteer_rate = 2.0")
-    code, stdout, _ = run(capsys, "simulate", write(tmp_path, failed, "failed.toml"), "--out", tmp_path / "failed",
-                          "--json")
+    singular = SHORT.replace("speed = 4.6", "speed = 4.0").replace("lean_rate = 0.5", "steer = 1.5\nsteer_rate = 2.0")
+    code, stdout, _ = run(capsys, "simulate", write(tmp_path, singular, "singular.toml"), "--out",
+                          tmp_path / "singular", "--json")
     summary = json.loads(stdout)
-    assert code == 1 and summary["status"] == "failed" and "singular" in summary["message"]
-    assert json.loads((tmp_path / "failed" / "summary.json").read_text())["status"] == "failed"
-    assert (tmp_path / "failed" / "trajectory.csv").is_file()
+    # The singular handlebar configuration is a physical ending: exit 0, as for a fall.
+    assert code == 0 and summary["status"] == "singular" and summary["success"]
+    assert "singular" in summary["message"] and "steer" in summary["message"]
+    assert json.loads((tmp_path / "singular" / "summary.json").read_text())["status"] == "singular"
+    assert (tmp_path / "singular" / "trajectory.csv").is_file()
 
 
 def test_bad_input_fails_at_once_with_exit_status_2(tmp_path, capsys):

@@ -265,7 +265,7 @@ def test_a_singular_configuration_is_detected_and_named(bike):
     # is singular: the step that crosses it is detected by the sign change of its determinant, and the
     # run stops at the last state before it (before the energy error such a step brings).
     r = simulate(bike, mode="constant-energy", duration=1.0, speed=4.0, initial={"steer": 1.5, "steer_rate": 2.0})
-    assert r.status == "failed"
+    assert r.status == "singular" and r.success  # a physical ending, like a fall
     assert "singular" in r.message and "steer" in r.message
     assert r.t_end < 0.01
     assert r.max_energy_balance_relative < 1e-7
@@ -274,9 +274,9 @@ def test_a_singular_configuration_is_detected_and_named(bike):
 
 def test_a_slow_fall_into_the_singular_configuration(bike):
     # At 3 m/s the weave grows, and the falling bicycle's handlebar snaps round to ~92 degrees at
-    # ~37 degrees of lean: failed, named, not a traceback; energy still balanced up to there.
+    # ~37 degrees of lean: status singular, named, not a traceback; energy still balanced up to there.
     r = simulate(bike, mode="constant-energy", duration=3.0, speed=3.0, initial={"lean_rate": 0.2})
-    assert r.status == "failed" and "singular" in r.message
+    assert r.status == "singular" and "singular" in r.message
     assert abs(r.final["steer"]) > 1.5 and abs(r.final["lean"]) < math.radians(80)
     assert r.max_energy_balance_relative < 1e-8
 

@@ -7,8 +7,10 @@ One module per group of subcommands: :mod:`.linear` (``analytic`` and ``eig``, r
 
 Every help text states units.  Any :class:`bicycle_mb.errors.BicycleError` (and any
 ``OSError`` from reading or writing a file) raised by a command is reported by :func:`main`
-as ``bicycle-mb: error: <message>`` on stderr with exit status 2, never as a traceback;
-argparse reports bad arguments the same way.
+as ``bicycle-mb: error: <message>`` on stderr, never as a traceback: with exit status 2
+(:data:`~bicycle_mb.cli.registry.EXIT_USAGE`), or 74 (:data:`~bicycle_mb.cli.registry.EXIT_IO`) for an
+:class:`~bicycle_mb.errors.OutputError` (a file that cannot be written); argparse reports bad arguments
+the same way.  SIGINT and SIGTERM exit with 130 (:mod:`bicycle_mb.cli.interrupts`).
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ import os
 import re
 import sys
 
-from ..errors import BicycleError
+from ..errors import BicycleError, OutputError
 from . import evaluate, linear, simulate, verify
 from . import registry
-from .registry import EXIT_USAGE, PROG, register_parser
+from .interrupts import INTERRUPTS, Interrupted
+from .registry import EXIT_INTERRUPTED, EXIT_IO, EXIT_USAGE, PROG, register_parser
 
 __all__ = ["build_parser", "main"]
 
@@ -67,9 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _error(message: str) -> int:
+def _error(message: str, code: int = EXIT_USAGE) -> int:
     print(f"{PROG}: error: {message}", file=sys.stderr)
-    return EXIT_USAGE
+    return code
 
 
 def _silence_stdout() -> None:
@@ -82,7 +85,23 @@ def _silence_stdout() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 success, 2 bad input)."""
+    """Run the command line; returns the exit status (0 success, 1 a failed run, 2 bad input, 74 a
+    file that cannot be written, 130 SIGINT or SIGTERM)."""
+    try:
+        with INTERRUPTS.installed():
+            try:
+                return _main(argv)
+            except Interrupted:
+                return EXIT_INTERRUPTED
+            except Exception:
+                if INTERRUPTS.requested():  # a library turned the interrupt into its own error
+                    return EXIT_INTERRUPTED
+                raise
+    except Interrupted:  # a second signal while the first one's exit was on its way
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -90,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
     try:
         return int(args.run(args))
+    except OutputError as exc:
+        return _error(str(exc), EXIT_IO)
     except BicycleError as exc:
         return _error(str(exc))
     except BrokenPipeError:  # output piped into `head` and the like: stop quietly

@@ -16,14 +16,24 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["PROG", "EXIT_USAGE", "SUBCOMMANDS", "Subcommand", "register", "register_parser", "parse_speeds",
-           "print_json", "format_value", "format_complex"]
+__all__ = ["PROG", "EXIT_USAGE", "EXIT_IO", "EXIT_INTERRUPTED", "EXIT_STATUS", "SUBCOMMANDS", "Subcommand",
+           "register", "register_parser", "parse_speeds", "print_json", "format_value", "format_complex"]
 
 PROG = "bicycle-mb"
 
-#: Exit status for bad input (a model file, an argument, an unwritable output).
+#: Exit status for bad input (a model file, a scenario, an argument, an output folder in use or that is
+#: a file), reported before anything runs.
 EXIT_USAGE = 2
-
+#: Exit status when a file cannot be written (disk full, permission, read-only file system): sysexits'
+#: EX_IOERR.
+EXIT_IO = 74
+#: Exit status after SIGINT or SIGTERM (128 + SIGINT, the shell's convention for Ctrl-C; see
+#: :mod:`bicycle_mb.cli.interrupts`).
+EXIT_INTERRUPTED = 130
+#: Exit status of ``simulate`` by the run's status (:class:`bicycle_mb.motion.result.Status`, by name):
+#: the physical endings 0, a numerical failure 1, an interrupt 130.
+EXIT_STATUS: dict[str, int] = {"completed": 0, "fell": 0, "singular": 0, "failed": 1,
+                               "interrupted": EXIT_INTERRUPTED}
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,18 @@
 """The ``simulate`` subcommand: run a scenario file and write its results.
 
 ``bicycle-mb simulate SCENARIO [--out DIR] [--json]`` reads and validates the scenario (and the model it
-names), checks that the output folder can be written and that the initial conditions can be made
-consistent, all before integrating; then runs it with a progress bar on stderr (for runs that take more
-than a second) and writes ``trajectory.csv``, ``summary.json`` and the figures into DIR (default
-``./out/<scenario stem>``).  ``--json`` prints the summary as one JSON object on stdout and nothing else.
+names; implausible values are warned about on stderr), checks that the output folder can be written,
+locks it against a second process and checks that the initial conditions can be made consistent, all
+before integrating; then runs it with a progress bar on stderr (for runs that take more than a second)
+and writes ``trajectory.csv``, the figures and, last, ``summary.json`` into DIR (default
+``./out/<scenario stem>``), each file whole, after removing the files of an earlier run there.
+``--json`` prints the summary as one JSON object on stdout and nothing else.
 
-Exit status: 0 when the run completed or the bicycle fell (a legitimate outcome), 1 when the integration
-failed (the partial results are still written), 2 for bad input (reported by :func:`bicycle_mb.cli.main`).
+Exit status (:data:`bicycle_mb.cli.registry.EXIT_STATUS`): 0 when the run completed, the bicycle fell or
+reached the singular configuration (physical endings), 1 when the integration failed (the partial
+results are still written), 130 after SIGINT or SIGTERM (what was computed is written, status
+``interrupted``), 2 for bad input and 74 for a file that cannot be written (reported by
+:func:`bicycle_mb.cli.main`).
 """
 
 from __future__ import annotations
@@ -26,14 +31,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Integrate the constrained nonlinear equations of motion for a scenario (TOML; see "
                     "scenarios/ and bicycle_mb.motion.scenario).  Writes trajectory.csv (t in s, angles in rad, rates in "
                     "rad/s, speed in m/s, energies in J, residuals in m and m/s, forces in N, torque in N m), "
-                    "summary.json and PNG figures into the output folder.  Exit status 0 when the run completed "
-                    "or the bicycle fell, 1 when the integration failed (partial results written), 2 for a bad "
-                    "scenario, a missing model or an unwritable output folder (before any integration).")
+                    "summary.json and PNG figures into the output folder.  Exit status 0 when the run completed, "
+                    "the bicycle fell or reached the singular handlebar configuration, 1 when the integration "
+                    "failed (partial results written), 130 after SIGINT/SIGTERM (partial results written, status "
+                    "interrupted), 2 for a bad scenario, a missing model or an output folder in use (before any "
+                    "integration), 74 when a file cannot be written.")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default ./out/<scenario file stem>, created if missing)")
     p.add_argument("--json", action="store_true",
-                   help="print the summary as one JSON object on stdout: status (completed, fell, failed), "
+                   help="print the summary as one JSON object on stdout: status (completed, fell, singular, failed, "
+                        "interrupted), "
                         "message, t_end (s), final (state by coordinate name, rad, m, rad/s, m/s), "
                         "max_holonomic_residual (m), max_nonholonomic_residual (m/s), energy_drift_relative, "
                         "n_rhs, wall_time_s and more")
@@ -87,45 +95,55 @@ class ProgressBar:
 
 
 def run(args) -> int:
-    """Run the scenario; returns 0 (completed or fell) or 1 (failed).
+    """Run the scenario; returns the exit status of its ending (:data:`~bicycle_mb.cli.registry.EXIT_STATUS`).
 
     Raises
     ------
     ScenarioError
-        Bad scenario, missing model, unwritable output folder, or initial conditions that cannot be made
-        consistent: raised before any integration; :func:`bicycle_mb.cli.main` prints it and exits 2.
+        Bad scenario, missing model, an output folder that is a file or in use, or initial conditions
+        that cannot be made consistent: raised before any integration; :func:`bicycle_mb.cli.main`
+        prints it and exits 2.
+    OutputError
+        A file that cannot be written (exit 74).
     """
     from pathlib import Path
 
     from ..errors import ConfigurationError, ScenarioError
-    from ..motion.output import default_output_folder, prepare_output_folder, write_results
+    from ..motion.output import FolderLock, default_output_folder, prepare_output_folder, write_results
     from ..motion.scenario import load_scenario
-    from ..motion.simulate import run_scenario
+    from .interrupts import INTERRUPTS
+    from .registry import EXIT_INTERRUPTED, EXIT_STATUS, PROG
 
     scenario = load_scenario(args.scenario)
+    for warning in scenario.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     folder = Path(args.out) if args.out else default_output_folder(scenario.path)
     prepare_output_folder(folder, scenario_path=scenario.path)
+    with FolderLock(folder, scenario_path=scenario.path):
+        from ..motion.simulate import run_scenario  # Pinocchio and numba: after the cheap checks
 
-    progress = ProgressBar(sys.stderr)
-    try:
-        result = run_scenario(scenario, progress=progress)
-    except (ConfigurationError, ValueError) as exc:
-        raise ScenarioError(f"{scenario.path}: [initial] {_initial(scenario)}, speed = {scenario.speed!r}: "
-                            f"the run cannot start: {exc}") from None
-    finally:
-        progress.close()
-    figures = None
-    if scenario.plots:
-        from ..figures.trajectory import draw_run_figures as figures
-    summary = write_results(result, folder, scenario=scenario, figures=figures)
+        figures = None
+        if scenario.plots:
+            from ..figures.trajectory import draw_run_figures as figures
+        with INTERRUPTS.deferred():
+            progress = ProgressBar(sys.stderr)
+            try:
+                result = run_scenario(scenario, progress=progress, should_stop=INTERRUPTS.requested)
+            except (ConfigurationError, ValueError) as exc:
+                raise ScenarioError(f"{scenario.path}: [initial] {_initial(scenario)}, speed = {scenario.speed!r}: "
+                                    f"the run cannot start: {exc}") from None
+            finally:
+                progress.close()
+            summary = write_results(result, folder, scenario=scenario, figures=figures)
+            if args.json:
+                from ..motion.output import jsonable
 
-    if args.json:
-        from ..motion.output import jsonable
-
-        print(json.dumps(jsonable(summary), allow_nan=False))
-    else:
-        _print_summary(scenario, result, summary, folder)
-    return 0 if result.success else 1
+                print(json.dumps(jsonable(summary), allow_nan=False))
+            else:
+                _print_summary(scenario, result, summary, folder)
+    if INTERRUPTS.requested():  # also a signal that came after the run, while writing
+        return EXIT_INTERRUPTED
+    return EXIT_STATUS[str(result.status)]
 
 
 def _initial(scenario) -> str:
@@ -145,4 +163,4 @@ def _print_summary(scenario, result, summary, folder) -> None:
           f"(balance {result.energy_balance_relative:.3g} relative)")
     print(f"{result.n_rhs} right-hand-side evaluations, {result.n_steps} steps, {len(result.t)} samples, "
           f"{result.wall_time_s:.3f} s")
-    print(f"written to {folder}: {', '.join(summary['files'])}")
+    print(f"written to {folder}: {', '.join([*summary['files'], 'summary.json'])}")

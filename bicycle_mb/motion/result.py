@@ -7,6 +7,7 @@ tolerances explain adds a warning to the message (:attr:`SimulationResult.energy
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,10 +17,44 @@ from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
 from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
 
-__all__ = ["COMPLETED", "FELL", "FAILED", "COLUMN_UNITS", "COLUMNS", "ENERGY_BALANCE_TOLERANCE",
+__all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMNS", "ENERGY_BALANCE_TOLERANCE",
            "ENERGY_BALANCE_TOLERANCE_LOADED", "SimulationResult"]
 
-COMPLETED, FELL, FAILED = "completed", "fell", "failed"
+
+
+class Status(enum.StrEnum):
+    """How a run ended.  Each member is its own name as a string (``Status.FELL == "fell"``, also in
+    JSON) and carries ``success`` and ``meaning``, the one-line description the README and the
+    command line's help repeat.
+
+    ``success`` is True for the three physical endings (the motion ran to its end, or stopped for a
+    reason of the mechanics: a fall, or the singular handlebar configuration), False for a numerical
+    failure and for an interrupt.  The command line's exit status of each is
+    :data:`bicycle_mb.cli.registry.EXIT_STATUS`.
+    """
+
+    def __new__(cls, value: str, success: bool, meaning: str):
+        member = str.__new__(cls, value)
+        member._value_ = value
+        member.success = success
+        member.meaning = meaning
+        return member
+
+    COMPLETED = ("completed", True, "reached the end of the run")
+    FELL = ("fell", True, "|lean| reached fall_lean: the bicycle fell; the samples end at the crossing")
+    SINGULAR = ("singular", True,
+                "the handlebar reached the singular configuration of the rolling constraints (the front "
+                "wheel's rolling direction about 90 degrees from the steer's plane); the samples end at the "
+                "last state before it")
+    FAILED = ("failed", False,
+              "a numerical failure (solver breakdown, a state that cannot be evaluated, the step cap); the "
+              "samples end at the last good state")
+    INTERRUPTED = ("interrupted", False,
+                   "stopped by SIGINT or SIGTERM; the samples end at the last accepted step")
+
+
+COMPLETED, FELL, SINGULAR, FAILED, INTERRUPTED = (Status.COMPLETED, Status.FELL, Status.SINGULAR, Status.FAILED,
+                                                  Status.INTERRUPTED)
 
 #: Output columns, in the order of ``trajectory.csv``, with their units.
 COLUMN_UNITS: dict[str, str] = {
@@ -57,10 +92,9 @@ class SimulationResult:
 
     Attributes
     ----------
-    status : str
-        ``"completed"`` (reached the end), ``"fell"`` (``|lean|`` reached ``fall_lean``; ``t_end`` is
-        the time it did) or ``"failed"`` (solver failure or singular constraints; the samples end at the
-        last accepted step).
+    status : Status
+        How the run ended, see :class:`Status` (``completed``, ``fell``, ``singular``, ``failed``,
+        ``interrupted``); a string.
     message : str
         What happened, with the time, and for a failure what to try.
     t : ndarray, shape (n,)
@@ -78,7 +112,7 @@ class SimulationResult:
         The run's settings (duration, speed, initial values, tolerances ...), for the summary.
     """
 
-    status: str
+    status: Status
     message: str
     t: np.ndarray
     columns: dict
@@ -91,8 +125,9 @@ class SimulationResult:
 
     @property
     def success(self) -> bool:
-        """True unless the run failed (a fall is a legitimate outcome of a run)."""
-        return self.status != FAILED
+        """True when the run ended for a physical reason (completed, fell, singular): see
+        :class:`Status`."""
+        return Status(self.status).success
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -206,7 +241,7 @@ class SimulationResult:
                 if self.mode == CONSTANT_ENERGY else
                 "constant-speed mode: the total energy changes by the drive work (see applied_work)")
         return {
-            "status": self.status,
+            "status": str(self.status),
             "message": self.message,
             "success": self.success,
             "t_end": self.t_end,

@@ -42,12 +42,20 @@ an unknown key is an error)::
 both modes (SPACAR's ``ed 4 1``); in constant-speed mode that rate is then held for the whole run.
 
 Every error is a :class:`~bicycle_mb.errors.ScenarioError` whose message names the scenario file, the
-key and the value.
+key and the value.  Every value has a valid range, derived from what the integrator and floating point
+can resolve (:mod:`bicycle_mb.motion.limits`, whose docstring gives each range and why); a value out of
+range is refused with the range.  Implausible but computable values (a 50 m/s coast, a parachute's
+drag area) are kept in :attr:`Scenario.warnings`, which the command line prints on stderr.
+
+The file must be a regular file of at most :data:`MAX_SCENARIO_BYTES`, in UTF-8 (a byte-order mark is
+allowed); anything else (a FIFO, a device, a latin-1 comment) is refused naming the file.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,8 +63,12 @@ from typing import Any
 
 from ..errors import ParameterError, ScenarioError
 from ..model.parameters import BicycleParameters, load_model
+from .limits import SettingError, check_run
 
-__all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS"]
+__all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS", "MAX_SCENARIO_BYTES"]
+
+#: Largest scenario file read (bytes): the longest sensible scenario is a few kB.
+MAX_SCENARIO_BYTES = 1 << 20
 
 #: The modes and integration methods, spelled out so that parsing a scenario does not import the
 #: dynamics (Pinocchio); tests check they agree with :mod:`bicycle_mb.model.dynamics` and
@@ -120,6 +132,7 @@ class Scenario:
     max_step: float
     sample_interval: float
     plots: bool
+    warnings: tuple[str, ...] = ()
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -193,7 +206,10 @@ class _Reader:
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(full, value, "must be a number" + (f" ({what})" if what else ""))
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # a TOML integer beyond the double range (10**400)
+            raise self.error(full, value, "is not representable as a double (magnitude above 1.8e308)") from None
         if math.isnan(value) or (check is not None and not check(value)):
             raise self.error(full, value, f"must be {what}" if what else "is not allowed")
         return value
@@ -229,12 +245,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     r = _Reader(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: scenario file not found") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
+    text = _read_scenario_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -249,6 +260,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
     # Model first: a scenario naming a missing model fails before anything else is looked at.
     model_value = r.string(data, "model")
+    if "\0" in model_value:
+        raise r.error("model", model_value, "a path cannot hold a NUL character")
     model = (path.parent / model_value).resolve() if not Path(model_value).is_absolute() else Path(model_value)
     if not model.is_file():
         raise r.error("model", model_value, f"model file not found (looked for {model})")
@@ -259,37 +272,31 @@ def load_scenario(path: str | Path) -> Scenario:
 
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
-    duration = r.number(data, "", "duration", check=lambda v: 0 < v < math.inf, what="a positive, finite time in s")
+    # Types and finiteness here; every range in check_run below (the one validator simulate uses too).
+    duration = r.number(data, "", "duration", check=_finite, what="a finite time in s")
     speed = r.number(data, "", "speed", check=_finite, what="a finite speed in m/s")
-    fall_lean = r.number(data, "", "fall_lean", DEFAULTS["fall_lean"], check=lambda v: 0 < v < math.pi / 2,
-                         what="an angle in rad, 0 < fall_lean < pi/2")
+    fall_lean = r.number(data, "", "fall_lean", DEFAULTS["fall_lean"], check=_finite, what="an angle in rad")
 
     t_initial = r.table(data, "initial")
     initial = {k: r.number(t_initial, "initial", k, 0.0, check=_finite,
                            what="finite (rad/s)" if k.endswith("_rate") else "finite (rad)")
                for k in KEYS["initial"]}
-    if not abs(initial["lean"]) < fall_lean:
-        raise r.error("initial.lean", initial["lean"], f"already beyond fall_lean = {fall_lean!r} rad")
 
     t_loads = r.table(data, "loads")
     lean_torque = r.number(t_loads, "loads", "lean_torque", DEFAULTS["lean_torque"], check=_finite,
                            what="finite (N m)")
     steer_torque = r.number(t_loads, "loads", "steer_torque", DEFAULTS["steer_torque"], check=_finite,
                             what="finite (N m)")
-    drag_area = r.number(t_loads, "loads", "drag_area", DEFAULTS["drag_area"],
-                         check=lambda v: 0 <= v < math.inf, what="a finite area >= 0 in m^2")
-    air_density = r.number(t_loads, "loads", "air_density", DEFAULTS["air_density"],
-                           check=lambda v: 0 <= v < math.inf, what="a finite density >= 0 in kg/m^3")
+    drag_area = r.number(t_loads, "loads", "drag_area", DEFAULTS["drag_area"], check=_finite,
+                         what="a finite area in m^2")
+    air_density = r.number(t_loads, "loads", "air_density", DEFAULTS["air_density"], check=_finite,
+                           what="a finite density in kg/m^3")
     pulse = None
     if "steer_torque_pulse" in t_loads:
         t_pulse = r.table(t_loads, "loads.steer_torque_pulse")
-        pulse = (
-            r.number(t_pulse, "loads.steer_torque_pulse", "magnitude", check=_finite, what="finite (N m)"),
-            r.number(t_pulse, "loads.steer_torque_pulse", "start", check=lambda v: 0 <= v < math.inf,
-                     what="a finite time >= 0 in s"),
-            r.number(t_pulse, "loads.steer_torque_pulse", "duration", check=lambda v: 0 < v < math.inf,
-                     what="a positive, finite time in s"),
-        )
+        pulse = tuple(r.number(t_pulse, "loads.steer_torque_pulse", k, check=_finite,
+                               what="finite (N m)" if k == "magnitude" else "a finite time in s")
+                      for k in KEYS["loads.steer_torque_pulse"])
 
     t_int = r.table(data, "integrator")
     if "method" in t_int and not isinstance(t_int["method"], str):
@@ -297,22 +304,81 @@ def load_scenario(path: str | Path) -> Scenario:
     method = t_int.get("method", DEFAULTS["method"])
     if method not in METHODS:
         raise r.error("integrator.method", method, f"unknown integration method; choose one of {', '.join(METHODS)}")
-    rtol = r.number(t_int, "integrator", "rtol", DEFAULTS["rtol"], check=lambda v: 0 < v < 1,
-                    what="a relative tolerance, 0 < rtol < 1")
-    atol = r.number(t_int, "integrator", "atol", DEFAULTS["atol"], check=lambda v: 0 < v < math.inf,
-                    what="a positive, finite absolute tolerance")
+    rtol = r.number(t_int, "integrator", "rtol", DEFAULTS["rtol"], check=_finite, what="a relative tolerance")
+    atol = r.number(t_int, "integrator", "atol", DEFAULTS["atol"], check=_finite, what="an absolute tolerance")
     max_step = r.number(t_int, "integrator", "max_step", DEFAULTS["max_step"], check=lambda v: v > 0,
                         what="a positive time in s (inf for no limit)")
 
     t_out = r.table(data, "output")
-    sample_interval = r.number(t_out, "output", "sample_interval", DEFAULTS["sample_interval"],
-                               check=lambda v: 0 < v < math.inf, what="a positive, finite time in s")
+    sample_interval = r.number(t_out, "output", "sample_interval", DEFAULTS["sample_interval"], check=_finite,
+                               what="a finite time in s")
     plots = t_out.get("plots", DEFAULTS["plots"])
     if not isinstance(plots, bool):
         raise r.error("output.plots", plots, "must be true or false")
+
+    try:
+        limits = check_run(parameters, duration=duration, speed=speed, initial=initial, fall_lean=fall_lean,
+                           lean_torque=lean_torque, steer_torque=steer_torque, pulse=pulse, drag_area=drag_area,
+                           air_density=air_density, method=method, rtol=rtol, atol=atol, max_step=max_step,
+                           sample_interval=sample_interval)
+    except SettingError as exc:
+        raise r.error(exc.key, exc.value, exc.allowed) from None
+    warnings = tuple(f"{path}: {w}" for w in limits.warnings)
 
     return Scenario(path=path, model=model, parameters=parameters, description=description, mode=mode,
                     duration=duration, speed=speed, fall_lean=fall_lean, initial=initial,
                     lean_torque=lean_torque, steer_torque=steer_torque, drag_area=drag_area,
                     air_density=air_density, pulse=pulse, method=method, rtol=rtol, atol=atol,
-                    max_step=max_step, sample_interval=sample_interval, plots=plots)
+                    max_step=max_step, sample_interval=sample_interval, plots=plots, warnings=warnings)
+
+
+def _read_scenario_text(path: Path) -> str:
+    """The scenario file's text: a regular file of at most :data:`MAX_SCENARIO_BYTES`, UTF-8 (a
+    byte-order mark allowed).  The one place a scenario file's bytes are read.
+
+    Opened without blocking and checked on the open descriptor, so a FIFO or a device (a symlink to
+    /dev/zero) is refused without reading from it, and the file checked is the file read.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file: not found, not a regular file, too large, unreadable, not UTF-8.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: scenario file not found") from None
+    except ValueError:  # a NUL in the path
+        raise ScenarioError(f"{str(path)!r}: not a valid file name (it holds a NUL character)") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = ("a folder" if stat.S_ISDIR(info.st_mode) else "a FIFO" if stat.S_ISFIFO(info.st_mode) else
+                    "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else "not a regular file")
+            raise ScenarioError(f"{path}: the scenario must be a regular file; this is {kind}")
+        if info.st_size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(f"{path}: the scenario file has {info.st_size} bytes, more than the "
+                                f"{MAX_SCENARIO_BYTES} a scenario may have")
+        chunks, size = [], 0
+        while size <= MAX_SCENARIO_BYTES:
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > MAX_SCENARIO_BYTES:  # grew while being read
+            raise ScenarioError(f"{path}: the scenario file has more than the {MAX_SCENARIO_BYTES} bytes "
+                                f"a scenario may have")
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {data[exc.start:exc.start + 1]!r} at offset "
+                            f"{exc.start}, line {line}); save the scenario as UTF-8") from None

@@ -30,18 +30,26 @@ last accepted step kept:
 * the bicycle falls: ``|lean|`` reaches ``fall_lean`` (rad, default 80 degrees): the crossing is
   located on the step's dense output; status ``fell``;
 * the solver fails (e.g. the step size underflows): status ``failed`` with the solver's message;
+* the run reaches its step cap (:func:`bicycle_mb.motion.limits.step_cap`, from the duration, the
+  tolerances and the motion's fastest rate): status ``failed``, naming the cap;
+* ``should_stop`` returns a reason (the command line's SIGINT/SIGTERM flag): status ``interrupted``
+  at the last accepted step;
 * the constraint equations turn singular (an uncontrolled fall can whip the handlebar round towards
   90 degrees, where the front wheel's rolling direction no longer determines the motion, before the
   lean reaches 80): at every accepted step the dependent-rate block ``A_d`` of the constraint matrix is
   checked; a change of sign of ``det A_d`` over the step (the motion crossed the singular
   configuration, which a step can jump without any evaluation noticing) or a reciprocal condition
-  number below :data:`NEAR_SINGULAR_RCOND` stops the run at the last state before, status ``failed``,
-  the message naming the configuration and the time;
+  number below :data:`NEAR_SINGULAR_RCOND` stops the run at the last state before, status ``singular``
+  (a physical ending, like ``fell``: the model's motion is not defined past it), the message naming
+  the configuration and the time;
 * a :class:`~bicycle_mb.errors.ConfigurationError` raised inside the right-hand side (singular
   equations, pitch not solvable) is caught: the step is retried from the last accepted state with
   smaller steps (a trial stage of a large step may leave the region where the bicycle can roll while
   the true motion does not), and if it persists the run stops with status ``failed`` and a message
   naming the cause and the time.
+
+Every setting is checked against its range first (:mod:`bicycle_mb.motion.limits`, which also
+derives the step and sample caps), so that no run can spin or grow without bound.
 
 Loads may be discontinuous in time (a steer-torque pulse): a loads object with a ``breakpoints``
 attribute (such as :class:`LoadSchedule`) makes the run restart the solver at each breakpoint, so no
@@ -63,8 +71,9 @@ from scipy import integrate
 from ..errors import ConfigurationError
 from ..model.dynamics import MODES, Bicycle, Loads
 from ..model.reduced_ode import ReducedODE
+from .limits import RunLimits, SettingError, check_run
 from .result import (COLUMN_UNITS, COLUMNS, COMPLETED, ENERGY_BALANCE_TOLERANCE, ENERGY_BALANCE_TOLERANCE_LOADED,
-                     FAILED, FELL, SimulationResult)
+                     FAILED, FELL, INTERRUPTED, SINGULAR, SimulationResult, Status)
 from .schedule import LoadSchedule, SteerTorquePulse
 from .stepper import NEAR_SINGULAR_RCOND, SampleFailure, Stepper
 
@@ -76,6 +85,9 @@ __all__ = [
     "COLUMN_UNITS",
     "COMPLETED",
     "FELL",
+    "SINGULAR",
+    "INTERRUPTED",
+    "Status",
     "ENERGY_BALANCE_TOLERANCE",
     "ENERGY_BALANCE_TOLERANCE_LOADED",
     "NEAR_SINGULAR_RCOND",
@@ -114,24 +126,30 @@ INITIAL_NAMES: tuple[str, ...] = ("lean", "steer", "yaw", "lean_rate", "steer_ra
 _START_TOLERANCE = 1e-10
 
 
-def _check_settings(mode, duration, speed, method, rtol, atol, max_step, sample_interval, fall_lean) -> None:
+def _check_settings(bicycle: Bicycle, mode, duration, speed, initial, loads, method, rtol, atol, max_step,
+                    sample_interval, fall_lean) -> RunLimits:
+    """The run's settings against their ranges (:func:`bicycle_mb.motion.limits.check_run`, the validator
+    the scenario reader uses too); ValueError naming the setting, its value and its range."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; the modes are {', '.join(MODES)}")
     if method not in METHODS:
         raise ValueError(f"unknown integration method {method!r}; the methods are {', '.join(METHODS)}")
-    checks = (
-        ("duration", duration, duration > 0 and math.isfinite(duration), "a positive finite time (s)"),
-        ("speed", speed, math.isfinite(speed), "a finite speed (m/s)"),
-        ("rtol", rtol, rtol > 0 and math.isfinite(rtol), "positive"),
-        ("atol", atol, atol > 0 and math.isfinite(atol), "positive"),
-        ("max_step", max_step, max_step > 0, "positive (inf for no limit)"),
-        ("sample_interval", sample_interval, sample_interval > 0 and math.isfinite(sample_interval),
-         "a positive finite time (s)"),
-        ("fall_lean", fall_lean, 0 < fall_lean < math.pi / 2, "in (0, pi/2) rad"),
-    )
-    for name, value, ok, what in checks:
-        if not ok:
-            raise ValueError(f"{name} = {value!r} must be {what}")
+    unknown = [k for k in initial if k not in INITIAL_NAMES]
+    if unknown:
+        raise ValueError(f"unknown initial value {unknown[0]!r}; the initial values are {', '.join(INITIAL_NAMES)}")
+    base, pulse = loads, None
+    if isinstance(loads, LoadSchedule):
+        base = loads.base
+        pulse = None if loads.pulse is None else (loads.pulse.magnitude, loads.pulse.start, loads.pulse.duration)
+    if not isinstance(base, Loads):  # any other callable: its values are not known before the run
+        base = Loads(air_density=0.0)
+    try:
+        return check_run(bicycle.parameters, duration=duration, speed=speed, initial=initial, fall_lean=fall_lean,
+                         lean_torque=base.lean_torque, steer_torque=base.steer_torque, pulse=pulse,
+                         drag_area=base.drag_area, air_density=base.air_density, method=method, rtol=rtol,
+                         atol=atol, max_step=max_step, sample_interval=sample_interval)
+    except SettingError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
@@ -139,7 +157,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
              method: str = DEFAULTS["method"], rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
              max_step: float = DEFAULTS["max_step"], sample_interval: float = DEFAULTS["sample_interval"],
              fall_lean: float = DEFAULTS["fall_lean"],
-             progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+             progress: Callable[[float, float], None] | None = None,
+             should_stop: Callable[[], str | None] | None = None) -> SimulationResult:
     """Integrate the rolling bicycle from a consistent initial state.
 
     Parameters
@@ -167,6 +186,9 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         ``|lean|`` (rad) at which the bicycle counts as fallen and the run stops.
     progress : callable (t, duration) -> None, optional
         Called after every accepted step.
+    should_stop : callable () -> str or None, optional
+        Asked before every step; a string (the reason, e.g. ``"SIGINT"``) stops the run there with status
+        ``interrupted`` and what was computed (the command line passes its signal handler's flag).
 
     Returns
     -------
@@ -175,23 +197,17 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     Raises
     ------
     ValueError
-        A bad setting (names it).
+        A setting out of its range (names it, its value and the range; see
+        :mod:`bicycle_mb.motion.limits`).
     ConfigurationError
         The initial conditions cannot be made consistent (the run does not start).
     """
     wall0 = time.perf_counter()
     duration, speed, rtol, atol = float(duration), float(speed), float(rtol), float(atol)
     max_step, sample_interval, fall_lean = float(max_step), float(sample_interval), float(fall_lean)
-    _check_settings(mode, duration, speed, method, rtol, atol, max_step, sample_interval, fall_lean)
-    initial = dict(initial or {})
-    unknown = [k for k in initial if k not in INITIAL_NAMES]
-    if unknown:
-        raise ValueError(f"unknown initial value {unknown[0]!r}; the initial values are {', '.join(INITIAL_NAMES)}")
-    for k, v in initial.items():
-        if not math.isfinite(v):
-            raise ValueError(f"initial {k} = {v!r} is not finite")
-    if not abs(initial.get("lean", 0.0)) < fall_lean:
-        raise ValueError(f"initial lean = {initial['lean']!r} rad is already beyond fall_lean = {fall_lean!r} rad")
+    initial = {k: float(v) for k, v in dict(initial or {}).items()}
+    limits = _check_settings(bicycle, mode, duration, speed, initial, loads, method, rtol, atol, max_step,
+                             sample_interval, fall_lean)
 
     rear_rate = -speed / bicycle.parameters.rR
     ode = ReducedODE(bicycle, mode, loads=loads, rear_wheel_rate=rear_rate)
@@ -209,7 +225,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
 
     stepper = Stepper(ode, METHODS[method], rtol=rtol, atol=atol, max_step=max_step, duration=duration,
                        sample_interval=sample_interval, fall_lean=fall_lean, progress=progress,
-                       breakpoints=getattr(loads, "breakpoints", ()), pitch0=state0.coordinate("pitch"))
+                       breakpoints=getattr(loads, "breakpoints", ()), pitch0=state0.coordinate("pitch"),
+                       max_steps=limits.max_steps, should_stop=should_stop)
     try:
         rcond0 = stepper.step_end(y0)[2]
     except SampleFailure as exc:
@@ -224,6 +241,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         "duration": duration, "speed": speed, "initial": {k: float(initial.get(k, 0.0)) for k in INITIAL_NAMES},
         "rtol": rtol, "atol": atol, "max_step": max_step, "sample_interval": sample_interval,
         "fall_lean": fall_lean, "rear_wheel_rate_initial": rear_rate,
+        "max_steps": limits.max_steps, "max_samples": limits.max_samples, "motion_rate": limits.rate,
+        "step_estimate": limits.step_estimate, "warnings": list(limits.warnings),
     }
     result = SimulationResult(status=status, message=message, t=t, columns=columns, mode=mode, method=method,
                               n_rhs=ode.n_evaluations, n_steps=stepper.n_steps, wall_time_s=0.0, settings=settings)
@@ -239,13 +258,14 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     return result
 
 
-def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = None,
+                 should_stop: Callable[[], str | None] | None = None) -> SimulationResult:
     """Run a :class:`bicycle_mb.motion.scenario.Scenario` (any object with its attributes)."""
     return simulate(
         scenario.bicycle(), mode=scenario.mode, duration=scenario.duration, speed=scenario.speed,
         initial=scenario.initial, loads=scenario.loads(), method=scenario.method, rtol=scenario.rtol,
         atol=scenario.atol, max_step=scenario.max_step, sample_interval=scenario.sample_interval,
-        fall_lean=scenario.fall_lean, progress=progress)
+        fall_lean=scenario.fall_lean, progress=progress, should_stop=should_stop)
 
 
 def _show(initial: Mapping[str, float]) -> str:

@@ -19,11 +19,12 @@ from ..errors import ConfigurationError
 from ..model import kernels
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE
-from .result import COLUMNS, COMPLETED, FAILED, FELL
+from .limits import MAX_SAMPLES, TIME_MATCH
+from .result import COLUMNS, COMPLETED, FAILED, FELL, INTERRUPTED, SINGULAR
 
 __all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense"]
 
-#: A run stops (status failed) when the reciprocal condition number of the constraints' dependent-rate
+#: A run stops (status singular) when the reciprocal condition number of the constraints' dependent-rate
 #: block falls below this at a step's end, or its determinant changes sign over a step (the motion
 #: crossed the singular configuration).  Near it the dependent rates grow like 1/rcond and their
 #: round-off residual with them (measured 5e-17 to 3e-16 m/s over rcond): 1e-5 keeps it below 1e-10.
@@ -40,18 +41,22 @@ class Stepper:
     warm-started close by, and a run that stops keeps everything up to then)."""
 
     def __init__(self, ode: ReducedODE, solver_class, *, rtol, atol, max_step, duration, sample_interval,
-                 fall_lean, progress, breakpoints, pitch0):
+                 fall_lean, progress, breakpoints, pitch0, max_steps, should_stop=None):
         self.ode = ode
         self.solver_class = solver_class
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
         self.duration, self.dt, self.fall_lean = duration, sample_interval, fall_lean
         self.progress = progress
+        self.max_steps = int(max_steps)
+        self.should_stop = should_stop if should_stop is not None else (lambda: None)
         self.loads = ode.loads
         self.bounds = [b for b in sorted(set(float(b) for b in breakpoints)) if 0.0 < b < duration] + [duration]
         self.i_lean = ode.index["lean"]
         self.n_steps = 0
         # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries).
-        self._buf = np.empty((int(min(duration / sample_interval, 1e6)) + 8, 1 + N_OUTPUTS))
+        # (The settings' check keeps duration / sample_interval below MAX_SAMPLES; the buffer still
+        # grows if it must, by doubling.)
+        self._buf = np.empty((int(min(duration / sample_interval, MAX_SAMPLES)) + 8, 1 + N_OUTPUTS))
         self._n = 0
         self._t_last = math.nan  # time of the last row, as a float
         self._next_k = 1
@@ -99,7 +104,7 @@ class Stepper:
             raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
         buf[n, 0] = t
         self._pitch = ode.pitch_guess
-        if n and abs(self._t_last - t) <= 1e-12 * max(1.0, t):
+        if n and abs(self._t_last - t) <= TIME_MATCH * max(1.0, t):
             buf[n - 1] = buf[n]
         else:
             self._n = n + 1
@@ -163,6 +168,20 @@ class Stepper:
             solver, limit, first = None, self.max_step, None
             retries, retry_until = 0, None
             while True:
+                reason = self.should_stop()
+                if reason:
+                    self._restore_warm_start()
+                    self._record(t, y)
+                    return INTERRUPTED, (f"interrupted by {reason} at t = {t:.6g} s; the output ends at the last "
+                                         f"accepted step")
+                if self.n_steps >= self.max_steps:
+                    self._restore_warm_start()
+                    self._record(t, y)
+                    return FAILED, (
+                        f"the step cap of {self.max_steps} accepted steps (from the duration, the tolerances "
+                        f"and the motion's fastest rate, see bicycle_mb.motion.limits) was reached at "
+                        f"t = {t:.6g} s: the motion is not resolved at these settings; try a looser rtol/atol, "
+                        f"another method or a shorter duration")
                 try:
                     if solver is None:
                         # (Constructing a solver evaluates the right-hand side too: initial step.)
@@ -229,7 +248,7 @@ class Stepper:
         how = ("turned singular" if crossed else "became nearly singular")
         why = ("the determinant of the dependent-rate block changed sign" if crossed else
                f"the reciprocal condition number of the dependent-rate block fell below {NEAR_SINGULAR_RCOND:g}")
-        return FAILED, (
+        return SINGULAR, (
             f"the rolling constraints {how} between t = {t_old:.9g} s and t = {t_new:.9g} s ({why}; reciprocal "
             f"condition number {self._rcond:.2g} at the start of the step, {rcond_new:.2g} at its end), near "
             f"lean = {row['lean']:.6g} rad, steer = {row['steer']:.6g} rad, pitch = {row['pitch']:.6g} rad: the "
