@@ -305,3 +305,45 @@ def test_progress_bar_waits_then_draws():
     for t in (0.5, 0.6, 1.0, 5.0):
         bar(t, 5.0)
     assert log.text.count("\n") == 3 and "\r" not in log.text  # one line per 10 %
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading the file: UTF-8 regular files of bounded size only
+
+
+def test_a_utf8_file_with_a_byte_order_mark_and_a_degree_sign_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf# lean rate of 0.5 rad/s (28.6\xc2\xb0/s)\n" + SHORT.encode())
+    assert load_scenario(path).initial["lean_rate"] == 0.5
+
+
+@pytest.mark.parametrize("content, expected", [
+    (b"# 28.6\xb0/s in latin-1\n" + SHORT.encode(), "not UTF-8 text"),
+    (SHORT.encode("utf-16"), "not UTF-8 text"),
+    (bytes(range(256)) * 4, "not UTF-8 text"),
+    (b"# " + b"x" * (1 << 20) + b"\n" + SHORT.encode(), "more than the 1048576 a scenario may have"),
+], ids=["latin-1", "utf-16", "binary", "oversized"])
+def test_undecodable_or_oversized_files_are_refused_naming_the_file(tmp_path, capsys, content, expected):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    code, out, err = run(capsys, "simulate", path, "--out", tmp_path / "out")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"{path}: " in err and expected in err and "Traceback" not in err
+
+
+def test_non_regular_files_are_refused_without_reading_them(tmp_path, capsys):
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    zero = tmp_path / "zero.toml"
+    zero.symlink_to("/dev/zero")
+    for path, kind in ((fifo, "a FIFO"), (zero, "a device"), (tmp_path, "a folder")):
+        code, _, err = run(capsys, "simulate", path, "--out", tmp_path / "out")
+        assert code == 2 and str(path) in err and kind in err, err
+
+
+def test_a_nul_in_a_path_is_refused(tmp_path, capsys):
+    code, _, err = run(capsys, "simulate", str(tmp_path / "a\0b.toml"))
+    assert code == 2 and "NUL" in err and "Traceback" not in err
+    path = write(tmp_path, SHORT.replace(str(BENCHMARK_TOML), str(BENCHMARK_TOML) + "\\u0000"))
+    with pytest.raises(ScenarioError, match="model = .*NUL"):
+        load_scenario(path)
