@@ -269,6 +269,11 @@ def load_scenario(path: str | Path) -> Scenario:
         parameters = load_model(model)
     except ParameterError as exc:
         raise r.error("model", model_value, f"invalid model file: {exc}") from None
+    except UnicodeDecodeError as exc:  # (until the model reader checks the encoding itself)
+        raise r.error("model", model_value, f"the model file {model} is not UTF-8 text (byte offset "
+                                            f"{exc.start})") from None
+    except OSError as exc:
+        raise r.error("model", model_value, f"cannot read the model file {model}: {exc.strerror or exc}") from None
 
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
