@@ -166,7 +166,8 @@ def valid_case(rng: random.Random, folder: Path, i: int) -> Path:
     if rng.random() < 0.3:
         lines += ["[loads.steer_torque_pulse]", f"magnitude = {u(-10, 10)!r}", f"start = {u(0, 0.5)!r}",
                   f"duration = {10 ** u(-4, -1)!r}"]
-    lines += ["[integrator]", f'method = "{method}"', f"rtol = {rtol!r}", f"atol = {rtol * 10 ** u(-3, 0)!r}"]
+    atol = max(rtol * 10 ** u(-3, 0), 1e-13)  # (ATOL_MIN is 2.2e-14)
+    lines += ["[integrator]", f'method = "{method}"', f"rtol = {rtol!r}", f"atol = {atol!r}"]
     if rng.random() < 0.3:
         lines.append(f"max_step = {10 ** u(-3, 0)!r}")
     lines += ["[output]", f"sample_interval = {10 ** u(-3, -0.5)!r}", "plots = false"]
@@ -352,7 +353,8 @@ def main_cli(argv=None) -> int:
     else:
         print(f"soak, seed {args.seed}")
         for name, item in report.items():
-            print(f"  {name:8s} {item['cases']:6d} cases  {len(item['failures']):4d} failures  {item['seconds']:8.1f} s")
+            print(f"  {name:8s} {item['cases']:6d} cases  {len(item['failures']):4d} failures  "
+                  f"{item['seconds']:8.1f} s")
             for failure in item["failures"][:20]:
                 print(f"    {failure}")
     return 1 if any(item["failures"] for item in report.values()) else 0

@@ -110,7 +110,8 @@ def _fail_on(name: str, err: int, monkeypatch):
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/fd"), reason="finds the file through /proc")
 @pytest.mark.parametrize("name, err", [("trajectory.csv", errno.ENOSPC), ("summary.json", errno.ENOSPC),
-                                       ("trajectory.csv", errno.EACCES)], ids=["csv-full", "summary-full", "csv-denied"])
+                                       ("trajectory.csv", errno.EACCES)],
+                         ids=["csv-full", "summary-full", "csv-denied"])
 def test_a_write_error_names_the_file_and_exits_74(tmp_path, capsys, monkeypatch, name, err):
     out = tmp_path / "out"
     _fail_on(name, err, monkeypatch)

@@ -272,7 +272,7 @@ def test_unwritable_output_folder(tmp_path, capsys):
         code, _, stderr = run(capsys, "simulate", write(tmp_path, SHORT), "--out", locked / "run")
     finally:
         locked.chmod(0o700)
-    assert code == 2 and "cannot be written" in stderr
+    assert code == 74 and "cannot be written" in stderr  # an I/O error, not bad input
 
 
 class _Stream:

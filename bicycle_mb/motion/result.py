@@ -17,8 +17,8 @@ from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
 from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
 
-__all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMNS", "ENERGY_BALANCE_TOLERANCE",
-           "ENERGY_BALANCE_TOLERANCE_LOADED", "SimulationResult"]
+__all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMNS",
+           "ENERGY_BALANCE_TOLERANCE", "ENERGY_BALANCE_TOLERANCE_LOADED", "SimulationResult"]
 
 
 
