@@ -214,7 +214,11 @@ def test_simulate_command_writes_everything(tmp_path, capsys):
     assert columns["lean_rate"][0] == 0.5  # round-trip precision
     for png in ("lean_steer.png", "speed.png", "energy.png", "ground_tracks.png"):
         assert (out / png).stat().st_size > 1000, png
-    assert set(summary["files"]) >= {"trajectory.csv", "summary.json", "lean_steer.png"}
+    # The other files with their sizes (the summary, written last, lists them).
+    assert set(summary["files"]) == {"trajectory.csv", "lean_steer.png", "speed.png", "energy.png",
+                                     "ground_tracks.png", "pitch_yaw.png", "contact_forces.png"}
+    for name, size in summary["files"].items():
+        assert (out / name).stat().st_size == size, name
 
 
 def test_simulate_command_default_folder_and_text_output(tmp_path, capsys, monkeypatch):
@@ -229,17 +233,19 @@ def test_simulate_command_default_folder_and_text_output(tmp_path, capsys, monke
     assert not (elsewhere / "out" / "short_run" / "lean_steer.png").exists()
 
 
-def test_simulate_command_fell_and_failed(tmp_path, capsys):
+def test_simulate_command_fell_and_singular(tmp_path, capsys):
     fell = SHORT.replace("duration = 0.3", "duration = 5.0").replace("speed = 4.6", "speed = 2.8\nfall_lean = 0.5")
     code, stdout, _ = run(capsys, "simulate", write(tmp_path, fell, "fell.toml"), "--out", tmp_path / "fell", "--json")
     assert code == 0 and json.loads(stdout)["status"] == "fell"
-    failed = SHORT.replace("speed = 4.6", "speed = 4.0").replace("lean_rate = 0.5", "steer = 1.5\nsteer_rate = 2.0")
-    code, stdout, _ = run(capsys, "simulate", write(tmp_path, failed, "failed.toml"), "--out", tmp_path / "failed",
-                          "--json")
+    singular = SHORT.replace("speed = 4.6", "speed = 4.0").replace("lean_rate = 0.5", "steer = 1.5\nsteer_rate = 2.0")
+    code, stdout, _ = run(capsys, "simulate", write(tmp_path, singular, "singular.toml"), "--out",
+                          tmp_path / "singular", "--json")
     summary = json.loads(stdout)
-    assert code == 1 and summary["status"] == "failed" and "singular" in summary["message"]
-    assert json.loads((tmp_path / "failed" / "summary.json").read_text())["status"] == "failed"
-    assert (tmp_path / "failed" / "trajectory.csv").is_file()
+    # The singular handlebar configuration is a physical ending: exit 0, as for a fall.
+    assert code == 0 and summary["status"] == "singular" and summary["success"]
+    assert "singular" in summary["message"] and "steer" in summary["message"]
+    assert json.loads((tmp_path / "singular" / "summary.json").read_text())["status"] == "singular"
+    assert (tmp_path / "singular" / "trajectory.csv").is_file()
 
 
 def test_bad_input_fails_at_once_with_exit_status_2(tmp_path, capsys):
@@ -271,7 +277,7 @@ def test_unwritable_output_folder(tmp_path, capsys):
         code, _, stderr = run(capsys, "simulate", write(tmp_path, SHORT), "--out", locked / "run")
     finally:
         locked.chmod(0o700)
-    assert code == 2 and "cannot be written" in stderr
+    assert code == 74 and "cannot be written" in stderr  # an I/O error, not bad input
 
 
 class _Stream:
@@ -304,3 +310,45 @@ def test_progress_bar_waits_then_draws():
     for t in (0.5, 0.6, 1.0, 5.0):
         bar(t, 5.0)
     assert log.text.count("\n") == 3 and "\r" not in log.text  # one line per 10 %
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading the file: UTF-8 regular files of bounded size only
+
+
+def test_a_utf8_file_with_a_byte_order_mark_and_a_degree_sign_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf# lean rate of 0.5 rad/s (28.6\xc2\xb0/s)\n" + SHORT.encode())
+    assert load_scenario(path).initial["lean_rate"] == 0.5
+
+
+@pytest.mark.parametrize("content, expected", [
+    (b"# 28.6\xb0/s in latin-1\n" + SHORT.encode(), "not UTF-8 text"),
+    (SHORT.encode("utf-16"), "not UTF-8 text"),
+    (bytes(range(256)) * 4, "not UTF-8 text"),
+    (b"# " + b"x" * (1 << 20) + b"\n" + SHORT.encode(), "more than the 1048576 a scenario may have"),
+], ids=["latin-1", "utf-16", "binary", "oversized"])
+def test_undecodable_or_oversized_files_are_refused_naming_the_file(tmp_path, capsys, content, expected):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    code, out, err = run(capsys, "simulate", path, "--out", tmp_path / "out")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"{path}: " in err and expected in err and "Traceback" not in err
+
+
+def test_non_regular_files_are_refused_without_reading_them(tmp_path, capsys):
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    zero = tmp_path / "zero.toml"
+    zero.symlink_to("/dev/zero")
+    for path, kind in ((fifo, "a FIFO"), (zero, "a device"), (tmp_path, "a folder")):
+        code, _, err = run(capsys, "simulate", path, "--out", tmp_path / "out")
+        assert code == 2 and str(path) in err and kind in err, err
+
+
+def test_a_nul_in_a_path_is_refused(tmp_path, capsys):
+    code, _, err = run(capsys, "simulate", str(tmp_path / "a\0b.toml"))
+    assert code == 2 and "NUL" in err and "Traceback" not in err
+    path = write(tmp_path, SHORT.replace(str(BENCHMARK_TOML), str(BENCHMARK_TOML) + "\\u0000"))
+    with pytest.raises(ScenarioError, match="model = .*NUL"):
+        load_scenario(path)
