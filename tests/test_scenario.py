@@ -324,9 +324,9 @@ def test_a_utf8_file_with_a_byte_order_mark_and_a_degree_sign_is_read(tmp_path):
 
 @pytest.mark.parametrize("content, expected", [
     (b"# 28.6\xb0/s in latin-1\n" + SHORT.encode(), "not UTF-8 text"),
-    (SHORT.encode("utf-16"), "not UTF-8 text"),
+    (SHORT.encode("utf-16"), "encoded as UTF-16"),
     (bytes(range(256)) * 4, "not UTF-8 text"),
-    (b"# " + b"x" * (1 << 20) + b"\n" + SHORT.encode(), "more than the 1048576 a scenario may have"),
+    (b"# " + b"x" * (1 << 20) + b"\n" + SHORT.encode(), "more than the 1048576 bytes"),
 ], ids=["latin-1", "utf-16", "binary", "oversized"])
 def test_undecodable_or_oversized_files_are_refused_naming_the_file(tmp_path, capsys, content, expected):
     path = tmp_path / "bad.toml"
@@ -341,7 +341,7 @@ def test_non_regular_files_are_refused_without_reading_them(tmp_path, capsys):
     os.mkfifo(fifo)
     zero = tmp_path / "zero.toml"
     zero.symlink_to("/dev/zero")
-    for path, kind in ((fifo, "a FIFO"), (zero, "a device"), (tmp_path, "a folder")):
+    for path, kind in ((fifo, "a FIFO"), (zero, "a character device"), (tmp_path, "a folder")):
         code, _, err = run(capsys, "simulate", path, "--out", tmp_path / "out")
         assert code == 2 and str(path) in err and kind in err, err
 

@@ -65,8 +65,6 @@ allowed); anything else (a FIFO, a device, a latin-1 comment) is refused naming 
 from __future__ import annotations
 
 import math
-import os
-import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,6 +72,7 @@ from typing import Any
 
 from ..errors import ParameterError, ScenarioError
 from ..model.control import PDController
+from ..textfile import read_text
 from ..model.parameters import BicycleParameters, load_model
 from .scenario_loads import parse_control, parse_forces, parse_series
 from .limits import SettingError, check_run
@@ -304,13 +303,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise r.error("model", model_value, f"model file not found (looked for {model})")
     try:
         parameters = load_model(model)
-    except ParameterError as exc:
+    except ParameterError as exc:  # (textfile.read_text reports encodings, kinds of file and read errors)
         raise r.error("model", model_value, f"invalid model file: {exc}") from None
-    except UnicodeDecodeError as exc:  # (until the model reader checks the encoding itself)
-        raise r.error("model", model_value, f"the model file {model} is not UTF-8 text (byte offset "
-                                            f"{exc.start})") from None
-    except OSError as exc:
-        raise r.error("model", model_value, f"cannot read the model file {model}: {exc.strerror or exc}") from None
 
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
@@ -403,52 +397,14 @@ def _steady_turn_table(r: _Reader, data: dict) -> dict | None:
 
 
 def _read_scenario_text(path: Path) -> str:
-    """The scenario file's text: a regular file of at most :data:`MAX_SCENARIO_BYTES`, UTF-8 (a
-    byte-order mark allowed).  The one place a scenario file's bytes are read.
-
-    Opened without blocking and checked on the open descriptor, so a FIFO or a device (a symlink to
-    /dev/zero) is refused without reading from it, and the file checked is the file read.
+    """The scenario file's text, read by :func:`bicycle_mb.textfile.read_text` (the reader every input
+    file goes through): a regular file of at most :data:`MAX_SCENARIO_BYTES`, UTF-8 (a byte-order mark
+    allowed), checked on the open descriptor, so a FIFO or a device (a symlink to /dev/zero) is refused
+    without reading from it.
 
     Raises
     ------
     ScenarioError
         Naming the file: not found, not a regular file, too large, unreadable, not UTF-8.
     """
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: scenario file not found") from None
-    except ValueError:  # a NUL in the path
-        raise ScenarioError(f"{str(path)!r}: not a valid file name (it holds a NUL character)") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            kind = ("a folder" if stat.S_ISDIR(info.st_mode) else "a FIFO" if stat.S_ISFIFO(info.st_mode) else
-                    "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else "not a regular file")
-            raise ScenarioError(f"{path}: the scenario must be a regular file; this is {kind}")
-        if info.st_size > MAX_SCENARIO_BYTES:
-            raise ScenarioError(f"{path}: the scenario file has {info.st_size} bytes, more than the "
-                                f"{MAX_SCENARIO_BYTES} a scenario may have")
-        chunks, size = [], 0
-        while size <= MAX_SCENARIO_BYTES:
-            chunk = os.read(fd, 65536)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        if size > MAX_SCENARIO_BYTES:  # grew while being read
-            raise ScenarioError(f"{path}: the scenario file has more than the {MAX_SCENARIO_BYTES} bytes "
-                                f"a scenario may have")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    data = b"".join(chunks)
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {data[exc.start:exc.start + 1]!r} at offset "
-                            f"{exc.start}, line {line}); save the scenario as UTF-8") from None
+    return read_text(path, error=ScenarioError, what="scenario file", max_bytes=MAX_SCENARIO_BYTES)
