@@ -215,17 +215,25 @@ def _hurwitz_polynomial(P: np.ndarray) -> np.ndarray:
     return npoly.polysub(npoly.polysub(mul(mul(a3, a2), a1), mul(a4, mul(a1, a1))), mul(a0, mul(a3, a3)))
 
 
-def _polyval(c: np.ndarray, v: float) -> float:
-    return float(npoly.polyval(v, c))
+def _polyval(c, v: float) -> float:
+    """Horner's rule on Python floats: the operations of ``numpy.polynomial.polynomial.polyval`` in
+    the same order (so the same result), without its per-call overhead."""
+    result = 0.0
+    for coefficient in reversed(c.tolist() if isinstance(c, np.ndarray) else c):
+        result = coefficient + result * v
+    return result
 
 
-def _p_and_derivatives(P: np.ndarray, s: float, v: float) -> tuple[float, float, float, float, float]:
-    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)``."""
+def _derivatives(P: np.ndarray) -> tuple[list, ...]:
+    """``P`` and the coefficients of ``dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)``, as nested lists."""
     Ps = npoly.polyder(P, axis=0)
-    Pss = npoly.polyder(Ps, axis=0)
-    Pv = npoly.polyder(P, axis=1)
-    Psv = npoly.polyder(Ps, axis=1)
-    return tuple(float(npoly.polyval2d(s, v, c)) for c in (P, Ps, Pss, Pv, Psv))
+    return tuple(c.tolist() for c in (P, Ps, npoly.polyder(Ps, axis=0), npoly.polyder(P, axis=1),
+                                      npoly.polyder(Ps, axis=1)))
+
+
+def _p_and_derivatives(derivatives, s: float, v: float) -> tuple[float, float, float, float, float]:
+    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)`` (as ``polyval2d``: s first)."""
+    return tuple(_polyval([_polyval([row[j] for row in c], s) for j in range(len(c[0]))], v) for c in derivatives)
 
 
 # --------------------------------------------------------------------------------------------
@@ -358,8 +366,8 @@ def _weave_crossings(P: np.ndarray, speeds: np.ndarray, eigs: np.ndarray) -> lis
         v = _refine(lambda x: _polyval(hurwitz, x), float(speeds[i]), float(speeds[i + 1]))
         if v is None:
             continue
-        w2 = _polyval(a1, v) / _polyval(a3, v)
-        if w2 > 0.0:
+        a3_at_v = _polyval(a3, v)  # zero at v = 0 (a3 is odd in v), where a pair +-i w is no crossing
+        if a3_at_v != 0.0 and (w2 := _polyval(a1, v) / a3_at_v) > 0.0:
             crossings.append((v, float(np.sqrt(w2))))
     return crossings
 
@@ -373,13 +381,15 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
     leaves the bracket, the bracket is first narrowed by bisection on whether the weave pair
     is complex, then Newton is tried again.
     """
+    derivatives = _derivatives(P)
+
     def newton(s, v):
         # Near the solution the steps fall to the rounding noise of p (a few ulps) and may
         # then alternate between neighbouring doubles: stop once they are that small, after
         # a few more steps, and keep the iterate with the smallest residual.
         best, best_residual, settled = None, np.inf, 0
         for _ in range(60):
-            p, ps, pss, pv, psv = _p_and_derivatives(P, s, v)
+            p, ps, pss, pv, psv = _p_and_derivatives(derivatives, s, v)
             residual = abs(p) + abs(ps)
             if residual < best_residual:
                 best, best_residual = (v, s), residual
@@ -442,9 +452,7 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
     intervals = []
     start = float(speeds[0]) if stable[0] else None
-    for i in range(len(speeds) - 1):
-        if stable[i] == stable[i + 1]:
-            continue
+    for i in np.flatnonzero(stable[:-1] != stable[1:]).tolist():
         v = boundary(i)
         if stable[i + 1]:
             start = v
@@ -457,7 +465,7 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
 
 def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max: float = 10.0,
-                          n: int = DEFAULT_SEARCH_POINTS) -> CharacteristicSpeeds:
+                          n: int = DEFAULT_SEARCH_POINTS, *, sweep: np.ndarray | None = None) -> CharacteristicSpeeds:
     """Weave, capsize and double-root speeds and the self-stable range, in [v_min, v_max].
 
     A sweep of ``n`` equally spaced speeds brackets each event; each is then solved to full
@@ -473,6 +481,10 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         Searched speed range (m/s).
     n : int
         Number of speeds in the sweep (>= 2).
+    sweep : ndarray, shape (n, 4), complex, optional
+        The sweep's labelled eigenvalues at ``numpy.linspace(max(0, v_min), v_max, n)``, computed by
+        the caller (:func:`bicycle_mb.linear.sweep.batched_sweep` does many bicycles at once); by
+        default they are computed here.
 
     Returns
     -------
@@ -489,7 +501,9 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
     if not v_max > v_min:
         return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max)))
     speeds = np.linspace(v_min, v_max, max(int(n), 2))
-    eigs = _sweep(coeffs, speeds)
+    eigs = _sweep(coeffs, speeds) if sweep is None else np.asarray(sweep)
+    if eigs.shape != (len(speeds), 4):
+        raise ValueError(f"sweep has shape {eigs.shape}; expected ({len(speeds)}, 4)")
     P = characteristic_polynomial(coeffs)
 
     # Capsize: roots of det(g K0 + v^2 K2) at which the capsize eigenvalue is the zero one.
