@@ -56,7 +56,7 @@ from typing import Any
 from ..errors import ParameterError, ScenarioError
 from ..model.parameters import BicycleParameters, load_model
 
-__all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS"]
+__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "KEYS", "MODES", "METHODS", "DEFAULTS"]
 
 #: The modes and integration methods, spelled out so that parsing a scenario does not import the
 #: dynamics (Pinocchio); tests check they agree with :mod:`bicycle_mb.model.dynamics` and
@@ -239,7 +239,29 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data, source=path)
 
+
+def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicycleParameters | None = None) -> Scenario:
+    """Validate a scenario given as a dict (a parsed scenario file), exactly as :func:`load_scenario` does.
+
+    Parameters
+    ----------
+    data : dict
+        The scenario's keys and tables, as a TOML file would give them.
+    source : str or Path
+        Named in every error message, and the folder a relative ``model`` path is resolved against is
+        its parent (``source`` is the scenario file for :func:`load_scenario`).
+    parameters : BicycleParameters, optional
+        The bicycle, already loaded and validated: ``model`` then names it but is not read again.
+
+    Raises
+    ------
+    ScenarioError
+        As :func:`load_scenario`, naming ``source``, the key and the value.
+    """
+    path = Path(source)
+    r = _Reader(path)
     for k, v in data.items():
         if k not in KEYS[""]:
             raise r.error(k, v, f"unknown key; a scenario takes {', '.join(KEYS[''])}")
@@ -250,12 +272,13 @@ def load_scenario(path: str | Path) -> Scenario:
     # Model first: a scenario naming a missing model fails before anything else is looked at.
     model_value = r.string(data, "model")
     model = (path.parent / model_value).resolve() if not Path(model_value).is_absolute() else Path(model_value)
-    if not model.is_file():
-        raise r.error("model", model_value, f"model file not found (looked for {model})")
-    try:
-        parameters = load_model(model)
-    except ParameterError as exc:
-        raise r.error("model", model_value, f"invalid model file: {exc}") from None
+    if parameters is None:
+        if not model.is_file():
+            raise r.error("model", model_value, f"model file not found (looked for {model})")
+        try:
+            parameters = load_model(model)
+        except ParameterError as exc:
+            raise r.error("model", model_value, f"invalid model file: {exc}") from None
 
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
