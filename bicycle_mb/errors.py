@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["BicycleError", "ParameterError", "ConfigurationError", "ScenarioError"]
+__all__ = ["BicycleError", "ParameterError", "ConfigurationError", "ScenarioError", "StudyError"]
 
 
 class BicycleError(Exception):
@@ -30,3 +30,7 @@ class ConfigurationError(BicycleError, ValueError):
 
 class ScenarioError(BicycleError, ValueError):
     """A scenario file is invalid (unknown or bad key, missing model, unwritable output)."""
+
+
+class StudyError(BicycleError, ValueError):
+    """A study file is invalid, its output folder holds another study, or its scheduler is unavailable."""

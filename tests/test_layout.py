@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "bicycle_mb"
-LAYERS = ("errors", "model", "linear", "motion", "verification", "figures", "cli")
+LAYERS = ("errors", "model", "linear", "motion", "verification", "studies", "figures", "cli")
 #: "no module much over 500 lines" (the project's standard): a module past this wants splitting.
 MAX_LINES = 550
 

@@ -19,7 +19,7 @@ import re
 import sys
 
 from ..errors import BicycleError
-from . import evaluate, linear, simulate, verify
+from . import evaluate, linear, simulate, study, verify
 from . import registry
 from .registry import EXIT_USAGE, PROG, register_parser
 
@@ -29,6 +29,7 @@ register_parser(evaluate.add_parser)
 register_parser(linear.add_linearize_parser)
 register_parser(verify.add_verify_parser)
 register_parser(simulate.add_parser)
+register_parser(study.add_parser)
 
 
 # --------------------------------------------------------------------------------------------

@@ -232,8 +232,18 @@ def _derivatives(P: np.ndarray) -> tuple[list, ...]:
 
 
 def _p_and_derivatives(derivatives, s: float, v: float) -> tuple[float, float, float, float, float]:
-    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)`` (as ``polyval2d``: s first)."""
-    return tuple(_polyval([_polyval([row[j] for row in c], s) for j in range(len(c[0]))], v) for c in derivatives)
+    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)``: Horner in s per power of v, then in v
+    (``polyval2d``'s operations in its order)."""
+    values = []
+    for c in derivatives:
+        result = 0.0
+        for j in range(len(c[0]) - 1, -1, -1):
+            column = 0.0
+            for i in range(len(c) - 1, -1, -1):
+                column = c[i][j] + column * s
+            result = column + result * v
+        values.append(result)
+    return tuple(values)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,93 @@
+"""Linear cases: the eigenvalues against speed and the characteristic speeds of one bicycle per case.
+
+A case's bicycle is the study's model with the case's symbols replaced (:meth:`BicycleParameters.replace`,
+which validates the set again); its Appendix A coefficients give, exactly as ``bicycle-mb eig`` does,
+
+* the labelled eigenvalues at the study's speeds (:func:`bicycle_mb.linear.eigen.eigenvalues`), and
+* the characteristic speeds searched over ``[max(0, min(speeds)), max(speeds)]`` with the default sweep
+  (:func:`bicycle_mb.linear.eigen.characteristic_speeds`), whose sweep is computed for the whole chunk at
+  once by :func:`bicycle_mb.linear.sweep.batched_sweep` (the same numbers where they count, much faster).
+
+So each case equals ``bicycle-mb eig MODEL --speeds FROM:TO:N`` for its bicycle.  An invalid parameter set
+or a singular mass matrix is a failed case with the error's message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..linear.analytic import benchmark_coefficients
+from ..linear.eigen import DEFAULT_SEARCH_POINTS, characteristic_speeds, eigenvalues
+from ..linear.sweep import batched_sweep
+from ..model.parameters import BicycleParameters
+from .records import COMPLETED, FAILED, CaseRecord
+
+__all__ = ["LINEAR_QUANTITIES", "LinearChunk", "run_linear_chunk", "warm_up_linear"]
+
+#: A linear case's quantities, in the order of ``results.csv`` (m/s, except the frequency in rad/s).
+LINEAR_QUANTITIES = ("weave_speed", "weave_frequency", "capsize_speed", "double_root_speed", "stable_from",
+                     "stable_to", "n_stable_ranges")
+
+
+class LinearChunk:
+    """A chunk of linear cases: the base bicycle, the speeds, and ``(case, {symbol: value})`` pairs."""
+
+    def __init__(self, parameters: BicycleParameters, speeds: np.ndarray, cases: list[tuple[int, dict]]):
+        self.parameters = parameters
+        self.speeds = np.asarray(speeds, dtype=float)
+        self.cases = cases
+
+
+def _quantities(found) -> dict:
+    stable = found.stable_range
+    return {"weave_speed": found.weave_speed, "weave_frequency": found.weave_frequency,
+            "capsize_speed": found.capsize_speed, "double_root_speed": found.double_root_speed,
+            "stable_from": stable[0][0] if stable else None, "stable_to": stable[0][1] if stable else None,
+            "n_stable_ranges": len(stable)}
+
+
+def run_linear_chunk(chunk: LinearChunk) -> list[CaseRecord]:
+    """Every case of the chunk: a pure function of the base bicycle, the speeds and the case's values.
+
+    Returns
+    -------
+    list of CaseRecord
+        In the chunk's order; each with its eigenvalues, shape (len(speeds), 4) complex (NaN if failed).
+    """
+    speeds = chunk.speeds
+    v_min, v_max = max(0.0, float(speeds.min())), float(speeds.max())
+    records: list[CaseRecord] = []
+    ok: list[tuple[int, object]] = []  # (index in records, coefficients)
+    for case, values in chunk.cases:
+        try:
+            coeffs = benchmark_coefficients(chunk.parameters.replace(**values))
+            eigs = eigenvalues(coeffs, speeds, characteristic=False).eigenvalues
+        except (ParameterError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            nan = np.full((len(speeds), 4), np.nan + 1j * np.nan)
+            records.append(CaseRecord(case, values, FAILED, str(exc), dict.fromkeys(LINEAR_QUANTITIES), nan))
+            continue
+        ok.append((len(records), coeffs))
+        records.append(CaseRecord(case, values, COMPLETED, "", {}, eigs))
+    if not ok:
+        return records
+    searched = v_max > v_min
+    sweeps = (batched_sweep([c for _, c in ok], np.linspace(v_min, v_max, DEFAULT_SEARCH_POINTS)) if searched
+              else [None] * len(ok))
+    for (index, coeffs), sweep in zip(ok, sweeps):
+        record = records[index]
+        try:
+            found = characteristic_speeds(coeffs, v_min, v_max, DEFAULT_SEARCH_POINTS, sweep=sweep)
+        except (ParameterError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            record.status, record.message = FAILED, f"characteristic speeds: {exc}"
+            record.quantities = dict.fromkeys(LINEAR_QUANTITIES)
+            continue
+        record.quantities = _quantities(found)
+    return records
+
+
+def warm_up_linear() -> None:
+    """Load the compiled sweep kernel (numba's cache) in this process, once."""
+    from ..model.parameters import benchmark_parameters
+
+    run_linear_chunk(LinearChunk(benchmark_parameters(), np.linspace(0.0, 10.0, 3), [(0, {})]))
