@@ -17,7 +17,19 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
   run after installing costs).
 
-    python scripts/benchmark.py [--json] [--repeat N] [--empty-cache]
+    python scripts/benchmark.py [--json] [--repeat N] [--empty-cache] [--studies | --only-studies]
+                                [--study-cases N]
+
+With ``--studies`` (or ``--only-studies``, which skips the items above) it also times parameter studies
+(``bicycle-mb study``; issue 15), in a temporary folder:
+
+* ``study_linear``: a linear study of ``--study-cases`` cases (default 10,000: trail c x head angle lam,
+  100 x 100) at 101 speeds with the default scheduler (a process pool over the cores), whole
+  ``run_study`` wall time (s), pool start, results files and figures-free;
+* ``study_nonlinear``: a nonlinear study (5 s free-coasting runs at 3-7 m/s after a 0.5 rad/s lean-rate
+  kick, 48 cases) on ``serial``, ``processes`` and ``dask-local`` with 2 workers: the run phase's wall
+  time once the workers have started and loaded the kernels, its throughput (cases/s), the speed-up of
+  the process pool over serial, and the per-case overhead of ``dask-local`` over ``processes`` (s).
 
 With ``--json`` it prints one object whose values are medians in seconds (``rhs``, ``transient``
 and ``linearize`` each with ``constant_energy`` and ``constant_speed``), plus ``spread`` (min, max
@@ -155,15 +167,100 @@ def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]
     return out
 
 
+#: Issue 15's targets: linear study of 10,000 cases (s), process-pool speed-up with 2 workers (at least),
+#: per-case overhead of dask-local over processes (s).
+STUDY_TARGETS = {"study_linear": ("max", 20.0), "study_speedup_2_workers": ("min", 1.7),
+                 "study_dask_overhead_per_case": ("max", 5e-3)}
+
+
+def time_study_linear(n_cases: int) -> dict:
+    """The whole linear study (wall time of run_study with the default scheduler)."""
+    from bicycle_mb.studies import load_study, run_study
+
+    side = max(1, int(round(n_cases ** 0.5)))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "linear.toml"
+        path.write_text(f'model = {json.dumps((ROOT / "models" / "meijaard2007_benchmark.toml").as_posix())}\n'
+                        f'kind = "linear"\n[vary]\nc = {{from = 0.0, to = 0.2, n = {side}}}\n'
+                        f'lam = {{from = 0.1, to = 0.6, n = {max(1, n_cases // side)}}}\n'
+                        '[speeds]\nfrom = 0.0\nto = 10.0\nn = 101\n')
+        study = load_study(path)
+        summary = run_study(study, Path(tmp) / "out")
+    return {"cases": summary["cases"], "wall_time_s": summary["wall_time_s"], "workers": summary["workers"],
+            "scheduler": summary["scheduler"], "cases_per_second": summary["cases_per_second"]}
+
+
+def time_study_nonlinear(n_cases: int = 48) -> dict:
+    """The run phase of one nonlinear study on each scheduler, after the workers have started."""
+    from bicycle_mb.studies import load_study
+    from bicycle_mb.studies.executors import chunk_size, make_executor
+    from bicycle_mb.studies.runner import make_chunks
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "nonlinear.toml"
+        path.write_text(f'model = {json.dumps((ROOT / "models" / "meijaard2007_benchmark.toml").as_posix())}\n'
+                        f'kind = "nonlinear"\n[vary]\nspeed = {{from = 3.0, to = 7.0, n = {n_cases}}}\n'
+                        '[scenario]\nmode = "constant-energy"\nduration = 5.0\n[scenario.initial]\nlean_rate = 0.5\n')
+        study = load_study(path)
+        cases = list(range(study.n_cases))
+        for scheduler, workers in (("serial", 1), ("processes", 2), ("dask-local", 2)):
+            try:
+                executor = make_executor(scheduler, workers, study.kind)
+                t0 = time.perf_counter()
+                with executor:
+                    started = time.perf_counter()
+                    chunks = make_chunks(study, cases, chunk_size(study.kind, len(cases), executor.workers))
+                    n = sum(len(records) for records in executor.run(chunks))
+                    run = time.perf_counter() - started
+            except Exception as exc:  # dask not installed: reported, not fatal
+                out[scheduler] = {"error": str(exc)}
+                continue
+            out[scheduler] = {"start_s": started - t0, "run_s": run, "cases_per_second": n / run}
+    if "run_s" in out.get("processes", {}):
+        out["speedup_2_workers"] = out["serial"]["run_s"] / out["processes"]["run_s"]
+        if "run_s" in out.get("dask-local", {}):
+            out["dask_overhead_per_case_s"] = (out["dask-local"]["run_s"] - out["processes"]["run_s"]) / n_cases
+    return out
+
+
+def _study_targets(result: dict) -> dict:
+    values = {"study_linear": result["study_linear"]["wall_time_s"],
+              "study_speedup_2_workers": result["study_nonlinear"].get("speedup_2_workers"),
+              "study_dask_overhead_per_case": result["study_nonlinear"].get("dask_overhead_per_case_s")}
+    out = {}
+    for item, (kind, limit) in STUDY_TARGETS.items():
+        value = values[item]
+        met = None if value is None else (value <= limit if kind == "max" else value >= limit)
+        out[item] = {"target": limit, "kind": kind, "value": value, "met": met}
+    return out
+
+
+def run_studies(args, say) -> dict:
+    say(f"linear study, {args.study_cases} cases")
+    result = {"study_linear": time_study_linear(args.study_cases)}
+    say("nonlinear study: serial, processes, dask-local")
+    result["study_nonlinear"] = time_study_nonlinear()
+    result["study_targets"] = _study_targets(result)
+    return result
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object of medians (s)")
     ap.add_argument("--repeat", type=int, default=7, help="repetitions per item (default 7)")
     ap.add_argument("--empty-cache", action="store_true",
                     help="also time one simulate process that compiles the kernels into an empty cache")
+    ap.add_argument("--studies", action="store_true", help="also time parameter studies (issue 15)")
+    ap.add_argument("--only-studies", action="store_true", help="time the parameter studies only")
+    ap.add_argument("--study-cases", type=int, default=10_000, help="cases of the linear study (default 10000)")
     args = ap.parse_args(argv)
     bike = Bicycle(benchmark_parameters())
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    if args.only_studies:
+        result = run_studies(args, say)
+        print(json.dumps(result, indent=1) if args.json else _format_studies(result))
+        return 0
 
     result: dict = {"rhs": {}, "transient": {}, "linearize": {}, "spread": {}, "transient_details": {}}
     for mode in MODES:
@@ -184,6 +281,8 @@ def main(argv=None) -> int:
         say("simulate process, empty kernel cache")
         result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
     result["targets"] = _targets(result)
+    if args.studies:
+        result.update(run_studies(args, say))
     result["machine"] = {"python": platform.python_version(), "processor": platform.machine(),
                          "cpus": os.cpu_count()}
     if args.json:
@@ -208,7 +307,27 @@ def main(argv=None) -> int:
               f"{_fmt(d['without_samples_s'])} without the samples, {_fmt(d['dop853_s'])} with DOP853 "
               f"({d['dop853_n_rhs']} evaluations)")
     print("targets: " + ", ".join(f"{k} {'met' if v['met'] else 'MISSED'}" for k, v in result["targets"].items()))
+    if args.studies:
+        print(_format_studies(result))
     return 0
+
+
+def _format_studies(result: dict) -> str:
+    lin = result["study_linear"]
+    lines = [f"linear study: {lin['cases']} cases at 101 speeds, {lin['scheduler']} with {lin['workers']} workers: "
+             f"{lin['wall_time_s']:.2f} s ({lin['cases_per_second']:.0f} cases/s)"]
+    for name, item in result["study_nonlinear"].items():
+        if isinstance(item, dict):
+            lines.append(f"nonlinear study, {name}: " + (item["error"] if "error" in item else
+                         f"start {item['start_s']:.2f} s, run {item['run_s']:.2f} s, "
+                         f"{item['cases_per_second']:.1f} cases/s"))
+    verdicts = []
+    for k, v in result["study_targets"].items():
+        shown = "unmeasured" if v["value"] is None else f"{v['value']:.4g}"
+        verdict = "unmeasured" if v["met"] is None else "met" if v["met"] else "MISSED"
+        verdicts.append(f"{k} {shown} ({'<=' if v['kind'] == 'max' else '>='} {v['target']:g}): {verdict}")
+    lines.append("study targets: " + ", ".join(verdicts))
+    return "\n".join(lines)
 
 
 #: The issue's targets on this machine (s): right-hand side, transient, linearization (each mode),

@@ -400,3 +400,16 @@ def test_cli_bad_study_exits_2(tmp_path, capsys):
 def test_shipped_studies_are_valid(path):
     study = load_study(path)
     assert study.n_cases >= 10 and study.description
+
+
+def test_benchmark_reports_the_study_targets():
+    """The harness's study items run and report issue 15's targets (their verdicts are not asserted)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--only-studies", "--json",
+                           "--study-cases", "64"], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["study_linear"]["cases"] == 64 and data["study_linear"]["wall_time_s"] > 0
+    assert data["study_nonlinear"]["serial"]["cases_per_second"] > 0
+    assert set(data["study_targets"]) == {"study_linear", "study_speedup_2_workers", "study_dask_overhead_per_case"}
+    for item in data["study_targets"].values():
+        assert item["target"] > 0 and item["met"] in (True, False, None)

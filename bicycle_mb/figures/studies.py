@@ -69,7 +69,7 @@ def _design_map(study, records, path: Path) -> Path:
         ax.plot(x, capsize, color=MODE_COLORS["capsize"], lw=1.6, label="capsize speed $v_c$")
         base = getattr(study.parameters, key)
         ax.axvline(base, color="0.4", lw=0.8, ls=":")
-        ax.annotate(f"{study.parameters.name}: {key} = {base:g}", (base, 1.0), xycoords=("data", "axes fraction"),
+        ax.annotate(f"{study.parameters.name}: {key} = {base:.4g}", (base, 1.0), xycoords=("data", "axes fraction"),
                     xytext=(3, -12), textcoords="offset points", fontsize=8, color="0.3")
         v0, v1 = float(study.speeds.min()), float(study.speeds.max())
         ax.set_ylim(max(0.0, v0), v1 if v1 > v0 else v0 + 1.0)

@@ -50,6 +50,11 @@ def warm_up(kind: str) -> None:
     (warm_up_linear if kind == "linear" else warm_up_nonlinear)()
 
 
+def _started(_) -> int:
+    """A task that returns at once: its process has been started and warmed up."""
+    return os.getpid()
+
+
 class Executor:
     """Runs chunks and yields their results as they finish (any order).  A context manager."""
 
@@ -77,6 +82,8 @@ class _Processes(Executor):
     def __enter__(self):
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=warm_up, initargs=(self.kind,))
+        # The pool starts its processes on demand: start them all now (each runs warm_up first).
+        list(self.pool.map(_started, range(self.workers)))
         return self
 
     def __exit__(self, *exc) -> None:
