@@ -329,9 +329,11 @@ def test_a_killed_study_resumes_without_recomputing_and_ends_as_an_uninterrupted
         proc.wait(timeout=30)
     parts = {p.name: p.read_bytes() for p in (out / "parts").glob("part-*.npz")}
     assert 2 <= len(parts) and not (out / "study.json").exists()
-    if (out / "results.csv").exists():  # a partial results.csv is a whole, readable file
-        with open(out / "results.csv", newline="") as f:
-            assert all(len(row) == 12 for row in csv.reader(f))
+    # The partial results.csv (written at the first chunk, then every few seconds) is a whole file:
+    # case, the 2 varied keys, status, message and the 6 quantities in every row.
+    with open(out / "results.csv", newline="") as f:
+        partial = list(csv.reader(f))
+    assert len(partial) >= 2 and all(len(row) == 11 for row in partial)
     done = {int(r["case"]) for r in load_parts(out)}
     summary = run_study(load_study(path), out, scheduler="serial", resume=True)
     assert summary["reused"] == len(done) and 0 < len(done) < 14
@@ -339,7 +341,10 @@ def test_a_killed_study_resumes_without_recomputing_and_ends_as_an_uninterrupted
     assert all((out / "parts" / name).read_bytes() == data for name, data in parts.items())
     cases = [int(r["case"]) for r in load_parts(out)]
     assert sorted(cases) == list(range(14))
-    assert (out / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
+    final = (out / "results.csv").read_bytes()
+    assert final == (tmp_path / "whole" / "results.csv").read_bytes()
+    final_rows = list(csv.reader(final.decode().splitlines()))
+    assert all(row in final_rows for row in partial)  # what was readable then is part of the final file
 
 
 def load_parts(folder: Path) -> list[dict]:

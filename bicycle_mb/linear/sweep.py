@@ -20,10 +20,13 @@ speeds, and calls LAPACK only where the outcome depends on the eigenvalues' valu
   :func:`numpy.linalg.eigvals` as the unbatched sweep, so the same numbers.  Substituting may move a flip;
   the substitution repeats until none moves.
 
-Elsewhere only the sign pattern is read, and there the closed form agrees with LAPACK: both are within
-about ``1e-12`` of the roots' scale of the true eigenvalues away from double roots, far inside the ``1e-6`` margins.  So the
-characteristic speeds found from this sweep are those of the unbatched one, bit for bit (the tests check
-it on seeded random bicycles against ``bicycle-mb eig``).
+Elsewhere only the sign pattern is read, and there the closed form agrees with LAPACK: away from double
+roots both are within about ``1e-12`` of the roots' scale of the true eigenvalues, far inside the ``1e-6``
+margins.  So the characteristic speeds found from this sweep are those of the unbatched one, bit for bit
+(the tests check it on seeded random bicycles; the study's cases are checked against ``bicycle-mb eig``).
+
+The closed form runs in a numba kernel (about 0.1 us per speed, against 3 us for LAPACK's ``geev``),
+compiled once and cached on disk like the model's kernels.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ def run_study(study: Study, folder, *, scheduler: str = "processes", workers: in
     store = Store(folder, study.fingerprint(), study.keys, quantities, resume)
     pending = [c for c in range(study.n_cases) if c not in store.records]
     total = study.n_cases
-    last_csv = time.perf_counter()
+    last_csv = -float("inf")  # the first chunk writes results.csv at once
     with executor:
         size = chunk_size(study.kind, len(pending), executor.workers)
         if progress is not None:
@@ -97,7 +97,7 @@ def run_study(study: Study, folder, *, scheduler: str = "processes", workers: in
                 progress(len(store.records), total, time.perf_counter() - start)
             if time.perf_counter() - last_csv > CSV_REFRESH_S:
                 store.write_results_csv()
-                last_csv = time.perf_counter()
+                last_csv = -float("inf")  # the first chunk writes results.csv at once
     files = [store.write_results_csv().name]
     if study.kind == "linear":
         files.append(store.write_eigenvalues(study.speeds, MODE_NAMES).name)

@@ -37,11 +37,11 @@ A varied key is one of the 26 model symbols (``c``, ``lam``, ``mB`` ...) or, in 
 scenario key by its dotted name (``speed``, ``initial.lean_rate``, ``loads.drag_area`` ...); TOML's
 dotted keys and quoted names (``"initial.lean_rate" = ...``) are the same thing here.  Scenario keys are
 checked by the scenario parser itself (:func:`bicycle_mb.motion.scenario.scenario_from_dict`), so every
-key it accepts can be varied.  Each varied scenario value is checked on its own before anything runs;
-model symbols only for being finite numbers: a case whose parameter set is invalid (a negative mass, an
-inertia that breaks the triangle inequality) or whose combination of values is invalid is a failed case, not an
-error.  Every error is a :class:`~bicycle_mb.errors.StudyError` naming the study file, the key and the
-value.
+key it accepts can be varied.  Each varied scenario value (of more than 64, the smallest and largest) is
+checked on its own before anything runs; model symbols only for being finite numbers.  A case whose
+parameter set is invalid (a negative mass, an inertia that breaks the triangle inequality) or whose
+combination of values is invalid is a failed case, not an error.  Every error is a
+:class:`~bicycle_mb.errors.StudyError` naming the study file, the key and the value.
 """
 
 from __future__ import annotations
@@ -377,7 +377,8 @@ def _bisect(r: _Reader, t: dict, keys: tuple[str, ...]) -> Bisect:
 def _check_scenario(path: Path, model: Path, parameters: BicycleParameters, scenario: dict,
                     keys: tuple[str, ...], cases: np.ndarray, bisect: Bisect | None) -> None:
     """The base case (first values, bisection at its low end) and then each varied scenario value on its
-    own, through the scenario parser: its errors name the study file, the key and the value."""
+    own (the smallest and largest of more than 64), through the scenario parser: its errors name the
+    study file, the key and the value."""
     base = {**scenario, "model": str(model)}
     varied = [(k, cases[:, i]) for i, k in enumerate(keys) if k not in PARAMETER_NAMES]
     if bisect is not None and bisect.key not in PARAMETER_NAMES:
@@ -386,7 +387,10 @@ def _check_scenario(path: Path, model: Path, parameters: BicycleParameters, scen
         base = _set(path, base, k, float(column[0]))
     _validate(path, "[scenario]", base, parameters)
     for k, column in varied:
-        for value in np.unique(column):
+        values = np.unique(column)
+        if values.size > 64:  # many (random) values: the scenario's checks are ranges, so the extremes
+            values = values[[0, -1]]
+        for value in values:
             _validate(path, f"[vary] {k}", _set(path, base, k, float(value)), parameters)
 
 
