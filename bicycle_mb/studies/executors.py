@@ -50,6 +50,10 @@ def warm_up(kind: str) -> None:
     (warm_up_linear if kind == "linear" else warm_up_nonlinear)()
 
 
+#: Thread-count variables set to 1 in the pool's processes (unless already set).
+_ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def _started(_) -> int:
     """A task that returns at once: its process has been started and warmed up."""
     return os.getpid()
@@ -82,8 +86,16 @@ class _Processes(Executor):
     def __enter__(self):
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=warm_up, initargs=(self.kind,))
-        # The pool starts its processes on demand: start them all now (each runs warm_up first).
-        list(self.pool.map(_started, range(self.workers)))
+        # The pool starts its processes on demand: start them all now (each runs warm_up first), with
+        # one BLAS thread each, as Dask starts its workers (the cases' matrices are 4x4 to 20x20).
+        saved = {k: os.environ.get(k) for k in _ONE_THREAD}
+        os.environ.update({k: v if v is not None else "1" for k, v in saved.items()})
+        try:
+            list(self.pool.map(_started, range(self.workers)))
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
         return self
 
     def __exit__(self, *exc) -> None:
