@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 __all__ = ["BicycleError", "ParameterError", "ParameterWarning", "ConfigurationError", "ScenarioError",
-           "OutputError"]
+           "OutputError", "StudyError"]
 
 
 class BicycleError(Exception):
@@ -52,3 +52,7 @@ class OutputError(BicycleError, OSError):
 
     def __str__(self) -> str:  # OSError's own str would show the args tuple
         return self.args[0]
+
+
+class StudyError(BicycleError, ValueError):
+    """A study file is invalid, its output folder holds another study, or its scheduler is unavailable."""

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "bicycle_mb"
-LAYERS = ("errors", "model", "linear", "motion", "verification", "figures", "cli")
+LAYERS = ("errors", "model", "linear", "motion", "verification", "studies", "figures", "cli")
 #: Modules at the package's top that every layer shares (the bottom layer).
 SHARED = ("errors", "textfile")
 #: "no module much over 500 lines" (the project's standard): a module past this wants splitting.

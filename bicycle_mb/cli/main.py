@@ -25,7 +25,7 @@ import sys
 import warnings
 
 from ..errors import BicycleError, OutputError, ParameterWarning
-from . import animate, catalog, draw, evaluate, linear, plot, simulate, steady_turn, verify
+from . import animate, catalog, draw, evaluate, linear, plot, simulate, steady_turn, study, verify
 from . import registry
 from .interrupts import INTERRUPTS, Interrupted
 from .registry import EXIT_INTERRUPTED, EXIT_IO, EXIT_USAGE, PROG, register_parser
@@ -43,6 +43,7 @@ register_parser(steady_turn.add_family_parser)
 register_parser(plot.add_parser)
 register_parser(animate.add_parser)
 register_parser(draw.add_parser)
+register_parser(study.add_parser)
 
 
 # --------------------------------------------------------------------------------------------

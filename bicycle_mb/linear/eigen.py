@@ -353,8 +353,8 @@ def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
         v = _refine(lambda x: _polyval(hurwitz, x), float(speeds[i]), float(speeds[i + 1]))
         if v is None:
             continue
-        w2 = _polyval(a1, v) / _polyval(a3, v)
-        if w2 > 0.0:
+        a3_at_v = _polyval(a3, v)  # zero at v = 0 (a3 is odd in v), where a pair +-i w is no crossing
+        if a3_at_v != 0.0 and (w2 := _polyval(a1, v) / a3_at_v) > 0.0:
             crossings.append((v, float(np.sqrt(w2))))
     return crossings
 

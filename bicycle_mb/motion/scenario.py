@@ -77,7 +77,8 @@ from ..model.parameters import BicycleParameters, load_model
 from .scenario_loads import parse_control, parse_forces, parse_series
 from .limits import SettingError, check_run
 
-__all__ = ["Scenario", "load_scenario", "KEYS", "MODES", "METHODS", "DEFAULTS", "MAX_SCENARIO_BYTES"]
+__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "KEYS", "MODES", "METHODS", "DEFAULTS",
+           "MAX_SCENARIO_BYTES"]
 
 #: Largest scenario file read (bytes): the longest sensible scenario is a few kB.
 MAX_SCENARIO_BYTES = 1 << 20
@@ -279,13 +280,34 @@ def load_scenario(path: str | Path) -> Scenario:
         out of range, or a missing or invalid model file; the message names the file, the key and the value.
     """
     path = Path(path)
-    r = _Reader(path)
     text = _read_scenario_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data, source=path)
 
+
+def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicycleParameters | None = None) -> Scenario:
+    """Validate a scenario given as a dict (a parsed scenario file), exactly as :func:`load_scenario` does.
+
+    Parameters
+    ----------
+    data : dict
+        The scenario's keys and tables, as a TOML file would give them.
+    source : str or Path
+        Named in every error message, and the folder a relative ``model`` path is resolved against is
+        its parent (``source`` is the scenario file for :func:`load_scenario`).
+    parameters : BicycleParameters, optional
+        The bicycle, already loaded and validated: ``model`` then names it but is not read again.
+
+    Raises
+    ------
+    ScenarioError
+        As :func:`load_scenario`, naming ``source``, the key and the value.
+    """
+    path = Path(source)
+    r = _Reader(path)
     for k, v in data.items():
         if k not in KEYS[""]:
             raise r.error(k, v, f"unknown key; a scenario takes {', '.join(KEYS[''])}")
@@ -299,12 +321,13 @@ def load_scenario(path: str | Path) -> Scenario:
     if "\0" in model_value:
         raise r.error("model", model_value, "a path cannot hold a NUL character")
     model = (path.parent / model_value).resolve() if not Path(model_value).is_absolute() else Path(model_value)
-    if not model.is_file():
-        raise r.error("model", model_value, f"model file not found (looked for {model})")
-    try:
-        parameters = load_model(model)
-    except ParameterError as exc:  # (textfile.read_text reports encodings, kinds of file and read errors)
-        raise r.error("model", model_value, f"invalid model file: {exc}") from None
+    if parameters is None:
+        if not model.is_file():
+            raise r.error("model", model_value, f"model file not found (looked for {model})")
+        try:
+            parameters = load_model(model)
+        except ParameterError as exc:  # (textfile.read_text reports encodings, kinds of file and read errors)
+            raise r.error("model", model_value, f"invalid model file: {exc}") from None
 
     description = r.string(data, "description", DEFAULTS["description"])
     mode = r.string(data, "mode", choices=MODES)
