@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bicycle_mb import benchmark_coefficients, load_model
+from bicycle_mb import load_model
 from bicycle_mb.cli import main
-from bicycle_mb.errors import ParameterError, StudyError
+from bicycle_mb.errors import StudyError
 from bicycle_mb.studies import load_study, run_study
 from bicycle_mb.studies.executors import make_executor
 from bicycle_mb.studies.store import read_results_csv
