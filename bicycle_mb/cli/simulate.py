@@ -1,9 +1,11 @@
 """The ``simulate`` subcommand: run a scenario file and write its results.
 
-``bicycle-mb simulate SCENARIO [--out DIR] [--json]`` reads and validates the scenario (and the model it
-names; implausible values are warned about on stderr), checks that the output folder can be written,
-locks it against a second process and checks that the initial conditions can be made consistent, all
-before integrating; then runs it with a progress bar on stderr (for runs that take more than a second)
+``bicycle-mb simulate SCENARIO [--set KEY=VALUE ...] [--out DIR] [--overwrite] [--json]`` reads the
+scenario, applies the ``--set`` overrides to it (:mod:`bicycle_mb.motion.overrides`) and validates the
+result (and the model it names; implausible values are warned about on stderr), checks that the output
+folder can be written, locks it against a second process, refuses a folder that holds anything but an
+earlier run of this scenario unless ``--overwrite`` (:mod:`bicycle_mb.cli.output_folder`) and checks
+that the initial conditions can be made consistent, all before integrating; then runs it with a progress bar on stderr (for runs that take more than a second)
 and writes ``trajectory.csv``, the figures and, last, ``summary.json`` into DIR (default
 ``./out/<scenario stem>``), each file whole, after removing the files of an earlier run there.
 ``--json`` prints the summary as one JSON object on stdout and nothing else.
@@ -31,15 +33,25 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Integrate the constrained nonlinear equations of motion for a scenario (TOML; see "
                     "scenarios/ and bicycle_mb.motion.scenario).  Writes trajectory.csv (t in s, angles in rad, rates in "
                     "rad/s, speed in m/s, energies in J, residuals in m and m/s, forces in N, torque in N m), "
-                    "summary.json and PNG figures into the output folder.  Exit status 0 when the run completed, "
+                    "summary.json (with each column's unit and meaning) and PNG figures into the output folder.  "
+                    "Vary a scenario without editing it with --set KEY=VALUE.  Exit status 0 when the run completed, "
                     "the bicycle fell or reached the singular handlebar configuration, 1 when the integration "
                     "failed (partial results written), 130 after SIGINT/SIGTERM (partial results written, status "
-                    "interrupted), 2 for a bad scenario, a missing model or an output folder in use (before any "
-                    "integration), 74 when a file cannot be written.")
+                    "interrupted), 2 for a bad scenario or --set, a missing model, an output folder in use or "
+                    "holding other files without --overwrite (all before any integration), 74 when a file cannot be written.")
     p.add_argument("scenario", metavar="SCENARIO",
                    help="scenario file (.toml), or the name of a shipped scenario (listed by `bicycle-mb scenarios`)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+                   help="override a scenario key, by its dotted name, with a TOML value, validated as in the "
+                        "file (repeatable): --set speed=5 (m/s) --set initial.lean_rate=0.3 (rad/s) "
+                        "--set integrator.rtol=1e-8 --set control.gains.lean=60 (N m/rad) "
+                        "--set integrator.method=RK45; the summary records them")
     p.add_argument("--out", metavar="DIR",
-                   help="output folder (default ./out/<scenario file stem>, created if missing)")
+                   help="output folder (default ./out/<scenario file stem>, created if missing); it must be "
+                        "empty or hold an earlier run of the same scenario file, whose files are replaced")
+    p.add_argument("--overwrite", action="store_true",
+                   help="write into an output folder that holds other files: the files an earlier run there "
+                        "lists are removed first, files no run wrote are kept (same-named ones replaced)")
     p.add_argument("--json", action="store_true",
                    help="print the summary as one JSON object on stdout: status (completed, fell, singular, failed, "
                         "interrupted), "
@@ -114,14 +126,16 @@ def run(args) -> int:
     from ..motion.output import FolderLock, default_output_folder, prepare_output_folder, write_results
     from ..motion.scenario import load_scenario
     from .interrupts import INTERRUPTS
+    from .output_folder import check_output_folder
     from .registry import EXIT_INTERRUPTED, EXIT_STATUS, PROG
 
-    scenario = load_scenario(find_scenario(args.scenario))
+    scenario = load_scenario(find_scenario(args.scenario), overrides=getattr(args, "overrides", ()))
     for warning in scenario.warnings:
         print(f"{PROG}: warning: {warning}", file=sys.stderr)
     folder = Path(args.out) if args.out else default_output_folder(scenario.path)
     prepare_output_folder(folder, scenario_path=scenario.path)
     with FolderLock(folder, scenario_path=scenario.path):
+        check_output_folder(folder, scenario.path, overwrite=getattr(args, "overwrite", False))
         from ..motion.simulate import run_scenario  # Pinocchio and numba: after the cheap checks
 
         figures = None
@@ -154,6 +168,8 @@ def _initial(scenario) -> str:
 
 def _print_summary(scenario, result, summary, folder) -> None:
     print(f"scenario: {scenario.path}" + (f" ({scenario.description})" if scenario.description else ""))
+    if scenario.overrides:
+        print("overrides: " + ", ".join(f"{k} = {v!r}" for k, v in scenario.overrides.items()))
     print(f"model: {scenario.parameters.name}; mode: {scenario.mode}; method: {scenario.method}, "
           f"rtol {scenario.rtol:g}, atol {scenario.atol:g}")
     print(f"status: {result.status}: {result.message}")

@@ -18,7 +18,8 @@ from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
 from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
 
-__all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMNS",
+__all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMN_MEANINGS",
+           "COLUMNS", "column_descriptions",
            "ENERGY_BALANCE_TOLERANCE", "ENERGY_BALANCE_TOLERANCE_LOADED", "LOAD_COLUMNS", "SimulationResult"]
 
 
@@ -92,6 +93,48 @@ COLUMN_UNITS: dict[str, str] = {
     "applied_work": "J",
 }
 COLUMNS: tuple[str, ...] = tuple(COLUMN_UNITS)
+
+#: One-line meaning of each output column (the same keys as :data:`COLUMN_UNITS`): the one source of the
+#: ``columns`` table of ``summary.json`` (:func:`column_descriptions`) and of the README's column list
+#: (``scripts/readme_numbers.py columns`` prints it; a test compares the two).
+COLUMN_MEANINGS: dict[str, str] = {
+    "t": "time since the start of the run",
+    **{c.name: c.description for c in COORDINATES},
+    **{c.rate_name: f"time derivative of {c.name}" for c in COORDINATES},
+    "speed": "forward speed of the rear contact along the ground, -rR (pitch_rate + rear_wheel_rate)",
+    "kinetic_energy": "kinetic energy of the four bodies",
+    "potential_energy": "gravitational potential energy, -m g z of the total mass centre (zero on the ground plane)",
+    "total_energy": "kinetic_energy + potential_energy",
+    "holonomic_residual": "distance of the wheels' lowest points from the ground, the larger of the two (zero for the exact motion)",
+    "nonholonomic_residual": "largest velocity residual of the contact constraints: slip at either contact (zero for the exact motion)",
+    "rear_normal_force": "ground's normal force on the rear wheel, positive when pressing (-F_z)",
+    "front_normal_force": "ground's normal force on the front wheel, positive when pressing (-F_z)",
+    "drive_torque": "torque from the rear frame on the rear wheel: in constant-speed mode the one holding its rate",
+    "applied_power": "power of the applied loads and the drive torque",
+    "front_contact_x": "front contact point, forward ground coordinate",
+    "front_contact_y": "front contact point, rightward ground coordinate",
+    "rear_ground_force_x": "ground's force on the rear wheel along ground x (forward)",
+    "rear_ground_force_y": "ground's force on the rear wheel along ground y (right)",
+    "front_ground_force_x": "ground's force on the front wheel along ground x (forward)",
+    "front_ground_force_y": "ground's force on the front wheel along ground y (right)",
+    "front_ground_force_z": "ground's force on the front wheel along ground z (down; -front_normal_force)",
+    "lean_torque": "applied lean torque on the rear frame about its heading: the scenario's plus the controller's",
+    "steer_torque": "applied steer torque between the frames: the scenario's plus the controller's",
+    "control_lean_torque": "the controller's part of lean_torque",
+    "control_steer_torque": "the controller's part of steer_torque",
+    "applied_force_x": "sum of the forces applied at points (loads.force), ground x (forward)",
+    "applied_force_y": "sum of the forces applied at points (loads.force), ground y (right)",
+    "applied_force_z": "sum of the forces applied at points (loads.force), ground z (down)",
+    "applied_work": "work of every applied load and the drive torque since t = 0, integrated with the motion",
+}
+assert tuple(COLUMN_MEANINGS) == COLUMNS, set(COLUMN_MEANINGS) ^ set(COLUMNS)
+
+
+def column_descriptions(columns=COLUMNS) -> dict[str, dict[str, str]]:
+    """``{column: {"unit": ..., "meaning": ...}}`` for ``columns`` (by default every output column), in
+    order: the ``columns`` entry of ``summary.json``."""
+    return {name: {"unit": COLUMN_UNITS[name], "meaning": COLUMN_MEANINGS[name]} for name in columns}
+
 #: The columns after the output row's: the applied torques (the scenario's and the controller's, N m),
 #: the controller's part, the sum of the forces applied at points (ground axes, N) and the work of every
 #: applied load (drag, forces, torques, controller, and in constant-speed mode the drive torque),
@@ -292,5 +335,6 @@ class SimulationResult:
             "mode": self.mode,
             "method": self.method,
             "settings": self.settings,
+            "columns": column_descriptions(),
         }
 

@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +74,7 @@ from ..errors import ParameterError, ScenarioError
 from ..model.control import PDController
 from ..textfile import read_text
 from ..model.parameters import BicycleParameters, load_model
+from .overrides import Override, apply_overrides, attribute_error, parse_override
 from .scenario_loads import parse_control, parse_forces, parse_series
 from .limits import SettingError, check_run
 
@@ -124,7 +125,9 @@ _REQUIRED = ("model", "mode", "duration", "speed")
 class Scenario:
     """A validated scenario.  ``path`` is the scenario file, ``model`` the resolved parameter file.
 
-    ``pulse`` is ``None`` or ``(magnitude N m, start s, duration s)``.
+    ``pulse`` is ``None`` or ``(magnitude N m, start s, duration s)``.  ``overrides`` holds the
+    ``--set`` arguments applied to the file (:mod:`bicycle_mb.motion.overrides`), ``{dotted key:
+    value}`` in the order given.
     """
 
     path: Path
@@ -154,6 +157,7 @@ class Scenario:
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
     #: ``[initial.steady_turn]``: None, or ``{"lean": rad, "hands_free": bool, "steer_torque_given": bool}``.
     steady_turn: dict | None = None
+    overrides: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -194,7 +198,8 @@ class Scenario:
     def as_dict(self) -> dict:
         """The settings, for the run summary."""
         return {
-            "scenario": str(self.path), "model": str(self.model), "model_name": self.parameters.name,
+            "scenario": str(self.path), "scenario_file": str(self.path.resolve()),
+            "overrides": dict(self.overrides), "model": str(self.model), "model_name": self.parameters.name,
             "description": self.description, "mode": self.mode, "duration": self.duration, "speed": self.speed,
             "fall_lean": self.fall_lean, "initial": dict(self.initial), "steady_turn": self.steady_turn,
             "loads": {"lean_torque": self.lean_torque, "steer_torque": self.steer_torque,
@@ -270,8 +275,12 @@ def _finite(v: float) -> bool:
     return math.isfinite(v)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, *, overrides=()) -> Scenario:
     """Read and validate a scenario file; loads (and validates) the model it names.
+
+    ``overrides`` (``--set`` arguments: strings ``KEY=VALUE`` or
+    :class:`~bicycle_mb.motion.overrides.Override`) are applied to the parsed file before it is
+    validated, so their values pass the same checks (:mod:`bicycle_mb.motion.overrides`).
 
     Raises
     ------
@@ -285,7 +294,15 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return scenario_from_dict(data, source=path)
+    if not overrides:
+        return scenario_from_dict(data, source=path)
+    parsed = [o if isinstance(o, Override) else parse_override(o, source=path) for o in overrides]
+    data = apply_overrides(data, parsed, source=path)
+    try:
+        scenario = scenario_from_dict(data, source=path)
+    except ScenarioError as exc:
+        raise attribute_error(exc, parsed, source=path) from None
+    return replace(scenario, overrides={o.key: o.value for o in parsed})
 
 
 def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicycleParameters | None = None) -> Scenario:
