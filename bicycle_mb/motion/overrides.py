@@ -128,10 +128,11 @@ def _index(node: list, part: str, where: str, source, o: Override) -> int:
 
 
 def _assign(node, part: str, o: Override, source) -> None:
+    value = copy.deepcopy(o.value)  # a later override into this table must not change the recorded value
     if isinstance(node, list):
-        node[_index(node, part, o.key, source, o)] = o.value
+        node[_index(node, part, o.key, source, o)] = value
     else:
-        node[part] = o.value
+        node[part] = value
 
 
 _MESSAGE_KEY = re.compile(r"^([A-Za-z0-9_.\-\[\]]+)(?: = |: )")
@@ -141,8 +142,8 @@ def attribute_error(exc: ScenarioError, overrides, *, source) -> ScenarioError:
     """``exc`` (raised validating the overridden scenario) with the ``--set`` arguments it concerns.
 
     The validation's messages read ``<source>: <key> = <value>: <problem>``.  An override concerns the
-    error when its key is the error's key, lies inside it or holds it, or shares its table (a pulse table
-    created by ``--set`` and missing its ``start``; only for a missing key).  When none does, every ``--set`` is named, since the
+    error when its key is the error's key, lies inside it or holds it, or writes into the table of a
+    missing key (a pulse table created by ``--set`` and missing its ``start``).  When none does, every ``--set`` is named, since the
     error may come from their combination (a duration that the step cap allows only at a looser rtol).
     """
     overrides = list(overrides)
@@ -166,5 +167,5 @@ def _related(override_key: str, error_key: str, missing: bool) -> bool:
     a, b = override_key, error_key
     if a == b or a.startswith(b + ".") or b.startswith(a + "."):
         return True
-    parent_a, parent_b = a.rpartition(".")[0], b.rpartition(".")[0]
-    return missing and bool(parent_a) and parent_a == parent_b
+    table = b.rpartition(".")[0]  # a key missing from a table the override writes into
+    return missing and bool(table) and a.startswith(table + ".")
