@@ -80,11 +80,11 @@ class Checker:
     def compare(self, what: str, printed: str, value) -> None:
         self.compared += 1
         if value is None:
-            self.problem(f"{what}: the README says {printed}, the program gives none")
+            self.problem(f"{what}: quoted {printed}, the program gives none")
             return
         err = abs(float(printed) - float(value))
         if not err <= tolerance(printed):
-            self.problem(f"{what}: the README says {printed}, the program gives {float(value)!r} "
+            self.problem(f"{what}: quoted {printed}, the program gives {float(value)!r} "
                          f"(differs by {err:.3g}, more than the {tolerance(printed):.3g} its printing explains)")
 
     def find(self, pattern: str, text: str, what: str):
