@@ -192,14 +192,15 @@ def test_simulate_with_overrides_runs_them_and_records_them(tmp_path, capsys):
 @pytest.mark.parametrize("argument, shown", [
     ("speed=fast", "--set speed=fast: speed = 'fast': must be a number"),
     ("integrator.rtol=1e-20", "--set integrator.rtol=1e-20: integrator.rtol = 1e-20: must be"),
-    ("initial.lean_rate", "--set initial.lean_rate: expected KEY=VALUE"),
+    ("initial.lean_rate", "argument --set: expected KEY=VALUE, got 'initial.lean_rate': write --set "
+                          "initial.lean_rate=VALUE"),
     ("control.gains.lean=80", "--set control.gains.lean=80: control.kind: missing or unknown"),
 ], ids=["type", "range", "syntax", "incomplete-table"])
 def test_simulate_refuses_a_bad_override_with_exit_2_before_running(tmp_path, capsys, argument, shown):
     out = tmp_path / "out"
     code, stdout, err = simulate(capsys, write(tmp_path), "--set", argument, "--out", out)
     assert code == 2 and stdout == ""
-    assert err.startswith("bicycle-mb: error: ") and shown in err and "Traceback" not in err
+    assert "bicycle-mb" in err and "error: " in err and shown in err and "Traceback" not in err
     assert not out.exists()
 
 

@@ -41,11 +41,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "holding other files without --overwrite (all before any integration), 74 when a file cannot be written.")
     p.add_argument("scenario", metavar="SCENARIO",
                    help="scenario file (.toml), or the name of a shipped scenario (listed by `bicycle-mb scenarios`)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides",
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="overrides", type=_key_value,
                    help="override a scenario key, by its dotted name, with a TOML value, validated as in the "
                         "file (repeatable): --set speed=5 (m/s) --set initial.lean_rate=0.3 (rad/s) "
                         "--set integrator.rtol=1e-8 --set control.gains.lean=60 (N m/rad) "
-                        "--set integrator.method=RK45; the summary records them")
+                        "--set integrator.method=RK45; the keys are the scenario file's (an unknown one is "
+                        "refused, listing its table's keys); the summary records them")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default ./out/<scenario file stem>, created if missing); it must be "
                         "empty or hold an earlier run of the same scenario file, whose files are replaced")
@@ -57,9 +58,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "interrupted), "
                         "message, t_end (s), final (state by coordinate name, rad, m, rad/s, m/s), "
                         "max_holonomic_residual (m), max_nonholonomic_residual (m/s), energy_drift_relative, "
-                        "n_rhs, wall_time_s and more")
+                        "n_rhs, wall_time_s, columns (unit and meaning of each CSV column), scenario (the "
+                        "settings, with the overrides) and more")
     p.set_defaults(run=run)
     return p
+
+
+def _key_value(text: str) -> str:
+    """A ``--set`` argument with its ``=`` (the rest is checked with the scenario, naming its file)."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}: write --set {text}=VALUE, with no "
+                                         f"space around the = (e.g. --set speed=5)")
+    return text
 
 
 class ProgressBar:
