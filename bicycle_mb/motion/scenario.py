@@ -58,6 +58,9 @@ can resolve (:mod:`bicycle_mb.motion.limits`, whose docstring gives each range a
 range is refused with the range.  Implausible but computable values (a 50 m/s coast, a parachute's
 drag area) are kept in :attr:`Scenario.warnings`, which the command line prints on stderr.
 
+``bicycle-mb simulate --set KEY=VALUE`` changes a key for one run (:mod:`bicycle_mb.motion.overrides`):
+:func:`load_scenario` applies it to the parsed file and validates the result here, as for a file.
+
 The file must be a regular file of at most :data:`MAX_SCENARIO_BYTES`, in UTF-8 (a byte-order mark is
 allowed); anything else (a FIFO, a device, a latin-1 comment) is refused naming the file.
 """
