@@ -339,12 +339,19 @@ FORCE = '[[loads.force]]\nbody = "rear_frame"\npoint = [0, 0, -1]\ndirection = [
     (FORCE + "colour = 1\n", "loads.force[0].colour", "unknown key"),
     (FORCE.replace("shape", "x") + 'shape = "square"\n', "loads.force[0].shape", "unknown shape"),
     ('[control]\nkind = "lqr"\n[control.gains]\nlean = 1\n', "control.kind", "pd"),
+    ('[control]\nkind = "pd"\n[control.gains]\nlean = 1\nlean_rate = 0\nsteer = 0\n', "control.gains.steer_rate",
+     "missing"),
+    ('[control]\nkind = "pd"\n[control.gains]\nlean = "80"\nlean_rate = 0\nsteer = 0\nsteer_rate = 0\n',
+     "control.gains.lean", "must be a number, not str"),
     ('[control]\nkind = "pd"\n', "control.gains", "missing"),
-    ('[control]\nkind = "pd"\n[control.gains]\nlean = inf\n', "control.gains.lean", "finite"),
-    ('[control]\nkind = "pd"\nsaturation = 0\n[control.gains]\nlean = 1\n', "control.saturation", "positive"),
+    ('[control]\nkind = "pd"\n[control.gains]\nlean = inf\nlean_rate = 0\nsteer = 0\nsteer_rate = 0\n',
+     "control.gains.lean", "finite"),
+    ('[control]\nkind = "pd"\nsaturation = 0\n[control.gains]\nlean = 1\nlean_rate = 0\nsteer = 0\nsteer_rate = 0\n',
+     "control.saturation", "positive"),
     ('[control]\nkind = "pd"\n[control.gains]\nyaw = 1\n', "control.gains.yaw", "unknown key"),
 ], ids=["body", "point word", "point length", "zero direction", "negative duration", "negative start", "nan",
-        "unknown key", "shape", "control kind", "no gains", "gain inf", "saturation", "unknown gain"])
+        "unknown key", "shape", "control kind", "missing gain", "string gain", "no gains", "gain inf", "saturation",
+        "unknown gain"])
 def test_bad_loads_and_control_are_refused_naming_file_key_and_value(tmp_path, body, key, problem):
     path = _scenario(tmp_path, body)
     with pytest.raises(ScenarioError) as info:
@@ -387,3 +394,18 @@ def test_a_controller_failing_mid_run_stops_it_failed_with_what_was_computed(bik
     run = simulate(bike, mode=CONSTANT_ENERGY, duration=2.0, speed=4.6, initial={"lean_rate": 0.5}, controller=flaky)
     assert run.status == "failed" and "sensor lost" in run.message and "RuntimeError" in run.message
     assert 0.3 < run.t_end <= 0.43 and len(run.t) > 30
+
+
+def test_eig_control_closes_the_loop_on_the_control_files_own_model(tmp_path, capsys):
+    """A scenario used as a control file brings its bicycle: without MODEL, eig --control uses the model
+    the file names; with a different MODEL, MODEL is used and a warning says so."""
+    path = tmp_path / "fisher.toml"
+    path.write_text(f'model = "{ROOT / "models" / "FisherBenchmark.txt"}"\nmode = "constant-speed"\nduration = 1.0\n'
+                    'speed = 2.0\n[control]\nkind = "pd"\n[control.gains]\nlean = 80\nlean_rate = 18\nsteer = -18\n'
+                    'steer_rate = -2\n')
+    assert main(["eig", "--control", str(path), "--speeds", "2:2:1", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["model"] == "Fisher" and err == ""
+    assert main(["eig", "meijaard2007_benchmark", "--control", str(path), "--speeds", "2:2:1", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["model"] == "meijaard2007_benchmark" and "names model" in err and "warning" in err

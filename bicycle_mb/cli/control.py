@@ -5,13 +5,16 @@ included)."""
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ..linear.analytic import benchmark_coefficients
-from ..motion.scenario_loads import load_control
-from .registry import format_complex, model_path, print_json, read_model
+import sys
+
+from ..motion.scenario_loads import load_control_file
+from .registry import PROG, format_complex, model_path, print_json, read_model
 
 __all__ = ["CONTROL_HELP", "run_closed_loop_eig", "run_closed_loop_linearize"]
 
@@ -20,9 +23,24 @@ CONTROL_HELP = ("TOML file with a [control] table (a scenario file will do): use
                 "k_lean_rate lean_rate + k_steer steer + k_steer_rate steer_rate (N m)")
 
 
+def _law_and_model(args):
+    """The control law and the model to close it on: MODEL if given, else the model the control file
+    names (a scenario's own bicycle), else the embedded benchmark.  A MODEL that differs from the one
+    the file names is used, with a warning."""
+    law, named = load_control_file(args.control)
+    if args.model is None:
+        return law, named
+    if named is not None and model_path(args.model).resolve() != named.resolve():
+        print(f"{PROG}: warning: {args.control} names model {str(named)!r}; using MODEL {args.model!r}",
+              file=sys.stderr)
+    return law, args.model
+
+
 def _gains(law) -> dict:
-    return {k: getattr(law, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean",
-                                         "saturation")}
+    """The law's settings for the output; ``saturation`` None where there is none (JSON has no inf)."""
+    gains = {k: getattr(law, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean")}
+    gains["saturation"] = law.saturation if math.isfinite(law.saturation) else None
+    return gains
 
 
 def _stable_ranges(coeffs, law, speeds: np.ndarray, eigs: np.ndarray) -> list[list[float]]:
@@ -52,8 +70,8 @@ def _stable_ranges(coeffs, law, speeds: np.ndarray, eigs: np.ndarray) -> list[li
 def run_closed_loop_eig(args: argparse.Namespace) -> int:
     from ..linear.closed_loop import closed_loop_eigenvalues
 
-    params = read_model(args.model)
-    law = load_control(args.control)
+    law, model = _law_and_model(args)
+    params = read_model(model)
     coeffs = benchmark_coefficients(params)
     speeds = np.asarray(args.speeds, dtype=float)
     eigs = closed_loop_eigenvalues(coeffs, law, speeds)
@@ -88,8 +106,8 @@ def run_closed_loop_linearize(args: argparse.Namespace) -> int:
     from ..linear.closed_loop import STATE_NAMES, closed_loop_state_matrix, numerical_closed_loop
     from ..model.dynamics import Bicycle
 
-    bike = Bicycle.from_file(model_path(args.model))
-    law = load_control(args.control)
+    law, model = _law_and_model(args)
+    bike = Bicycle.from_file(model_path(model))
     numeric, error = numerical_closed_loop(bike, law, speed=args.speed, mode=args.mode, step=args.step,
                                            levels=args.levels)
     analytic = closed_loop_state_matrix(benchmark_coefficients(bike.parameters), law, args.speed)

@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from ..model.parameters import MODEL_FILE_HELP
+from .registry import model_path
 
 __all__ = ["add_parser", "run"]
 
@@ -36,7 +37,7 @@ def run(args) -> int:
     from ..figures.drawing import draw_bicycle
     from ..model.dynamics import Bicycle
 
-    bicycle = Bicycle.from_file(args.model)
+    bicycle = Bicycle.from_file(model_path(args.model))
     out = Path(args.out) if args.out else Path.cwd() / f"{bicycle.name}.png"
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise ScenarioError(f"--out = {str(out)!r}: write a .png, .pdf or .svg file")

@@ -13,6 +13,7 @@ import argparse
 from pathlib import Path
 
 from ..model.parameters import MODEL_FILE_HELP
+from .registry import model_path
 
 __all__ = ["add_parser", "run"]
 
@@ -40,7 +41,7 @@ def run(args) -> int:
     from ..motion.replay import load_run
 
     recorded = load_run(args.run_dir)
-    bicycle = recorded.bicycle(args.model)
+    bicycle = recorded.bicycle(model_path(args.model))
     folder = Path(args.out) if args.out else recorded.folder
     try:
         folder.mkdir(parents=True, exist_ok=True)

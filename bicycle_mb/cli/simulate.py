@@ -155,6 +155,8 @@ def run(args) -> int:
             progress = ProgressBar(sys.stderr)
             try:
                 result = run_scenario(scenario, progress=progress, should_stop=INTERRUPTS.requested)
+            except ScenarioError:  # already names the file and the key (e.g. no steady turn to start on)
+                raise
             except (ConfigurationError, ValueError) as exc:
                 raise ScenarioError(f"{scenario.path}: [initial] {_initial(scenario)}, speed = {scenario.speed!r}: "
                                     f"the run cannot start: {exc}") from None

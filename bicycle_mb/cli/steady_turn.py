@@ -15,7 +15,7 @@ import math
 
 from ..errors import BicycleError
 from ..model.parameters import MODEL_FILE_HELP
-from .registry import format_complex, print_json
+from .registry import format_complex, model_path, print_json
 
 __all__ = ["add_turn_parser", "add_family_parser", "run_turn", "run_family", "parse_leans"]
 
@@ -107,7 +107,7 @@ def add_family_parser(subparsers) -> argparse.ArgumentParser:
 def _bicycle(model):
     from ..model.dynamics import Bicycle
 
-    return Bicycle.from_file(model)
+    return Bicycle.from_file(model_path(model))
 
 
 def _check_speed(args) -> None:

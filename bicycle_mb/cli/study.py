@@ -30,7 +30,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "max_holonomic_residual (m), and with [bisect] the largest value of a key for which the run "
                     "completes.  Writes results.csv, eigenvalues.npz (linear), PNG figures and study.json.  "
                     "Finished cases are persisted as they complete; --resume reuses them.")
-    p.add_argument("study", metavar="STUDY", help="study file (.toml)")
+    p.add_argument("study", metavar="STUDY", help="study file (.toml), or the name of a shipped study in scenarios/studies")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./out/<study file stem>, created if missing)")
     p.add_argument("--scheduler", default="processes", metavar="SCHEDULER",
                    help="serial (this process), processes (a local process pool, the default), dask-local (a "
@@ -96,9 +96,10 @@ def run(args) -> int:
 
     from ..figures.studies import draw_study_figures
     from ..motion.output import prepare_output_folder
+    from ..model.shipped import find_study
     from ..studies import load_study, run_study
 
-    study = load_study(args.study)
+    study = load_study(find_study(args.study))
     folder = Path(args.out) if args.out else Path.cwd() / "out" / study.name
     prepare_output_folder(folder, scenario_path=study.path)
     progress = StudyProgress(sys.stderr)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["models_folder", "scenarios_folder", "shipped_models", "shipped_scenarios", "find_model", "find_scenario",
+__all__ = ["models_folder", "scenarios_folder", "shipped_models", "shipped_scenarios", "find_model", "find_scenario", "shipped_studies", "find_study",
            "MODEL_SUFFIXES"]
 
 _PACKAGE = Path(__file__).resolve().parent.parent
@@ -70,3 +70,14 @@ def find_model(text: str | Path) -> Path:
 def find_scenario(text: str | Path) -> Path:
     """A scenario argument as a path, as :func:`find_model` does for models."""
     return _find(text, shipped_scenarios())
+
+
+def shipped_studies() -> dict[str, Path]:
+    """Name -> path of every shipped study (``scenarios/studies/*.toml``), sorted by name."""
+    folder = scenarios_folder()
+    return _listing(None if folder is None or not (folder / "studies").is_dir() else folder / "studies", (".toml",))
+
+
+def find_study(text: str | Path) -> Path:
+    """A study argument as a path, as :func:`find_model` does for models."""
+    return _find(text, shipped_studies())

@@ -46,7 +46,7 @@ from ..model.control import PDController
 from ..textfile import read_text
 
 __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
-           "parse_forces", "parse_series", "parse_control", "read_series", "load_control"]
+           "parse_forces", "parse_series", "parse_control", "read_series", "load_control", "load_control_file"]
 
 BODIES = ("rear_frame", "front_frame", "rear_wheel", "front_wheel")
 FORCE_KEYS = ("body", "point", "direction", "magnitude", "start", "duration", "shape")
@@ -96,7 +96,7 @@ def _fail(path, key, value, problem) -> ScenarioError:
 
 def _number(path, key, value, *, check=lambda v: True, what="a finite number") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(path, key, value, f"must be {what}")
+        raise _fail(path, key, value, f"must be a number, not {type(value).__name__}: {what}")
     try:
         number = float(value)
     except OverflowError:
@@ -214,8 +214,12 @@ def parse_control(path: Path, table) -> PDController:
         raise _fail(path, "control.gains", None, "missing (required): [control.gains] lean, lean_rate, steer, "
                                                  "steer_rate")
     _keys(path, gains, "control.gains", GAIN_KEYS)
-    values = {k: _number(path, f"control.gains.{k}", gains.get(k, 0.0),
-                         what="a finite gain (N m/rad or N m s/rad)") for k in GAIN_KEYS}
+    missing = [k for k in GAIN_KEYS if k not in gains]
+    if missing:  # no silent zero gain: a forgotten gain is a mistake more often than a choice
+        raise _fail(path, f"control.gains.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)} "
+                                                              f"(0 for a term the law does not use)")
+    values = {k: _number(path, f"control.gains.{k}", gains[k],
+                         what="a finite number (a gain in N m/rad or N m s/rad)") for k in GAIN_KEYS}
     reference = _number(path, "control.reference_lean", table.get("reference_lean", 0.0),
                         check=lambda v: abs(v) < math.pi / 2, what="a lean angle in rad, |reference_lean| < pi/2")
     saturation = math.inf
@@ -227,6 +231,12 @@ def parse_control(path: Path, table) -> PDController:
 
 def load_control(path) -> PDController:
     """The ``[control]`` table of any TOML file (a scenario or a file holding only that table)."""
+    return load_control_file(path)[0]
+
+
+def load_control_file(path) -> tuple[PDController, Path | None]:
+    """The ``[control]`` table of any TOML file and the model the file names (its ``model`` key,
+    resolved against the file's folder as a scenario's is), or None if it names none."""
     import tomllib
 
     path = Path(path)
@@ -237,4 +247,8 @@ def load_control(path) -> PDController:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     if "control" not in data:
         raise ScenarioError(f"{path}: control: missing: the file has no [control] table")
-    return parse_control(path, data["control"])
+    model = data.get("model")
+    if model is not None and not isinstance(model, str):
+        raise _fail(path, "model", model, "must be a model file name (a string)")
+    resolved = None if model is None else (Path(model) if Path(model).is_absolute() else path.parent / model)
+    return parse_control(path, data["control"]), resolved

@@ -114,7 +114,7 @@ def run_study(study: Study, folder, *, scheduler: str = "processes", workers: in
         "cases": len(records), "completed": succeeded, "failed": len(records) - succeeded,
         "reused": store.reused, "scheduler": executor.name, "workers": executor.workers,
         "wall_time_s": wall, "cases_per_second": computed / wall if wall > 0 else None,
-        "statuses": dict(sorted(Counter(r.status for r in records).items())),
+        "statuses": dict(sorted(Counter(str(getattr(r.status, "value", r.status)) for r in records).items())),
         "output_folder": str(folder), "files": files + [STUDY_FILE],
     }
     store.write_summary(summary)
