@@ -13,7 +13,8 @@ characteristic speeds of Meijaard et al. (2007) are zeros of polynomials derived
   solved in closed form;
 * weave speed ``v_w``: a pair of roots ``s = +-i w`` (``w > 0``), where the Hurwitz determinant
   ``a3 a2 a1 - a4 a1**2 - a0 a3**2`` of the quartic ``a4 s**4 + ... + a0`` changes sign;
-  bracketed from a sweep of speeds and solved with :func:`scipy.optimize.brentq`;
+  bracketed from a sweep of speeds (whose eigenvalues are computed only where the sweep can see a
+  change, :mod:`bicycle_mb.linear.sweep`) and solved with :func:`scipy.optimize.brentq`;
 * double-root speed ``v_d``: ``p = dp/ds = 0``, solved by two-dimensional Newton iteration
   in ``(s, v)`` from the sweep's estimate.
 
@@ -41,6 +42,10 @@ from scipy.optimize import brentq
 from .analytic import LinearCoefficients
 from ..errors import ParameterError
 from .branches import MODE_NAMES, follow_branches, label_eigenvalues
+from .horner import derivative_polynomials as _derivative_polynomials
+from .horner import p_and_derivatives as _p_and_derivatives
+from .horner import polyval as _polyval
+from .sweep import COARSE_STEP, sparse_sweep
 
 __all__ = [
     "MODE_NAMES",
@@ -229,19 +234,6 @@ def _hurwitz_polynomial(P: np.ndarray) -> np.ndarray:
     return npoly.polysub(npoly.polysub(mul(mul(a3, a2), a1), mul(a4, mul(a1, a1))), mul(a0, mul(a3, a3)))
 
 
-def _polyval(c: np.ndarray, v: float) -> float:
-    return float(npoly.polyval(v, c))
-
-
-def _p_and_derivatives(P: np.ndarray, s: float, v: float) -> tuple[float, float, float, float, float]:
-    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)``."""
-    Ps = npoly.polyder(P, axis=0)
-    Pss = npoly.polyder(Ps, axis=0)
-    Pv = npoly.polyder(P, axis=1)
-    Psv = npoly.polyder(Ps, axis=1)
-    return tuple(float(npoly.polyval2d(s, v, c)) for c in (P, Ps, Pss, Pv, Psv))
-
-
 # --------------------------------------------------------------------------------------------
 # Eigenvalues and labels
 
@@ -345,8 +337,8 @@ def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
     weave's real part changes sign while it is a complex pair at both ends; each is refined on
     the Hurwitz determinant.
     """
-    a1, a3 = P[1], P[3]
-    hurwitz = _hurwitz_polynomial(P)
+    a1, a3 = P[1].tolist(), P[3].tolist()
+    hurwitz = _hurwitz_polynomial(P).tolist()
     negative = weave.real < 0.0
     crossings = []
     for i in np.flatnonzero((negative[:-1] != negative[1:]) & weave_pair[:-1] & weave_pair[1:]):
@@ -380,7 +372,7 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
         # a few more steps, and keep the iterate with the smallest residual.
         best, best_residual, settled = None, np.inf, 0
         for _ in range(60):
-            p, ps, pss, pv, psv = _p_and_derivatives(P, s, v)
+            p, ps, pss, pv, psv = _p_and_derivatives(polynomials, s, v)
             residual = abs(p) + abs(ps)
             if residual < best_residual:
                 best, best_residual = (v, s), residual
@@ -396,6 +388,7 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
                     return best
         return None
 
+    polynomials = _derivative_polynomials(P)
     s_guess = float(s_guess)
     width = v_hi - v_lo
     found = newton(s_guess, 0.5 * (v_lo + v_hi))
@@ -421,8 +414,8 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
     stable = max_real < 0.0
     if not stable.any():
         return []
-    a0 = P[0]
-    hurwitz = _hurwitz_polynomial(P)
+    a0 = P[0].tolist()
+    hurwitz = _hurwitz_polynomial(P).tolist()
 
     def boundary(i: int) -> float:
         lo, hi = float(speeds[i]), float(speeds[i + 1])
@@ -442,10 +435,8 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
     intervals = []
     start = float(speeds[0]) if stable[0] else None
-    for i in range(len(speeds) - 1):
-        if stable[i] == stable[i + 1]:
-            continue
-        v = boundary(i)
+    for i in np.flatnonzero(stable[:-1] != stable[1:]):
+        v = boundary(int(i))
         if stable[i + 1]:
             start = v
         else:
@@ -457,7 +448,7 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
 
 def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max: float = 10.0,
-                          n: int = DEFAULT_SEARCH_POINTS) -> CharacteristicSpeeds:
+                          n: int = DEFAULT_SEARCH_POINTS, *, coarse_step: int = COARSE_STEP) -> CharacteristicSpeeds:
     """Weave, capsize and double-root speeds and the self-stable range, in [v_min, v_max].
 
     A sweep of ``n`` equally spaced speeds brackets each event; each is then solved to full
@@ -475,6 +466,10 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         Searched speed range (m/s).
     n : int
         Number of speeds in the sweep (>= 2).
+    coarse_step : int
+        The eigenvalues are computed at every ``coarse_step``-th sweep speed and at every sweep speed
+        where something may change (:mod:`bicycle_mb.linear.sweep`); 1 computes them at every sweep
+        speed (the dense sweep, the same result, slower).
 
     Returns
     -------
@@ -493,13 +488,13 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
     speeds = np.linspace(v_min, v_max, max(int(n), 2))
     P = characteristic_polynomial(coeffs)
     candidates = _capsize_candidates(P, v_min, v_max)
-    followed = _follow(coeffs, np.concatenate([speeds, candidates]))
-    eigs, modes = followed.eigenvalues[:speeds.size], followed.modes[:speeds.size]
-    named = followed.names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
+    eigs, modes, names, at_candidates = sparse_sweep(lambda v: _follow(coeffs, v), P, speeds,
+                                                     np.array(candidates), step=coarse_step)
+    named = names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
 
     # Capsize: roots of det(g K0 + v^2 K2) at which the capsize eigenvalue is the zero one.
     capsize = MODE_NAMES.index("capsize")
-    capsize_roots = [v for v, at in zip(candidates, followed.eigenvalues[speeds.size:])
+    capsize_roots = [v for v, at in zip(candidates, at_candidates)
                      if named and int(np.argmin(np.abs(at))) == capsize]
     capsize_speed = capsize_roots[0] if capsize_roots else None
 
