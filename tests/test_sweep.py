@@ -47,10 +47,11 @@ def _sweeps(coeffs, v_min, v_max, n):
 
 
 def _assert_same_reading(sparse, dense):
-    eigs, modes, names, at_extra = sparse
+    eigs, modes, at_extra = sparse
     np.testing.assert_array_equal(_pattern(eigs, modes), _pattern(dense[0], dense[1]))
-    assert names == dense[2]
-    np.testing.assert_array_equal(at_extra, dense[3])
+    assert at_extra.names == dense[2].names and at_extra.naming_speed == dense[2].naming_speed
+    np.testing.assert_array_equal(at_extra.eigenvalues, dense[2].eigenvalues)
+    assert at_extra.modes.tolist() == dense[2].modes.tolist()
     # Where the reading changes between neighbours, both ends are the dense sweep's eigenvalues themselves.
     pattern = _pattern(dense[0], dense[1])
     change = np.flatnonzero(np.any(pattern[1:] != pattern[:-1], axis=1))

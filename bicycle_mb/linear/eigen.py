@@ -41,7 +41,7 @@ from scipy.optimize import brentq
 
 from .analytic import LinearCoefficients
 from ..errors import ParameterError
-from .branches import MODE_NAMES, follow_branches, label_eigenvalues
+from .branches import MODE_NAMES, Branches, follow_branches, label_eigenvalues
 from .horner import derivative_polynomials as _derivative_polynomials
 from .horner import p_and_derivatives as _p_and_derivatives
 from .horner import polyval as _polyval
@@ -284,11 +284,12 @@ def eigenvalues(coeffs: LinearCoefficients, speeds, *, characteristic: bool = Tr
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)):
         raise ValueError("speeds must be a non-empty 1-D array of finite speeds (m/s)")
-    followed = _follow(coeffs, speeds)
-    found = None
-    if characteristic:
-        found = characteristic_speeds(coeffs, float(max(0.0, speeds.min())), float(speeds.max()),
-                                      n=search_points)
+    found = followed = None
+    if characteristic:  # the speeds are followed with the search's sweep, in one batch
+        found, followed = _characteristic(coeffs, float(max(0.0, speeds.min())), float(speeds.max()),
+                                          search_points, COARSE_STEP, speeds)
+    if followed is None:
+        followed = _follow(coeffs, speeds)
     return EigenResult(speeds=speeds, eigenvalues=followed.eigenvalues, modes=followed.modes, characteristic=found,
                        names=followed.names, naming_speed=followed.naming_speed)
 
@@ -328,17 +329,16 @@ def _refine(f, a: float, b: float) -> float | None:
     return float(brentq(f, a, b, xtol=np.finfo(float).tiny, rtol=4 * _EPS, maxiter=200))
 
 
-def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
-                     weave_pair: np.ndarray) -> list[tuple[float, float]]:
+def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray, weave_pair: np.ndarray,
+                     hurwitz: list) -> list[tuple[float, float]]:
     """(speed, w) where the complex weave pair crosses the imaginary axis, increasing speed.
 
     ``weave`` (n,) is the weave branch with positive imaginary part, ``weave_pair`` (n,) whether
     the two weave branches are a complex pair there.  Brackets are sweep intervals in which the
     weave's real part changes sign while it is a complex pair at both ends; each is refined on
-    the Hurwitz determinant.
+    the Hurwitz determinant, whose coefficients in v are ``hurwitz`` (:func:`_hurwitz_polynomial`).
     """
     a1, a3 = P[1].tolist(), P[3].tolist()
-    hurwitz = _hurwitz_polynomial(P).tolist()
     negative = weave.real < 0.0
     crossings = []
     for i in np.flatnonzero((negative[:-1] != negative[1:]) & weave_pair[:-1] & weave_pair[1:]):
@@ -408,14 +408,13 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
 
 
 def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndarray, eigs: np.ndarray,
-                      capsize_roots: list[float], weave_roots: list[float]) -> list[list[float]]:
+                      capsize_roots: list[float], weave_roots: list[float], hurwitz: list) -> list[list[float]]:
     """Intervals of speeds with all real parts negative, ends refined by root finding."""
     max_real = eigs.real.max(axis=1)
     stable = max_real < 0.0
     if not stable.any():
         return []
     a0 = P[0].tolist()
-    hurwitz = _hurwitz_polynomial(P).tolist()
 
     def boundary(i: int) -> float:
         lo, hi = float(speeds[i]), float(speeds[i + 1])
@@ -481,16 +480,24 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         If the mass matrix M is singular.
     """
     _check_mass_matrix(coeffs)
+    return _characteristic(coeffs, v_min, v_max, n, coarse_step, np.empty(0))[0]
+
+
+def _characteristic(coeffs: LinearCoefficients, v_min: float, v_max: float, n: int, coarse_step: int,
+                    also: np.ndarray) -> tuple[CharacteristicSpeeds, Branches | None]:
+    """:func:`characteristic_speeds`, and the branches at the speeds ``also`` (m/s, shape (k,)) followed
+    with its sweep (None if the range is empty: there is no sweep)."""
     v_min = max(0.0, float(v_min))
     v_max = float(v_max)
     if not v_max > v_min:
-        return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max)))
+        return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max))), None
     speeds = np.linspace(v_min, v_max, max(int(n), 2))
     P = characteristic_polynomial(coeffs)
     candidates = _capsize_candidates(P, v_min, v_max)
-    eigs, modes, names, at_candidates = sparse_sweep(lambda v: _follow(coeffs, v), P, speeds,
-                                                     np.array(candidates), step=coarse_step)
-    named = names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
+    eigs, modes, extra = sparse_sweep(lambda v: _follow(coeffs, v), P, speeds,
+                                      np.concatenate([candidates, also]), step=coarse_step)
+    at_candidates = extra.eigenvalues[:len(candidates)]
+    named = extra.names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
 
     # Capsize: roots of det(g K0 + v^2 K2) at which the capsize eigenvalue is the zero one.
     capsize = MODE_NAMES.index("capsize")
@@ -500,7 +507,8 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
 
     # Where the two weave branches are a complex pair (the weave's name applies to both).
     weave_pair = (modes[:, 0] == "weave") & (eigs[:, 0].imag != 0.0) if named else np.zeros(speeds.size, bool)
-    crossings = _weave_crossings(P, speeds, eigs[:, 0], weave_pair)
+    hurwitz = _hurwitz_polynomial(P).tolist()  # coefficients in v, for both root findings below
+    crossings = _weave_crossings(P, speeds, eigs[:, 0], weave_pair, hurwitz)
     weave_speed, weave_frequency = crossings[0] if crossings else (None, None)
 
     double_root_speed = double_root = None
@@ -513,7 +521,10 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         if found is not None:
             double_root_speed, double_root = found
 
-    stable_range = _stable_intervals(P, coeffs, speeds, eigs, capsize_roots, [v for v, _ in crossings])
+    stable_range = _stable_intervals(P, coeffs, speeds, eigs, capsize_roots, [v for v, _ in crossings], hurwitz)
+    k = len(candidates)
+    at_also = Branches(speeds=also, eigenvalues=extra.eigenvalues[k:], names=extra.names, modes=extra.modes[k:],
+                       naming_speed=extra.naming_speed)
     return CharacteristicSpeeds(
         weave_speed=weave_speed,
         weave_frequency=weave_frequency,
@@ -522,4 +533,4 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         double_root=double_root,
         stable_range=stable_range,
         search_range=(v_min, v_max),
-    )
+    ), at_also

@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .branches import Branches
+
 __all__ = ["COARSE_STEP", "NEAR_ZERO", "REFINEMENT", "discriminant", "settled_intervals", "sparse_sweep"]
 
 #: Sweep intervals per stretch at the coarsest level: 1001 speeds give 25 stretches of 0.4 m/s over
@@ -53,14 +55,6 @@ REFINEMENT = 4
 NEAR_ZERO = 1e-9
 
 
-def _horner(c: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``sum_j c[j] v**j`` at every ``v`` (increasing powers)."""
-    out = np.full(v.shape, c[-1])
-    for coefficient in c[-2::-1]:
-        out = out * v + coefficient
-    return out
-
-
 def discriminant(a0, a1, a2, a3, a4):
     """Discriminant of ``a4 s**4 + a3 s**3 + a2 s**2 + a1 s + a0`` and a bound on its round-off.
 
@@ -72,12 +66,12 @@ def discriminant(a0, a1, a2, a3, a4):
     of it may have either sign.  Arrays of any (common) shape.
     """
     t0 = (a2 * a2, 3.0 * a3 * a1, 12.0 * a4 * a0)
-    t1 = (2.0 * a2**3, 9.0 * a3 * a2 * a1, 27.0 * a3 * a3 * a0, 27.0 * a4 * a1 * a1, 72.0 * a4 * a2 * a0)
+    t1 = (2.0 * a2 * t0[0], 9.0 * a3 * a2 * a1, 27.0 * a3 * a3 * a0, 27.0 * a4 * a1 * a1, 72.0 * a4 * a2 * a0)
     d0 = t0[0] - t0[1] + t0[2]
     d1 = t1[0] - t1[1] + t1[2] + t1[3] - t1[4]
     s0 = np.abs(t0[0]) + np.abs(t0[1]) + np.abs(t0[2])
     s1 = sum(np.abs(t) for t in t1)
-    cube = 4.0 * d0**3
+    cube = 4.0 * d0 * d0 * d0
     return (cube - d1 * d1) / 27.0, (12.0 * d0 * d0 * s0 + 2.0 * np.abs(d1) * s1 + np.abs(cube) + d1 * d1) / 27.0
 
 
@@ -101,9 +95,10 @@ def settled_intervals(P: np.ndarray, speeds: np.ndarray) -> np.ndarray:
     ndarray of bool, shape (n - 1,)
         Interval i is ``[speeds[i], speeds[i + 1]]``.
     """
-    a = [_horner(P[i], speeds) for i in range(5)]
-    scale = [_horner(np.abs(P[i]), np.abs(speeds)) for i in range(5)]
-    terms = (a[3] * a[2] * a[1], a[4] * a[1] ** 2, a[0] * a[3] ** 2)
+    powers = np.cumprod(np.vstack([np.ones_like(speeds)] + [speeds] * (P.shape[1] - 1)), axis=0)  # v**j
+    a = P @ powers  # a[i] = sum_j P[i, j] v**j, shape (5, n)
+    scale = np.abs(P) @ np.abs(powers)
+    terms = (a[3] * a[2] * a[1], a[4] * a[1] * a[1], a[0] * a[3] * a[3])
     hurwitz, hurwitz_scale = terms[0] - terms[1] - terms[2], sum(np.abs(t) for t in terms)
     disc, disc_scale = discriminant(*a)
     signs = np.array([_signs(a[i], scale[i]) for i in range(4)]
@@ -149,10 +144,8 @@ def sparse_sweep(follow, P: np.ndarray, speeds: np.ndarray, extra: np.ndarray, s
         Followed eigenvalues (1/s) at the sweep; in a quiet stretch, those of its first end.
     modes : ndarray, shape (n, 4), object
         Their names (as :class:`~bicycle_mb.linear.branches.Branches`), alike.
-    names : tuple
-        The branches' names.
-    at_extra : ndarray, shape (k, 4), complex
-        Followed eigenvalues (1/s) at ``extra``.
+    at_extra : Branches
+        The branches at ``extra`` (with their names and naming speed).
     """
     n = speeds.size
     extra = np.asarray(extra, dtype=float)
@@ -177,4 +170,7 @@ def sparse_sweep(follow, P: np.ndarray, speeds: np.ndarray, extra: np.ndarray, s
     row = np.full(n, -1)
     row[ends] = np.arange(ends.size)
     row = np.maximum.accumulate(row)
-    return eigs[row], modes[row], followed.names, followed.eigenvalues[ends.size:]
+    m = ends.size
+    at_extra = Branches(speeds=extra, eigenvalues=followed.eigenvalues[m:], names=followed.names,
+                        modes=followed.modes[m:], naming_speed=followed.naming_speed)
+    return eigs[row], modes[row], at_extra

@@ -1,11 +1,11 @@
 """Linear cases: the eigenvalues against speed and the characteristic speeds of one bicycle per case.
 
 A case's bicycle is the study's model with the case's symbols replaced (:meth:`BicycleParameters.replace`,
-which validates the set again); its Appendix A coefficients give, exactly as ``bicycle-mb eig`` does,
-
-* the labelled eigenvalues at the study's speeds (:func:`bicycle_mb.linear.eigen.eigenvalues`), and
-* the characteristic speeds searched over ``[max(0, min(speeds)), max(speeds)]`` with the default sweep
-  (:func:`bicycle_mb.linear.eigen.characteristic_speeds`, the same call as ``bicycle-mb eig``).
+which validates the set again); its Appendix A coefficients give the labelled eigenvalues at the study's
+speeds and the characteristic speeds searched over ``[max(0, min(speeds)), max(speeds)]`` with the default
+sweep, in the one call ``bicycle-mb eig`` makes (:func:`bicycle_mb.linear.eigen.eigenvalues`).  If it
+fails, the eigenvalues and the characteristic speeds (:func:`bicycle_mb.linear.eigen.characteristic_speeds`)
+are tried apart, so that the message says which.
 
 So each case equals ``bicycle-mb eig MODEL --speeds FROM:TO:N`` for its bicycle.  An invalid parameter set
 or a singular mass matrix is a failed case with the error's message.
@@ -26,6 +26,9 @@ __all__ = ["LINEAR_QUANTITIES", "LinearChunk", "run_linear_chunk", "warm_up_line
 #: A linear case's quantities, in the order of ``results.csv`` (m/s, except the frequency in rad/s).
 LINEAR_QUANTITIES = ("weave_speed", "weave_frequency", "capsize_speed", "double_root_speed", "stable_from",
                      "stable_to", "n_stable_ranges")
+
+
+_ERRORS = (ParameterError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 class LinearChunk:
@@ -56,29 +59,37 @@ def run_linear_chunk(chunk: LinearChunk) -> list[CaseRecord]:
     speeds = chunk.speeds
     v_min, v_max = max(0.0, float(speeds.min())), float(speeds.max())
     records: list[CaseRecord] = []
-    ok: list[tuple[int, object]] = []  # (index in records, coefficients)
     for case, values in chunk.cases:
         try:
             coeffs = benchmark_coefficients(chunk.parameters.replace(**values))
-            eigs = eigenvalues(coeffs, speeds, characteristic=False).eigenvalues
-        except (ParameterError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            nan = np.full((len(speeds), 4), np.nan + 1j * np.nan)
-            records.append(CaseRecord(case, values, FAILED, str(exc), dict.fromkeys(LINEAR_QUANTITIES), nan))
+        except _ERRORS as exc:
+            records.append(_failed(case, values, str(exc), len(speeds)))
             continue
-        ok.append((len(records), coeffs))
-        records.append(CaseRecord(case, values, COMPLETED, "", {}, eigs))
-    if not ok:
-        return records
-    for index, coeffs in ok:
-        record = records[index]
+        try:  # one call, as bicycle-mb eig makes it (the speeds followed with the search's sweep)
+            result = eigenvalues(coeffs, speeds, search_points=DEFAULT_SEARCH_POINTS)
+            records.append(CaseRecord(case, values, COMPLETED, "", _quantities(result.characteristic),
+                                      result.eigenvalues))
+            continue
+        except _ERRORS:
+            pass  # which of the two parts failed, and why: each on its own
+        try:
+            eigs = eigenvalues(coeffs, speeds, characteristic=False).eigenvalues
+        except _ERRORS as exc:
+            records.append(_failed(case, values, str(exc), len(speeds)))
+            continue
         try:
             found = characteristic_speeds(coeffs, v_min, v_max, DEFAULT_SEARCH_POINTS)
-        except (ParameterError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            record.status, record.message = FAILED, f"characteristic speeds: {exc}"
-            record.quantities = dict.fromkeys(LINEAR_QUANTITIES)
+        except _ERRORS as exc:
+            records.append(CaseRecord(case, values, FAILED, f"characteristic speeds: {exc}",
+                                      dict.fromkeys(LINEAR_QUANTITIES), eigs))
             continue
-        record.quantities = _quantities(found)
+        records.append(CaseRecord(case, values, COMPLETED, "", _quantities(found), eigs))
     return records
+
+
+def _failed(case: int, values: dict, message: str, n_speeds: int) -> CaseRecord:
+    nan = np.full((n_speeds, 4), np.nan + 1j * np.nan)
+    return CaseRecord(case, values, FAILED, message, dict.fromkeys(LINEAR_QUANTITIES), nan)
 
 
 def warm_up_linear() -> None:
