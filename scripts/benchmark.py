@@ -23,18 +23,27 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   run after installing costs).
 
     python scripts/benchmark.py [--json] [--repeat N] [--empty-cache] [--studies | --only-studies]
-                                [--study-cases N]
+                                [--study-cases N] [--study-repeat N]
 
 With ``--studies`` (or ``--only-studies``, which skips the items above) it also times parameter studies
-(``bicycle-mb study``; issue 15), in a temporary folder:
+(``bicycle-mb study``; issue 15), in a temporary folder, ``--study-repeat`` times (default 3; medians,
+with min-max spreads):
 
 * ``study_linear``: a linear study of ``--study-cases`` cases (default 10,000: trail c x head angle lam,
   100 x 100) at 101 speeds with the default scheduler (a process pool over the cores), whole
-  ``run_study`` wall time (s), pool start, results files and figures-free;
+  ``run_study`` wall time (s), pool start, results files and figures-free; beside it the CPU time the
+  process tree used (``cpu_s``, ``cpu_per_case_s``) and ``cores_obtained`` (CPU time over wall time);
 * ``study_nonlinear``: a nonlinear study (5 s free-coasting runs at 3-7 m/s after a 0.5 rad/s lean-rate
-  kick, 48 cases) on ``serial``, ``processes`` and ``dask-local`` with 2 workers: the run phase's wall
-  time once the workers have started and loaded the kernels, its throughput (cases/s), the speed-up of
-  the process pool over serial, and the per-case overhead of ``dask-local`` over ``processes`` (s).
+  kick, 48 cases) on ``serial``, ``processes`` and ``dask-local`` with 2 workers: the three executors are
+  started once (``start_s``), then run the study in interleaved rounds (serial, processes, dask-local,
+  again ...), so that all three see the same load; per scheduler the run phase's wall time, throughput
+  (cases/s), CPU time and cores obtained; per round the speed-up of the process pool over serial and the
+  per-case overhead of ``dask-local`` over ``processes`` (s), and the pool's CPU per case over serial's
+  (``speedup_with_a_free_core_per_worker`` = 2 / that ratio: what two free cores would give);
+* ``study_machine``: CPUs, load average before and after, and whether Linux's autogroup scheduling is
+  on.  With it on, the kernel shares the CPUs fairly between sessions, not processes: a pool started
+  from one session gets that session's share, so on a machine busy with other sessions two workers get
+  about the CPU one gets (``cores_obtained``), and no speed-up can show.
 
 With ``--json`` it prints one object whose values are medians in seconds (``rhs``, ``transient``
 and ``linearize`` each with ``constant_energy`` and ``constant_speed``), plus ``spread`` (min, max
@@ -200,11 +209,69 @@ STUDY_TARGETS = {"study_linear": ("max", 20.0), "study_speedup_2_workers": ("min
                  "study_dask_overhead_per_case": ("max", 5e-3)}
 
 
-def time_study_linear(n_cases: int) -> dict:
-    """The whole linear study (wall time of run_study with the default scheduler)."""
+def _cpu_seconds_alive() -> float | None:
+    """CPU time (user + system, s) of this process and every live descendant, from Linux's /proc (the
+    process pool's and the Dask cluster's workers); None where /proc is missing."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total, stack, seen = 0, [os.getpid()], set()
+    try:
+        while stack:
+            pid = stack.pop()
+            if pid in seen:
+                continue
+            seen.add(pid)
+            try:
+                stat = Path(f"/proc/{pid}/stat").read_text()
+                fields = stat[stat.rindex(")") + 2:].split()  # fields 3.. of proc(5): utime, stime are 14, 15
+                total += int(fields[11]) + int(fields[12])
+                for task in Path(f"/proc/{pid}/task").iterdir():
+                    stack += [int(c) for c in (task / "children").read_text().split()]
+            except (FileNotFoundError, ProcessLookupError):  # a process that has just exited
+                continue
+    except OSError:
+        return None
+    return total / tick
+
+
+def _cpu_seconds_finished() -> float:
+    """CPU time (s) of this process and of its finished, waited-for descendants (a pool shut down)."""
+    import resource
+
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _loadavg() -> float | None:
+    try:
+        return float(Path("/proc/loadavg").read_text().split()[0])
+    except OSError:
+        return None
+
+
+def _scheduler_share() -> dict:
+    """What limits the CPU this process tree can get: Linux's autogroup (with it on, the kernel shares
+    the CPUs fairly between sessions, not processes, so a pool in one session gets one session's share)."""
+    out = {"cpus": os.cpu_count(), "load_average": _loadavg()}
+    try:
+        out["autogroup_enabled"] = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+        out["autogroup"] = Path("/proc/self/autogroup").read_text().split()[0]
+    except OSError:
+        pass
+    return out
+
+
+def _summary(values: list[float]) -> dict:
+    median, spread = _stats(values)
+    return {"median": median, "spread": spread, "samples": values}
+
+
+def time_study_linear(n_cases: int, repeat: int = 1) -> dict:
+    """The whole linear study (wall time of run_study with the default scheduler), ``repeat`` times, with
+    the CPU time the process tree used (the pool's workers once they have exited)."""
     from bicycle_mb.studies import load_study, run_study
 
     side = max(1, int(round(n_cases ** 0.5)))
+    walls, cpus, summary = [], [], {}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "linear.toml"
         path.write_text(f'model = {json.dumps((ROOT / "models" / "meijaard2007_benchmark.toml").as_posix())}\n'
@@ -212,42 +279,89 @@ def time_study_linear(n_cases: int) -> dict:
                         f'lam = {{from = 0.1, to = 0.6, n = {max(1, n_cases // side)}}}\n'
                         '[speeds]\nfrom = 0.0\nto = 10.0\nn = 101\n')
         study = load_study(path)
-        summary = run_study(study, Path(tmp) / "out")
-    return {"cases": summary["cases"], "wall_time_s": summary["wall_time_s"], "workers": summary["workers"],
-            "scheduler": summary["scheduler"], "cases_per_second": summary["cases_per_second"]}
+        for i in range(max(1, repeat)):
+            cpu0 = _cpu_seconds_finished()
+            summary = run_study(study, Path(tmp) / f"out{i}")
+            walls.append(summary["wall_time_s"])
+            cpus.append(_cpu_seconds_finished() - cpu0)
+    wall = statistics.median(walls)
+    return {"cases": summary["cases"], "wall_time_s": wall, "spread": [min(walls), max(walls)], "samples": walls,
+            "workers": summary["workers"], "scheduler": summary["scheduler"],
+            "cases_per_second": summary["cases"] / wall, "cpu_s": statistics.median(cpus),
+            "cpu_per_case_s": statistics.median(cpus) / summary["cases"],
+            "cores_obtained": statistics.median(c / w for c, w in zip(cpus, walls))}
 
 
-def time_study_nonlinear(n_cases: int = 48) -> dict:
-    """The run phase of one nonlinear study on each scheduler, after the workers have started."""
+def time_study_nonlinear(n_cases: int = 48, rounds: int = 3) -> dict:
+    """The run phase of one nonlinear study on each scheduler, in interleaved rounds.
+
+    The three executors are started once (``start_s``: until their workers have loaded the kernels), then
+    each round runs the study on serial, processes and dask-local in turn, so that the three see the same
+    load on a shared machine; the ratios are taken within each round.  ``cores_obtained`` is the CPU time
+    the process tree used in the run phase over its wall time: a pool can only be faster than serial if it
+    obtains more than one core.
+    """
+    from contextlib import ExitStack
+
     from bicycle_mb.studies import load_study
     from bicycle_mb.studies.executors import chunk_size, make_executor
     from bicycle_mb.studies.runner import make_chunks
 
     out: dict = {}
-    with tempfile.TemporaryDirectory() as tmp:
+    samples: dict = {}
+    with tempfile.TemporaryDirectory() as tmp, ExitStack() as stack:
         path = Path(tmp) / "nonlinear.toml"
         path.write_text(f'model = {json.dumps((ROOT / "models" / "meijaard2007_benchmark.toml").as_posix())}\n'
                         f'kind = "nonlinear"\n[vary]\nspeed = {{from = 3.0, to = 7.0, n = {n_cases}}}\n'
                         '[scenario]\nmode = "constant-energy"\nduration = 5.0\n[scenario.initial]\nlean_rate = 0.5\n')
         study = load_study(path)
         cases = list(range(study.n_cases))
+        executors = {}
         for scheduler, workers in (("serial", 1), ("processes", 2), ("dask-local", 2)):
             try:
                 executor = make_executor(scheduler, workers, study.kind)
                 t0 = time.perf_counter()
-                with executor:
-                    started = time.perf_counter()
-                    chunks = make_chunks(study, cases, chunk_size(study.kind, len(cases), executor.workers))
-                    n = sum(len(records) for records in executor.run(chunks))
-                    run = time.perf_counter() - started
+                stack.enter_context(executor)
             except Exception as exc:  # dask not installed: reported, not fatal
                 out[scheduler] = {"error": str(exc)}
                 continue
-            out[scheduler] = {"start_s": started - t0, "run_s": run, "cases_per_second": n / run}
-    if "run_s" in out.get("processes", {}):
-        out["speedup_2_workers"] = out["serial"]["run_s"] / out["processes"]["run_s"]
-        if "run_s" in out.get("dask-local", {}):
-            out["dask_overhead_per_case_s"] = (out["dask-local"]["run_s"] - out["processes"]["run_s"]) / n_cases
+            executors[scheduler] = executor
+            out[scheduler] = {"start_s": time.perf_counter() - t0}
+            samples[scheduler] = {"run_s": [], "cpu_s": []}
+        for _ in range(max(1, rounds)):
+            for scheduler, executor in executors.items():
+                chunks = make_chunks(study, cases, chunk_size(study.kind, len(cases), executor.workers))
+                cpu0, t0 = _cpu_seconds_alive(), time.perf_counter()
+                n = sum(len(records) for records in executor.run(chunks))
+                run, cpu1 = time.perf_counter() - t0, _cpu_seconds_alive()
+                samples[scheduler]["run_s"].append(run)
+                samples[scheduler]["cpu_s"].append(None if cpu0 is None or cpu1 is None else cpu1 - cpu0)
+                assert n == n_cases
+    for scheduler, got in samples.items():
+        runs, cpus = got["run_s"], got["cpu_s"]
+        item = out[scheduler]
+        item.update({"run_s": statistics.median(runs), "run_spread_s": [min(runs), max(runs)], "run_samples_s": runs,
+                     "cases_per_second": n_cases / statistics.median(runs)})
+        if all(c is not None for c in cpus):
+            item["cpu_s"] = statistics.median(cpus)
+            item["cores_obtained"] = statistics.median(c / r for c, r in zip(cpus, runs))
+    if "serial" in samples and "processes" in samples:
+        serial, pool = samples["serial"], samples["processes"]
+        speedup = [s / p for s, p in zip(serial["run_s"], pool["run_s"])]
+        out["speedup_2_workers"] = statistics.median(speedup)
+        out["speedup_2_workers_spread"] = [min(speedup), max(speedup)]
+        if all(c is not None for c in serial["cpu_s"] + pool["cpu_s"]):
+            # CPU per case of the pool over serial: the pool's own overhead, whatever the load.  With one
+            # free core per worker the speed-up would be workers / this ratio.
+            ratio = statistics.median(p / s for s, p in zip(serial["cpu_s"], pool["cpu_s"]))
+            out["cpu_per_case_pool_over_serial"] = ratio
+            out["speedup_with_a_free_core_per_worker"] = 2.0 / ratio
+        if "dask-local" in samples:
+            dask = samples["dask-local"]["run_s"]
+            overhead = [(d - p) / n_cases for d, p in zip(dask, pool["run_s"])]
+            out["dask_overhead_per_case_s"] = statistics.median(overhead)
+            out["dask_overhead_per_case_spread_s"] = [min(overhead), max(overhead)]
+    out["rounds"] = max(1, rounds)
     return out
 
 
@@ -264,10 +378,12 @@ def _study_targets(result: dict) -> dict:
 
 
 def run_studies(args, say) -> dict:
-    say(f"linear study, {args.study_cases} cases")
-    result = {"study_linear": time_study_linear(args.study_cases)}
-    say("nonlinear study: serial, processes, dask-local")
-    result["study_nonlinear"] = time_study_nonlinear()
+    result = {"study_machine": _scheduler_share()}
+    say(f"linear study, {args.study_cases} cases, {args.study_repeat} time(s)")
+    result["study_linear"] = time_study_linear(args.study_cases, args.study_repeat)
+    say(f"nonlinear study: serial, processes, dask-local, {args.study_repeat} interleaved round(s)")
+    result["study_nonlinear"] = time_study_nonlinear(rounds=args.study_repeat)
+    result["study_machine"]["load_average_after"] = _loadavg()
     result["study_targets"] = _study_targets(result)
     return result
 
@@ -281,6 +397,8 @@ def main(argv=None) -> int:
     ap.add_argument("--studies", action="store_true", help="also time parameter studies (issue 15)")
     ap.add_argument("--only-studies", action="store_true", help="time the parameter studies only")
     ap.add_argument("--study-cases", type=int, default=10_000, help="cases of the linear study (default 10000)")
+    ap.add_argument("--study-repeat", type=int, default=3,
+                    help="runs of the linear study and interleaved rounds of the nonlinear one (default 3)")
     args = ap.parse_args(argv)
     bike = Bicycle(benchmark_parameters())
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
@@ -356,14 +474,30 @@ def main(argv=None) -> int:
 
 
 def _format_studies(result: dict) -> str:
-    lin = result["study_linear"]
-    lines = [f"linear study: {lin['cases']} cases at 101 speeds, {lin['scheduler']} with {lin['workers']} workers: "
-             f"{lin['wall_time_s']:.2f} s ({lin['cases_per_second']:.0f} cases/s)"]
-    for name, item in result["study_nonlinear"].items():
-        if isinstance(item, dict):
-            lines.append(f"nonlinear study, {name}: " + (item["error"] if "error" in item else
-                         f"start {item['start_s']:.2f} s, run {item['run_s']:.2f} s, "
-                         f"{item['cases_per_second']:.1f} cases/s"))
+    lin, nl, machine = result["study_linear"], result["study_nonlinear"], result["study_machine"]
+    lo, hi = lin["spread"]
+    lines = [f"machine: {machine['cpus']} CPUs, load average {machine['load_average']} -> "
+             f"{machine['load_average_after']}, autogroup {machine.get('autogroup_enabled')}",
+             f"linear study: {lin['cases']} cases at 101 speeds, {lin['scheduler']} with {lin['workers']} workers: "
+             f"{lin['wall_time_s']:.2f} s (min {lo:.2f}, max {hi:.2f}; {lin['cases_per_second']:.0f} cases/s), "
+             f"CPU {lin['cpu_s']:.1f} s ({lin['cpu_per_case_s'] * 1e3:.2f} ms a case), "
+             f"{lin['cores_obtained']:.2f} cores obtained"]
+    for name in ("serial", "processes", "dask-local"):
+        item = nl.get(name, {})
+        if "error" in item or "run_s" not in item:
+            lines.append(f"nonlinear study, {name}: {item.get('error', 'not run')}")
+            continue
+        lo, hi = item["run_spread_s"]
+        cores = f", {item['cores_obtained']:.2f} cores obtained" if "cores_obtained" in item else ""
+        lines.append(f"nonlinear study, {name}: start {item['start_s']:.2f} s, run {item['run_s']:.2f} s "
+                     f"(min {lo:.2f}, max {hi:.2f}), {item['cases_per_second']:.1f} cases/s{cores}")
+    if "speedup_2_workers" in nl:
+        lo, hi = nl["speedup_2_workers_spread"]
+        line = f"nonlinear, processes over serial: {nl['speedup_2_workers']:.2f}x (min {lo:.2f}, max {hi:.2f})"
+        if "cpu_per_case_pool_over_serial" in nl:
+            line += (f"; CPU per case {nl['cpu_per_case_pool_over_serial']:.2f}x serial's, so "
+                     f"{nl['speedup_with_a_free_core_per_worker']:.2f}x with a free core per worker")
+        lines.append(line)
     verdicts = []
     for k, v in result["study_targets"].items():
         shown = "unmeasured" if v["value"] is None else f"{v['value']:.4g}"

@@ -378,7 +378,8 @@ def test_shipped_studies_are_valid(path):
 def test_benchmark_reports_the_study_targets():
     """The harness's study items run and report issue 15's targets (their verdicts are not asserted)."""
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--only-studies", "--json",
-                           "--study-cases", "64"], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
+                           "--study-cases", "64", "--study-repeat", "1"],
+                          cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["study_linear"]["cases"] == 64 and data["study_linear"]["wall_time_s"] > 0
