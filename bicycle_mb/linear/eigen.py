@@ -13,7 +13,8 @@ characteristic speeds of Meijaard et al. (2007) are zeros of polynomials derived
   solved in closed form;
 * weave speed ``v_w``: a pair of roots ``s = +-i w`` (``w > 0``), where the Hurwitz determinant
   ``a3 a2 a1 - a4 a1**2 - a0 a3**2`` of the quartic ``a4 s**4 + ... + a0`` changes sign;
-  bracketed from a sweep of speeds and solved with :func:`scipy.optimize.brentq`;
+  bracketed from a sweep of speeds (whose eigenvalues are computed only where the sweep can see a
+  change, :mod:`bicycle_mb.linear.sweep`) and solved with :func:`scipy.optimize.brentq`;
 * double-root speed ``v_d``: ``p = dp/ds = 0``, solved by two-dimensional Newton iteration
   in ``(s, v)`` from the sweep's estimate.
 
@@ -40,7 +41,11 @@ from scipy.optimize import brentq
 
 from .analytic import LinearCoefficients
 from ..errors import ParameterError
-from .branches import MODE_NAMES, follow_branches, label_eigenvalues
+from .branches import MODE_NAMES, Branches, follow_branches, label_eigenvalues
+from .horner import derivative_polynomials as _derivative_polynomials
+from .horner import p_and_derivatives as _p_and_derivatives
+from .horner import polyval as _polyval
+from .sweep import COARSE_STEP, sparse_sweep
 
 __all__ = [
     "MODE_NAMES",
@@ -229,19 +234,6 @@ def _hurwitz_polynomial(P: np.ndarray) -> np.ndarray:
     return npoly.polysub(npoly.polysub(mul(mul(a3, a2), a1), mul(a4, mul(a1, a1))), mul(a0, mul(a3, a3)))
 
 
-def _polyval(c: np.ndarray, v: float) -> float:
-    return float(npoly.polyval(v, c))
-
-
-def _p_and_derivatives(P: np.ndarray, s: float, v: float) -> tuple[float, float, float, float, float]:
-    """``p, dp/ds, d2p/ds2, dp/dv, d2p/(ds dv)`` at real ``(s, v)``."""
-    Ps = npoly.polyder(P, axis=0)
-    Pss = npoly.polyder(Ps, axis=0)
-    Pv = npoly.polyder(P, axis=1)
-    Psv = npoly.polyder(Ps, axis=1)
-    return tuple(float(npoly.polyval2d(s, v, c)) for c in (P, Ps, Pss, Pv, Psv))
-
-
 # --------------------------------------------------------------------------------------------
 # Eigenvalues and labels
 
@@ -292,11 +284,12 @@ def eigenvalues(coeffs: LinearCoefficients, speeds, *, characteristic: bool = Tr
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)):
         raise ValueError("speeds must be a non-empty 1-D array of finite speeds (m/s)")
-    followed = _follow(coeffs, speeds)
-    found = None
-    if characteristic:
-        found = characteristic_speeds(coeffs, float(max(0.0, speeds.min())), float(speeds.max()),
-                                      n=search_points)
+    found = followed = None
+    if characteristic:  # the speeds are followed with the search's sweep, in one batch
+        found, followed = _characteristic(coeffs, float(max(0.0, speeds.min())), float(speeds.max()),
+                                          search_points, COARSE_STEP, speeds)
+    if followed is None:
+        followed = _follow(coeffs, speeds)
     return EigenResult(speeds=speeds, eigenvalues=followed.eigenvalues, modes=followed.modes, characteristic=found,
                        names=followed.names, naming_speed=followed.naming_speed)
 
@@ -336,17 +329,16 @@ def _refine(f, a: float, b: float) -> float | None:
     return float(brentq(f, a, b, xtol=np.finfo(float).tiny, rtol=4 * _EPS, maxiter=200))
 
 
-def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
-                     weave_pair: np.ndarray) -> list[tuple[float, float]]:
+def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray, weave_pair: np.ndarray,
+                     hurwitz: list) -> list[tuple[float, float]]:
     """(speed, w) where the complex weave pair crosses the imaginary axis, increasing speed.
 
     ``weave`` (n,) is the weave branch with positive imaginary part, ``weave_pair`` (n,) whether
     the two weave branches are a complex pair there.  Brackets are sweep intervals in which the
     weave's real part changes sign while it is a complex pair at both ends; each is refined on
-    the Hurwitz determinant.
+    the Hurwitz determinant, whose coefficients in v are ``hurwitz`` (:func:`_hurwitz_polynomial`).
     """
-    a1, a3 = P[1], P[3]
-    hurwitz = _hurwitz_polynomial(P)
+    a1, a3 = P[1].tolist(), P[3].tolist()
     negative = weave.real < 0.0
     crossings = []
     for i in np.flatnonzero((negative[:-1] != negative[1:]) & weave_pair[:-1] & weave_pair[1:]):
@@ -380,7 +372,7 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
         # a few more steps, and keep the iterate with the smallest residual.
         best, best_residual, settled = None, np.inf, 0
         for _ in range(60):
-            p, ps, pss, pv, psv = _p_and_derivatives(P, s, v)
+            p, ps, pss, pv, psv = _p_and_derivatives(polynomials, s, v)
             residual = abs(p) + abs(ps)
             if residual < best_residual:
                 best, best_residual = (v, s), residual
@@ -396,6 +388,7 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
                     return best
         return None
 
+    polynomials = _derivative_polynomials(P)
     s_guess = float(s_guess)
     width = v_hi - v_lo
     found = newton(s_guess, 0.5 * (v_lo + v_hi))
@@ -415,14 +408,13 @@ def _double_root(P: np.ndarray, coeffs: LinearCoefficients, v_lo: float, v_hi: f
 
 
 def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndarray, eigs: np.ndarray,
-                      capsize_roots: list[float], weave_roots: list[float]) -> list[list[float]]:
+                      capsize_roots: list[float], weave_roots: list[float], hurwitz: list) -> list[list[float]]:
     """Intervals of speeds with all real parts negative, ends refined by root finding."""
     max_real = eigs.real.max(axis=1)
     stable = max_real < 0.0
     if not stable.any():
         return []
-    a0 = P[0]
-    hurwitz = _hurwitz_polynomial(P)
+    a0 = P[0].tolist()
 
     def boundary(i: int) -> float:
         lo, hi = float(speeds[i]), float(speeds[i + 1])
@@ -442,10 +434,8 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
     intervals = []
     start = float(speeds[0]) if stable[0] else None
-    for i in range(len(speeds) - 1):
-        if stable[i] == stable[i + 1]:
-            continue
-        v = boundary(i)
+    for i in np.flatnonzero(stable[:-1] != stable[1:]):
+        v = boundary(int(i))
         if stable[i + 1]:
             start = v
         else:
@@ -457,7 +447,7 @@ def _stable_intervals(P: np.ndarray, coeffs: LinearCoefficients, speeds: np.ndar
 
 
 def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max: float = 10.0,
-                          n: int = DEFAULT_SEARCH_POINTS) -> CharacteristicSpeeds:
+                          n: int = DEFAULT_SEARCH_POINTS, *, coarse_step: int = COARSE_STEP) -> CharacteristicSpeeds:
     """Weave, capsize and double-root speeds and the self-stable range, in [v_min, v_max].
 
     A sweep of ``n`` equally spaced speeds brackets each event; each is then solved to full
@@ -475,6 +465,10 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         Searched speed range (m/s).
     n : int
         Number of speeds in the sweep (>= 2).
+    coarse_step : int
+        The eigenvalues are computed at every ``coarse_step``-th sweep speed and at every sweep speed
+        where something may change (:mod:`bicycle_mb.linear.sweep`); 1 computes them at every sweep
+        speed (the dense sweep, the same result, slower).
 
     Returns
     -------
@@ -486,26 +480,35 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         If the mass matrix M is singular.
     """
     _check_mass_matrix(coeffs)
+    return _characteristic(coeffs, v_min, v_max, n, coarse_step, np.empty(0))[0]
+
+
+def _characteristic(coeffs: LinearCoefficients, v_min: float, v_max: float, n: int, coarse_step: int,
+                    also: np.ndarray) -> tuple[CharacteristicSpeeds, Branches | None]:
+    """:func:`characteristic_speeds`, and the branches at the speeds ``also`` (m/s, shape (k,)) followed
+    with its sweep (None if the range is empty: there is no sweep)."""
     v_min = max(0.0, float(v_min))
     v_max = float(v_max)
     if not v_max > v_min:
-        return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max)))
+        return CharacteristicSpeeds(None, None, None, None, None, [], (v_min, max(v_min, v_max))), None
     speeds = np.linspace(v_min, v_max, max(int(n), 2))
     P = characteristic_polynomial(coeffs)
     candidates = _capsize_candidates(P, v_min, v_max)
-    followed = _follow(coeffs, np.concatenate([speeds, candidates]))
-    eigs, modes = followed.eigenvalues[:speeds.size], followed.modes[:speeds.size]
-    named = followed.names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
+    eigs, modes, extra = sparse_sweep(lambda v: _follow(coeffs, v), P, speeds,
+                                      np.concatenate([candidates, also]), step=coarse_step)
+    at_candidates = extra.eigenvalues[:len(candidates)]
+    named = extra.names == MODE_NAMES  # otherwise no speed is the weave's or capsize's
 
     # Capsize: roots of det(g K0 + v^2 K2) at which the capsize eigenvalue is the zero one.
     capsize = MODE_NAMES.index("capsize")
-    capsize_roots = [v for v, at in zip(candidates, followed.eigenvalues[speeds.size:])
+    capsize_roots = [v for v, at in zip(candidates, at_candidates)
                      if named and int(np.argmin(np.abs(at))) == capsize]
     capsize_speed = capsize_roots[0] if capsize_roots else None
 
     # Where the two weave branches are a complex pair (the weave's name applies to both).
     weave_pair = (modes[:, 0] == "weave") & (eigs[:, 0].imag != 0.0) if named else np.zeros(speeds.size, bool)
-    crossings = _weave_crossings(P, speeds, eigs[:, 0], weave_pair)
+    hurwitz = _hurwitz_polynomial(P).tolist()  # coefficients in v, for both root findings below
+    crossings = _weave_crossings(P, speeds, eigs[:, 0], weave_pair, hurwitz)
     weave_speed, weave_frequency = crossings[0] if crossings else (None, None)
 
     double_root_speed = double_root = None
@@ -518,7 +521,10 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         if found is not None:
             double_root_speed, double_root = found
 
-    stable_range = _stable_intervals(P, coeffs, speeds, eigs, capsize_roots, [v for v, _ in crossings])
+    stable_range = _stable_intervals(P, coeffs, speeds, eigs, capsize_roots, [v for v, _ in crossings], hurwitz)
+    k = len(candidates)
+    at_also = Branches(speeds=also, eigenvalues=extra.eigenvalues[k:], names=extra.names, modes=extra.modes[k:],
+                       naming_speed=extra.naming_speed)
     return CharacteristicSpeeds(
         weave_speed=weave_speed,
         weave_frequency=weave_frequency,
@@ -527,4 +533,4 @@ def characteristic_speeds(coeffs: LinearCoefficients, v_min: float = 0.0, v_max:
         double_root=double_root,
         stable_range=stable_range,
         search_range=(v_min, v_max),
-    )
+    ), at_also
