@@ -153,16 +153,19 @@ def test_a_bad_override_is_refused_as_the_same_value_in_the_file_is(tmp_path, ke
 
 def test_a_good_override_gives_the_scenario_of_the_edited_file(tmp_path):
     edited = BASE.replace("speed = 4.6", "speed = 5.0").replace("lean_rate = 0.5", "lean_rate = 0.3") + \
-        "\n[integrator]\nrtol = 1e-8\n\n[control]\nkind = \"pd\"\n[control.gains]\nlean = 60.0\n"
+        "\n[integrator]\nrtol = 1e-8\n\n[control]\nkind = \"pd\"\n[control.gains]\nlean = 60.0\nlean_rate = 0.0\n" \
+        "steer = 0.0\nsteer_rate = 0.0\n"
     a = load_scenario(write(tmp_path, edited, "a.toml"))
     b = load_scenario(write(tmp_path, BASE, "b.toml"), overrides=[
-        "speed=5.0", "initial.lean_rate=0.3", "integrator.rtol=1e-8", 'control={kind = "pd"}', "control.gains.lean=60"])
+        "speed=5.0", "initial.lean_rate=0.3", "integrator.rtol=1e-8", 'control={kind = "pd"}', "control.gains.lean=60",
+        "control.gains.lean_rate=0", "control.gains.steer=0", "control.gains.steer_rate=0"])
     da, db = a.as_dict(), b.as_dict()
     for d in (da, db):
         del d["scenario"], d["scenario_file"], d["overrides"]
     assert da == db
     assert b.overrides == {"speed": 5.0, "initial.lean_rate": 0.3, "integrator.rtol": 1e-8,
-                           "control": {"kind": "pd"}, "control.gains.lean": 60}
+                           "control": {"kind": "pd"}, "control.gains.lean": 60, "control.gains.lean_rate": 0,
+                           "control.gains.steer": 0, "control.gains.steer_rate": 0}
 
 
 def test_an_error_from_the_combination_names_every_override(tmp_path):
