@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -37,23 +38,33 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run_verify(args) -> int:
-    from ..model.dynamics import Bicycle
+    from ..model.parameters import benchmark_parameters, load_model
     from ..figures.verification import write_report
     from ..verification.report import format_table
-    from ..verification.verify import verify
+    from ..verification.verify import verify_parameters
 
-    bike = Bicycle.from_file(args.model)
+    # A bad parameter file is bad input (exit 2); everything after it is the model under test, and a
+    # model that cannot be built or evaluated fails its checks (exit 1), never with a traceback.
+    parameters = load_model(args.model) if args.model is not None else benchmark_parameters()
+    if args.speed is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise BicycleError(f"--speed = {args.speed!r}: the speed must be a positive number of m/s")
     if args.report:
         _check_writable(Path(args.report))
     progress = None if args.json else (lambda message: print(message, file=sys.stderr, flush=True))
-    report = verify(bike, speed=args.speed, progress=progress)
+    report = verify_parameters(parameters, speed=args.speed, progress=progress)
     if args.json:
         print(json.dumps(report.as_dict()))
     else:
         print(format_table(report))
     if args.report:
-        path = write_report(report, args.report)
-        if not args.json:
+        try:
+            path = write_report(report, args.report)
+        except OSError:
+            raise
+        except Exception as exc:  # noqa: BLE001 -- a broken model's data must not end in a traceback
+            print(f"bicycle-mb: the report could not be written: {type(exc).__name__}: {exc}", file=sys.stderr)
+            path = None
+        if path is not None and not args.json:
             print(f"report written to {path}")
     if not report.passed:
         print(f"bicycle-mb: verification failed: {', '.join(c.name for c in report.failed)}", file=sys.stderr)

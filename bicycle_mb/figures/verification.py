@@ -6,6 +6,7 @@ speed from both sources overlaid, and the small-deviation histories with their d
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +33,7 @@ def _plot_digits(report: VerificationReport, path: Path) -> None:
         d = [digits(getattr(lin.coefficients, m), getattr(report.analytic, m))[i, j]
              for m in MATRIX_NAMES for i in range(2) for j in range(2)]
         ax.bar(x + (k - 0.5) * 0.38, d, width=0.38, label=mode)
-    thr = -np.log10(report.checks[0].threshold)
+    thr = -np.log10(next(c.threshold for c in report.checks if c.name.startswith("linearization")))
     ax.axhline(thr, color="k", lw=1, ls="--", label=f"threshold ({thr:g} digits)")
     ax.set_xticks(x, labels, rotation=60, fontsize=8)
     ax.set_ylabel("digits of agreement")
@@ -104,26 +105,45 @@ def _plot_small_deviation(report: VerificationReport, path: Path) -> None:
     plt.close(fig)
 
 
+def _number(value: float, fmt: str, shown: float | None = None) -> str:
+    """``shown`` (default ``value``) formatted, or a dash when ``value`` is not finite."""
+    return format(value if shown is None else shown, fmt) if math.isfinite(value) else "-"
+
+
 def write_report(report: VerificationReport, folder: str | Path) -> Path:
     """Write ``report.md`` and its plots into ``folder`` (created); returns the Markdown path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    _plot_digits(report, folder / "coefficient_digits.png")
-    _plot_eigenvalues(report, folder / "eigenvalues.png")
-    _plot_small_deviation(report, folder / "small_deviation.png")
+    # A stage that could not be computed has no data and no plot; its checks say why.
+    if report.linearizations:
+        _plot_digits(report, folder / "coefficient_digits.png")
+    if report.eigen:
+        _plot_eigenvalues(report, folder / "eigenvalues.png")
+    if report.small_deviation:
+        _plot_small_deviation(report, folder / "small_deviation.png")
     md = [f"# Verification of `{report.model}`", "",
-          f"Result: **{'passed' if report.passed else 'FAILED'}**. Linearizations and small-deviation runs at "
-          f"{report.speed:.6g} m/s.", "",
+          f"Result: **{'passed' if report.passed else 'FAILED'}**"
+          + (f" (failed: {', '.join(c.name for c in report.failed)})" if report.failed else "")
+          + f". Linearizations and small-deviation runs at {report.speed:.6g} m/s.", "",
           "| check | worst error | digits | threshold | result |", "|---|---|---|---|---|"]
     for c in report.checks:
-        md.append(f"| {c.name} | {c.worst:.3e} | {c.digits:.2f} | {c.threshold:.1e} | "
-                  f"{'pass' if c.passed else '**FAIL**'} |")
+        verdict = {"pass": "pass", "FAIL": "**FAIL**", "n/a": "not applicable"}[c.verdict]
+        md.append(f"| {c.name} | {_number(c.worst, '.3e')} | {_number(c.worst, '.2f', c.digits)} | "
+                  f"{_number(c.threshold, '.1e')} | {verdict} |")
     md += ["", "What each check is:", ""]
     md += [f"- `{c.name}`: {c.description}." for c in report.checks]
-    md += ["", "## Coefficients", "", "```", coefficient_table(report), "```", "",
-           "![digits of agreement per coefficient](coefficient_digits.png)", "",
-           "## Eigenvalues against speed", "", "![eigenvalues](eigenvalues.png)", "",
-           "## Small-deviation runs", "", "![small-deviation histories](small_deviation.png)", ""]
+    notes = [f"- `{c.name}`: not applicable: {c.details.get('reason', '')}" for c in report.not_applicable]
+    notes += [f"- `{c.name}`: {c.details['error']}" for c in report.failed if "error" in c.details]
+    if notes:
+        md += ["", "Not applicable or not computable:", "", *notes]
+    if report.linearizations:
+        md += ["", "## Coefficients", "", "```", coefficient_table(report), "```", "",
+               "![digits of agreement per coefficient](coefficient_digits.png)"]
+    if report.eigen:
+        md += ["", "## Eigenvalues against speed", "", "![eigenvalues](eigenvalues.png)"]
+    if report.small_deviation:
+        md += ["", "## Small-deviation runs", "", "![small-deviation histories](small_deviation.png)"]
+    md.append("")
     path = folder / "report.md"
     path.write_text("\n".join(md))
     return path

@@ -52,6 +52,12 @@ class Check:
     passed: bool | None
     details: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        self.worst = float(self.worst)
+        self.threshold = float(self.threshold)
+        if self.passed is not None:
+            self.passed = bool(self.passed)
+
     @property
     def digits(self) -> float:
         return digits_of(self.worst)

@@ -5,6 +5,8 @@ The Markdown report with its figures is :func:`bicycle_mb.figures.verification.w
 
 from __future__ import annotations
 
+import math
+
 from ..model.dynamics import MODES
 from ..linear.linearize import MATRIX_NAMES
 from .verify import VerificationReport, digits
@@ -15,22 +17,40 @@ __all__ = ["format_table", "coefficient_table"]
 def format_table(report: VerificationReport) -> str:
     """The checks as a fixed-width table: worst error, digits, threshold, verdict."""
     lines = [f"SPACAR-style verification of {report.model} (linearization and small-deviation runs at "
-             f"{report.speed:.6g} m/s)", ""]
+             f"{report.speed:.6g} m/s) and checks at large angles", ""]
     header = f"{'check':<32} {'worst error':>12} {'digits':>7} {'threshold':>10}  result"
     lines += [header, "-" * len(header)]
     for c in report.checks:
-        lines.append(f"{c.name:<32} {c.worst:>12.3e} {c.digits:>7.2f} {c.threshold:>10.1e}  "
-                     f"{'pass' if c.passed else 'FAIL'}")
+        worst = f"{c.worst:>12.3e}" if math.isfinite(c.worst) else f"{'-':>12}"
+        dig = f"{c.digits:>7.2f}" if math.isfinite(c.worst) else f"{'-':>7}"
+        thr = f"{c.threshold:>10.1e}" if math.isfinite(c.threshold) else f"{'-':>10}"
+        lines.append(f"{c.name:<32} {worst} {dig} {thr}  {c.verdict}")
     lines.append("")
     for c in report.checks:
-        if "order" in c.details:
+        if "order" in c.details and "scaled_differences" in c.details:
             eps = c.details["perturbations"]
             diffs = c.details["scaled_differences"]
             pairs = ", ".join(f"{e:g}: {d:.3e}" for e, d in zip(eps, diffs))
-            lines.append(f"{c.name}: scaled differences by perturbation ({pairs}); order {c.details['order']:.3f}")
-    lines += ["", coefficient_table(report), ""]
-    lines.append("PASSED: every check met its threshold." if report.passed else
-                 "FAILED: " + ", ".join(c.name for c in report.failed))
+            coef = c.details.get("eps_squared_coefficient", {})
+            extra = (f"; eps^2 coefficient at {coef['eps']:g}: {coef['integrated']:.10g} (integrated), "
+                     f"{coef['reference']:.10g} (reference)") if coef else ""
+            lines.append(f"{c.name}: scaled differences by perturbation ({pairs}); order {c.details['order']:.3f}{extra}")
+        case = c.details.get("binding_case")
+        if case is not None and "cases" in c.details and case < len(c.details["cases"]):
+            row = c.details["cases"][case]
+            group = f", {row['worst_group']}" if "worst_group" in row else ""
+            lines.append(f"{c.name}: nearest its threshold at {row['case']}{group}")
+    for c in report.checks:
+        if c.passed is None:
+            lines.append(f"{c.name}: not applicable: {c.details.get('reason', '')}")
+        elif c.passed is False and "error" in c.details:
+            lines.append(f"{c.name}: FAILED: {c.details['error']}")
+    if report.linearizations:
+        lines += ["", coefficient_table(report)]
+    lines.append("")
+    lines.append("PASSED: every check met its threshold" + (
+        f" ({', '.join(c.name for c in report.not_applicable)} not applicable)." if report.not_applicable else ".")
+        if report.passed else "FAILED: " + ", ".join(c.name for c in report.failed))
     return "\n".join(lines)
 
 

@@ -1,4 +1,5 @@
-"""SPACAR-style verification of the nonlinear model against the analytic benchmark equations.
+"""SPACAR-style verification of the nonlinear model against the analytic benchmark equations, and
+checks of the whole nonlinear model at large angles.
 
 The paper's authors verified their linearized equations by linearizing a nonlinear multibody model
 numerically (SPACAR) at constant speed and at constant energy (same coefficients to about 14 digits)
@@ -10,14 +11,17 @@ digits).  :func:`verify` does the same for any bicycle and says how many digits 
 2. ``modes``: constant-speed against constant-energy linearization (scaled by the analytic entries);
 3. ``eigenvalues``: eigenvalues from the numerical matrices against the analytic ones over a speed
    range, and the weave and capsize speeds from both;
-4. ``small_deviation_modes``: nonlinear runs from upright at a self-stable speed with lean-rate
-   perturbations ``eps``, scaled by ``eps``, at constant speed against constant energy: the
-   difference, and its order in ``eps`` (2 expected: the speed change is O(eps^2));
-5. ``small_deviation_linear``: the same nonlinear runs against the solution of the analytic linear
-   equations (order 2 expected: by mirror symmetry the nonlinear terms are cubic).
+4. ``small_deviation_modes``, ``small_deviation_linear``: nonlinear small-deviation runs
+   (:mod:`.small_deviation`): the eps^2 law's order and its coefficient against the reference path.
 
-*Digits* of agreement of ``a`` with reference ``r`` are ``-log10(|a - r| / |r|)`` (for a zero
-reference entry, relative to the largest entry of its matrix), capped at 16.
+Near upright that method cannot see an error that vanishes there, so five more checks evaluate the
+model where nothing is small (:mod:`.nonlinear_checks`, :mod:`.large_motion`): ``nonlinear_reference``
+(Basu-Mandal et al. 2007, benchmark bicycle only), ``paths_agree`` (reference path against integrated
+path at random large-angle states), ``energy_large_motion`` and ``constraints_large_motion`` (runs
+through large angles), ``outputs`` (the output rows a simulation writes).
+
+Every check is computed under a guard (:func:`bicycle_mb.verification.records.guarded`): one that
+cannot be computed is a failed check naming why, never an exception out of :func:`verify`.
 """
 
 from __future__ import annotations
@@ -26,16 +30,22 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..linear.analytic import LinearCoefficients, benchmark_coefficients
-from ..model.conventions import LINEAR_COORDINATES
 from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle
 from ..linear.eigen import characteristic_speeds, eigenvalues
 from ..linear.linearize import MATRIX_NAMES, Linearization, linearize
 from ..model.parameters import BicycleParameters
+from .records import Check, describe_exception, digits, digits_of, failed, guarded, relative_errors
+from .small_deviation import linear_response, small_deviation_checks, small_deviation_runs
 
-__all__ = ["Thresholds", "Check", "VerificationReport", "verify", "digits", "relative_errors"]
+__all__ = ["Thresholds", "Check", "VerificationReport", "verify", "verify_parameters", "CHECK_NAMES", "digits",
+           "digits_of", "relative_errors", "linear_response", "small_deviation_runs"]
+
+#: The checks, in the order of the table.
+CHECK_NAMES = ("linearization_constant_energy", "linearization_constant_speed", "modes", "eigenvalues",
+               "characteristic_speeds", "small_deviation_modes", "small_deviation_linear", "nonlinear_reference",
+               "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs")
 
 
 @dataclass(frozen=True)
@@ -45,87 +55,57 @@ class Thresholds:
     coefficient : largest error of a linear coefficient (zeros: relative to the matrix's largest entry).
     eigenvalue : largest ``|lambda_num - lambda_ref| / max(1, |lambda_ref|)`` over the speed range.
     speed : largest relative error of the weave and capsize speeds.
-    small_deviation : largest scaled difference (rad per rad/s of perturbation) at the smallest
-        perturbation, for both small-deviation comparisons.
-    order_range : accepted range of the fitted order of the scaled differences in the perturbation.
+
+    The small-deviation and large-angle checks derive their thresholds from the integration
+    tolerances and the conditioning at each state (see their modules).
     """
 
     coefficient: float = 1e-13
     eigenvalue: float = 1e-12
     speed: float = 1e-12
-    small_deviation: float = 1e-8
-    order_range: tuple[float, float] = (1.8, 2.2)
-
-
-@dataclass
-class Check:
-    """One verification check: what was measured, against what threshold, and whether it passed."""
-
-    name: str
-    description: str
-    worst: float
-    threshold: float
-    passed: bool
-    details: dict = field(default_factory=dict)
-
-    @property
-    def digits(self) -> float:
-        return digits_of(self.worst)
-
-    def as_dict(self) -> dict:
-        return {"name": self.name, "description": self.description, "worst": self.worst,
-                "digits": self.digits, "threshold": self.threshold, "passed": self.passed,
-                "details": self.details}
 
 
 @dataclass
 class VerificationReport:
-    """All checks for one bicycle, plus the data behind them (for plots and reports)."""
+    """All checks for one bicycle, plus the data behind them (for plots and reports).
+
+    The data of a stage that could not be computed is None (``linearizations``, ``eigen``,
+    ``small_deviation``, ``large_motion``); its checks are failed and say why.
+    """
 
     model: str
     speed: float
     checks: list
-    analytic: LinearCoefficients
-    linearizations: dict
+    analytic: LinearCoefficients | None
+    linearizations: dict | None
     eigen_speeds: np.ndarray
-    eigen: dict
-    small_deviation: dict
+    eigen: dict | None
+    small_deviation: dict | None
+    large_motion: dict | None = None
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
+        """True when no check failed (a not-applicable check is no failure)."""
+        return not self.failed
 
     @property
     def failed(self) -> list:
-        return [c for c in self.checks if not c.passed]
+        return [c for c in self.checks if c.passed is False]
+
+    @property
+    def not_applicable(self) -> list:
+        return [c for c in self.checks if c.passed is None]
 
     def as_dict(self) -> dict:
-        return {"model": self.model, "speed": self.speed, "passed": self.passed,
-                "checks": [c.as_dict() for c in self.checks]}
+        """The JSON document: model, speed, passed, failed (names), not_applicable (names), checks."""
+        return {"model": self.model, "speed": self.speed if math.isfinite(self.speed) else None,
+                "passed": self.passed, "failed": [c.name for c in self.failed],
+                "not_applicable": [c.name for c in self.not_applicable], "checks": [c.as_dict() for c in self.checks]}
 
 
-def digits_of(error: float) -> float:
-    """Significant digits of agreement for a relative error (capped at 16)."""
-    if not np.isfinite(error):
-        return 0.0
-    return float(min(16.0, -math.log10(error))) if error > 0 else 16.0
-
-
-def relative_errors(value: np.ndarray, reference: np.ndarray, scale_from: np.ndarray | None = None) -> np.ndarray:
-    """Per-entry relative error of ``value`` against ``reference``.
-
-    Each entry is divided by the magnitude of the corresponding entry of ``scale_from`` (default:
-    the reference); where that entry is zero, by the largest entry of ``scale_from``.
-    """
-    value, reference = np.asarray(value, float), np.asarray(reference, float)
-    s = reference if scale_from is None else np.asarray(scale_from, float)
-    scale = np.where(s != 0, np.abs(s), np.max(np.abs(s)))
-    return np.abs(value - reference) / scale
-
-
-def digits(value: np.ndarray, reference: np.ndarray, scale_from: np.ndarray | None = None) -> np.ndarray:
-    """Per-entry significant digits of agreement (see :func:`relative_errors`)."""
-    return np.vectorize(digits_of)(relative_errors(value, reference, scale_from))
+def _worse(a: float, b: float) -> float:
+    """The larger of two errors, NaN if either is (Python's max would drop a NaN)."""
+    return math.nan if math.isnan(a) or math.isnan(b) else max(a, b)
 
 
 def _coefficient_check(name, description, numeric: LinearCoefficients, reference: LinearCoefficients,
@@ -134,7 +114,7 @@ def _coefficient_check(name, description, numeric: LinearCoefficients, reference
     scale_from = scale_from or reference
     for m in MATRIX_NAMES:
         err = relative_errors(getattr(numeric, m), getattr(reference, m), getattr(scale_from, m))
-        worst = max(worst, float(err.max()))
+        worst = _worse(worst, float(err.max()))
         details[m] = {"digits": [[digits_of(e) for e in row] for row in err], "relative_error": err.tolist()}
     return Check(name, description, worst, threshold, worst <= threshold, details)
 
@@ -148,7 +128,7 @@ def _eigen_checks(analytic: LinearCoefficients, lins: dict, speeds: np.ndarray, 
         num = eigenvalues(lin.coefficients, speeds, characteristic=False).eigenvalues
         eig[mode] = num
         err = float(np.max(np.abs(num - ref) / np.maximum(1.0, np.abs(ref))))
-        worst_eig = max(worst_eig, err)
+        worst_eig = _worse(worst_eig, err)
         found = characteristic_speeds(lin.coefficients, float(speeds.min()), float(speeds.max()))
         d = {"eigenvalue_error": err}
         for key in ("weave_speed", "capsize_speed"):
@@ -157,7 +137,7 @@ def _eigen_checks(analytic: LinearCoefficients, lins: dict, speeds: np.ndarray, 
                 e = 0.0 if a is None and n is None else math.inf
             else:
                 e = abs(n - a) / abs(a)
-            worst_speed = max(worst_speed, e)
+            worst_speed = _worse(worst_speed, e)
             d[key] = {"analytic": a, "numerical": n, "relative_error": e, "digits": digits_of(e)}
         details[mode] = d
     checks = [
@@ -171,10 +151,49 @@ def _eigen_checks(analytic: LinearCoefficients, lins: dict, speeds: np.ndarray, 
     return checks, eig
 
 
+def _stage(compute):
+    """``(result, None)`` or ``(None, reason)`` when ``compute()`` raises."""
+    try:
+        return compute(), None
+    except Exception as exc:  # noqa: BLE001 -- a broken model may raise anything; its checks name it
+        return None, describe_exception(exc)
+
+
+def _descriptions(speed) -> dict:
+    at = f" at {speed:g} m/s" if isinstance(speed, float) and math.isfinite(speed) else ""
+    return {
+        "linearization_constant_energy": f"constant-energy linearization{at} vs Appendix A",
+        "linearization_constant_speed": f"constant-speed linearization{at} vs Appendix A",
+        "modes": "constant-speed vs constant-energy linearization",
+        "eigenvalues": "eigenvalues from the numerical matrices vs analytic",
+        "characteristic_speeds": "weave and capsize speeds from the numerical vs analytic matrices",
+        "small_deviation_modes": "nonlinear small-deviation runs, constant speed vs constant energy",
+        "small_deviation_linear": "nonlinear small-deviation runs, nonlinear vs analytic linear solution",
+        "nonlinear_reference": "Basu-Mandal et al. (2007) Table 1 large-angle state",
+        "paths_agree": "reference path vs integrated path at random large-angle states",
+        "energy_large_motion": "energy along runs through large angles",
+        "constraints_large_motion": "constraint residuals along runs through large angles",
+        "outputs": "output rows vs the reference path, and the static loads",
+    }
+
+
+def verify_parameters(parameters: BicycleParameters, **options) -> "VerificationReport":
+    """:func:`verify` of the bicycle of ``parameters``; if the model cannot even be built (a broken
+    tree or contact layer), every check fails naming why, instead of an exception."""
+    bike, reason = _stage(lambda: Bicycle(parameters))
+    if bike is not None:
+        return verify(bike, **options)
+    what = _descriptions(None)
+    checks = [failed(n, what[n], math.nan, f"the model could not be built: {reason}") for n in CHECK_NAMES]
+    return VerificationReport(model=parameters.name, speed=math.nan, checks=checks, analytic=None, linearizations=None,
+                              eigen_speeds=np.linspace(0.0, 10.0, 101), eigen=None, small_deviation=None)
+
+
 def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, speed: float | None = None,
            eigen_speeds=None, perturbations=(1e-3, 1e-4, 1e-5), duration: float = 3.0,
            thresholds: Thresholds = Thresholds(), progress=None) -> VerificationReport:
-    """Run all checks on one bicycle.
+    """Run all checks on one bicycle.  Never raises on a broken model: a check that cannot be
+    computed is failed and names why (``details["error"]``).
 
     Parameters
     ----------
@@ -193,116 +212,92 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
     progress : callable(str), optional
         Called with a short message as each stage starts.
     """
+    from .large_motion import constraints_check, energy_check, large_motion_runs
+    from .nonlinear_checks import nonlinear_reference_check, outputs_check, paths_agree_check, random_states
+
     say = progress or (lambda message: None)
     analytic = benchmark_coefficients(reference or bicycle.parameters)
     if speed is None:
         found = characteristic_speeds(analytic, 0.0, 10.0)
         speed = float(np.mean(found.stable_range[0])) if found.stable_range else 5.0
     speeds = np.linspace(0.0, 10.0, 101) if eigen_speeds is None else np.asarray(eigen_speeds, float)
+    what = _descriptions(float(speed))
     checks = []
 
+    def stage_failed(names, stage, reason):
+        return [failed(n, what[n], math.nan, f"{stage} could not be computed: {reason}") for n in names]
+
     say("finite-difference linearization, both modes")
-    lins: dict[str, Linearization] = {mode: linearize(bicycle, speed=speed, mode=mode) for mode in MODES}
-    for mode, lin in lins.items():
-        checks.append(_coefficient_check(
-            f"linearization_{mode.replace('-', '_')}", f"{mode} linearization at {speed:g} m/s vs Appendix A",
-            lin.coefficients, analytic, thresholds.coefficient))
-        checks[-1].details["error_estimate"] = {k: v.tolist() for k, v in lin.error_estimate.items()}
-    checks.append(_coefficient_check(
-        "modes", "constant-speed vs constant-energy linearization", lins[CONSTANT_SPEED].coefficients,
-        lins[CONSTANT_ENERGY].coefficients, thresholds.coefficient, scale_from=analytic))
+    lins, why = _stage(lambda: {mode: linearize(bicycle, speed=speed, mode=mode) for mode in MODES})
+    lin_names = ("linearization_constant_energy", "linearization_constant_speed", "modes")
+    if lins is None:
+        checks += stage_failed(lin_names, "the linearization", why)
+    else:
+        for mode, lin in lins.items():
+            name = f"linearization_{mode.replace('-', '_')}"
+            check = guarded(name, what[name], thresholds.coefficient, lambda lin=lin, name=name: _coefficient_check(
+                name, what[name], lin.coefficients, analytic, thresholds.coefficient))
+            if check.passed is not None and "error" not in check.details:
+                check.details["error_estimate"] = {k: np.asarray(v).tolist() for k, v in lin.error_estimate.items()}
+            checks.append(check)
+        checks.append(guarded("modes", what["modes"], thresholds.coefficient, lambda: _coefficient_check(
+            "modes", what["modes"], lins[CONSTANT_SPEED].coefficients, lins[CONSTANT_ENERGY].coefficients,
+            thresholds.coefficient, scale_from=analytic)))
 
     say("eigenvalues against speed")
-    eig_checks, eig = _eigen_checks(analytic, lins, speeds, thresholds)
-    checks.extend(eig_checks)
+    eig = None
+    if lins is None:
+        checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the linearization", why)
+    else:
+        result, why_eig = _stage(lambda: _eigen_checks(analytic, lins, speeds, thresholds))
+        if result is None:
+            checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the eigenvalue comparison", why_eig)
+        else:
+            eig_checks, eig = result
+            checks += [_finite(c) for c in eig_checks]
 
     say("nonlinear small-deviation runs")
-    small = small_deviation_runs(bicycle, speed=speed, perturbations=perturbations, duration=duration,
-                                 analytic=analytic, progress=say)
-    checks.extend(_small_deviation_checks(small, thresholds))
+    small, why = _stage(lambda: small_deviation_runs(bicycle, speed=speed, perturbations=perturbations,
+                                                     duration=duration, analytic=analytic, progress=say))
+    sd_names = ("small_deviation_modes", "small_deviation_linear")
+    if small is None:
+        checks += stage_failed(sd_names, "the small-deviation runs", why)
+    else:
+        result, why = _stage(lambda: small_deviation_checks(small))
+        checks += stage_failed(sd_names, "the small-deviation comparison", why) if result is None else \
+            [_finite(c) for c in result]
+
+    say("large-angle checks: Basu-Mandal et al. (2007), both paths at random states, output rows")
+    checks.append(guarded("nonlinear_reference", what["nonlinear_reference"], math.nan,
+                          lambda: nonlinear_reference_check(bicycle)))
+    states, why_states = _stage(lambda: random_states(bicycle))
+    if states is None:
+        checks += stage_failed(("paths_agree",), "the random large-angle states", why_states)
+    else:
+        checks.append(guarded("paths_agree", what["paths_agree"], math.nan, lambda: paths_agree_check(bicycle, states)))
+
+    say("runs through large angles")
+    runs, why = _stage(lambda: large_motion_runs(bicycle))
+    lm_names = ("energy_large_motion", "constraints_large_motion")
+    if runs is None:
+        checks += stage_failed(lm_names, "the large-motion runs", why)
+    else:
+        checks.append(guarded(lm_names[0], what[lm_names[0]], math.nan, lambda: energy_check(bicycle, runs)))
+        checks.append(guarded(lm_names[1], what[lm_names[1]], math.nan, lambda: constraints_check(bicycle, runs)))
+    if states is None:
+        checks += stage_failed(("outputs",), "the random large-angle states", why_states)
+    else:
+        checks.append(guarded("outputs", what["outputs"], math.nan, lambda: outputs_check(bicycle, states)))
+    order = {n: i for i, n in enumerate(CHECK_NAMES)}
+    checks.sort(key=lambda c: order.get(c.name, len(order)))
     return VerificationReport(model=bicycle.name, speed=float(speed), checks=checks, analytic=analytic,
-                              linearizations=lins, eigen_speeds=speeds, eigen=eig, small_deviation=small)
+                              linearizations=lins, eigen_speeds=speeds, eigen=eig, small_deviation=small,
+                              large_motion=runs)
 
 
-# ------------------------------------------------------------------------------------------------
-# Small-deviation runs
-
-
-def linear_response(coeffs: LinearCoefficients, speed: float, x0: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Solution ``[lean, steer, lean_rate, steer_rate]`` of the linear equations, shape (n, 4)."""
-    A = coeffs.state_matrix(speed)
-    return np.array([expm(A * t) @ x0 for t in times])
-
-
-def _fit_order(eps: np.ndarray, values: np.ndarray) -> float:
-    """Least-squares slope of log(values) against log(eps)."""
-    good = values > 0
-    if good.sum() < 2:
-        return math.nan
-    return float(np.polyfit(np.log(eps[good]), np.log(values[good]), 1)[0])
-
-
-def _small_deviation_checks(small: dict, th: Thresholds) -> list:
-    eps = np.array(small["perturbations"])
-    out = []
-    for key, name, what in (("modes_difference", "small_deviation_modes", "constant speed vs constant energy"),
-                            ("linear_difference", "small_deviation_linear", "nonlinear vs analytic linear solution")):
-        diffs = np.array(small[key])
-        order = _fit_order(eps, diffs)
-        worst = float(diffs[np.argmin(eps)])
-        ok = worst <= th.small_deviation and th.order_range[0] <= order <= th.order_range[1]
-        out.append(Check(name, f"nonlinear small-deviation runs, {what}: largest scaled difference at the smallest "
-                         f"perturbation, and its order in the perturbation (expected 2, accepted "
-                         f"{th.order_range[0]}-{th.order_range[1]})", worst, th.small_deviation, ok,
-                         {"perturbations": eps.tolist(), "scaled_differences": diffs.tolist(),
-                          "digits": [digits_of(d) for d in diffs], "order": order}))
-    return out
-
-
-#: Integration tolerances of the small-deviation runs: relative 1e-12, absolute 1e-13 of the
-#: perturbation, so that integration error stays far below the O(eps^2) differences measured.
-SMALL_DEVIATION_RTOL = 1e-12
-SMALL_DEVIATION_ATOL_PER_EPS = 1e-13
-
-
-def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, duration: float,
-                         analytic: LinearCoefficients | None = None, n_samples: int = 301, progress=None) -> dict:
-    """Nonlinear runs from upright at ``speed`` with initial lean rate ``eps``, in both modes.
-
-    Returns the sample times, the scaled lean and steer histories ``(lean, steer) / eps`` per mode and
-    perturbation, the linear solution (scaled), and for each perturbation the largest scaled
-    difference between the modes and between the nonlinear (constant-speed and constant-energy) and
-    linear solutions.  The runs use the same first-order system as every simulation
-    (:class:`bicycle_mb.model.reduced_ode.ReducedODE`).
-    """
-    from scipy.integrate import solve_ivp
-
-    from ..model.reduced_ode import ReducedODE
-
-    say = progress or (lambda message: None)
-    analytic = analytic or benchmark_coefficients(bicycle.parameters)
-    rate = -speed / bicycle.parameters.rR
-    times = np.linspace(0.0, duration, n_samples)
-    linear = linear_response(analytic, speed, np.array([0.0, 0.0, 1.0, 0.0]), times)[:, :2]
-    histories: dict = {mode: [] for mode in MODES}
-    stats: dict = {mode: [] for mode in MODES}
-    for eps in perturbations:
-        for mode in MODES:
-            say(f"  {mode}, lean rate {eps:g} rad/s")
-            ode = ReducedODE(bicycle, mode, rear_wheel_rate=rate)
-            y0 = ode.y_from_state(bicycle.state(lean_rate=eps, rear_wheel_rate=rate))
-            sol = solve_ivp(ode, (0.0, duration), y0, method="DOP853", t_eval=times, rtol=SMALL_DEVIATION_RTOL,
-                            atol=SMALL_DEVIATION_ATOL_PER_EPS * eps)
-            if not sol.success:
-                raise RuntimeError(f"small-deviation run ({mode}, eps = {eps:g}) failed: {sol.message}")
-            cols = [ode.index[n] for n in LINEAR_COORDINATES]
-            histories[mode].append((sol.y[cols].T / eps))
-            stats[mode].append({"n_rhs": int(sol.nfev)})
-    modes_diff, linear_diff = [], []
-    for k, eps in enumerate(perturbations):
-        cs, ce = histories[CONSTANT_SPEED][k], histories[CONSTANT_ENERGY][k]
-        modes_diff.append(float(np.max(np.abs(cs - ce))))
-        linear_diff.append(float(max(np.max(np.abs(cs - linear)), np.max(np.abs(ce - linear)))))
-    return {"speed": speed, "perturbations": list(perturbations), "times": times, "linear": linear,
-            "histories": histories, "modes_difference": modes_diff, "linear_difference": linear_diff,
-            "stats": stats}
+def _finite(check: Check) -> Check:
+    """A check whose ``worst`` is not a finite number fails, saying so."""
+    if check.passed is not None and not math.isfinite(check.worst):
+        check.passed = False
+        check.details.setdefault("error", f"the measured error is {check.worst!r}, not a finite number")
+    return check
