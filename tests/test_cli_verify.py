@@ -34,12 +34,22 @@ def test_verify_passes_on_shipped_benchmarks(model):
     # The small-deviation differences fall as the perturbation squared (fitted order within 0.2 of 2).
     for name in ("small_deviation_modes", "small_deviation_linear"):
         assert abs(by_name[name]["details"]["order"] - 2.0) < 0.2
+    # Basu-Mandal et al.'s Table 1 applies to the benchmark bicycle only; elsewhere it is reported as
+    # not applicable (passed null), never as a pass.
+    ref = by_name["nonlinear_reference"]
+    if "simplified" in model:
+        assert ref["passed"] is None and ref["details"]["applicable"] is False and ref["worst"] is None
+        assert data["not_applicable"] == ["nonlinear_reference"]
+    else:
+        assert ref["passed"] is True and data["not_applicable"] == []
+    for name in ("paths_agree", "energy_large_motion", "constraints_large_motion", "outputs"):
+        assert by_name[name]["passed"] is True and by_name[name]["worst"] <= by_name[name]["threshold"]
 
 
 def test_verify_default_is_embedded_benchmark_with_table_and_report(tmp_path):
     proc = run("verify", "--report", str(tmp_path / "report"))
     assert proc.returncode == 0, proc.stderr
-    assert "PASSED" in proc.stdout and "threshold" in proc.stdout
+    assert "PASSED" in proc.stdout and "threshold" in proc.stdout and "paths_agree" in proc.stdout
     assert "meijaard2007_benchmark" in proc.stdout
     assert (tmp_path / "report" / "report.md").is_file()
 

@@ -248,11 +248,13 @@ def test_chain_placement_equals_pinocchio_forward_kinematics(model):
 def test_right_hand_side_does_not_depend_on_the_pitch_guess():
     """The pitch iteration's start changes nothing but round-off.  From guesses 0.3 rad apart the
     solved pitch agrees to 4 ulps of 1 rad (its residual, a height of wheel-sized terms of order 1 m,
-    is resolved to ~1e-16 m, on a slope of order 1 m/rad), and the right-hand side to 3e-14
-    relative to its largest entry: at these fast large-angle states (rates up to 30 rad/s) the
-    accelerations are sensitive to the pitch's last bit, and 1-2 ulps of pitch move them by 3e-15 to
-    7e-15 relative (measured over these seeds); the contact geometry is recomputed at the solved
-    pitch, so it adds nothing path-dependent."""
+    is resolved to ~1e-16 m, on a slope of order 1 m/rad).  The two right-hand sides are then two
+    round-off paths through the same equations: each is within the round-off of the constrained solve,
+    about 2 n eps kappa of its largest entry (kappa the equilibrated KKT condition number at the state,
+    n = 8), so they agree to verify's paths_agree allowance, 100 kappa eps
+    (:func:`bicycle_mb.verification.nonlinear_checks.allowed_error`), which holds whatever the seed."""
+    from bicycle_mb.verification.nonlinear_checks import allowed_error, kkt_condition
+
     bike = Bicycle.from_file(MODELS / "meijaard2007_benchmark.toml")
     rng = np.random.default_rng(30)
     for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
@@ -266,7 +268,8 @@ def test_right_hand_side_does_not_depend_on_the_pitch_guess():
             ode.pitch_guess = state.coordinate("pitch") + 0.3
             far = ode(0.0, y)
             assert abs(ode.pitch_guess - pitch_near) <= 4 * np.spacing(1.0)
-            np.testing.assert_allclose(far, near, rtol=0, atol=3e-14 * np.max(np.abs(near)))
+            allowed = allowed_error(kkt_condition(bike, state, mode))
+            np.testing.assert_allclose(far, near, rtol=0, atol=allowed * np.max(np.abs(near)))
 
 
 @pytest.mark.parametrize("model", SHIPPED)

@@ -321,4 +321,14 @@ def test_negative_normal_force_is_named_in_the_message(bike):
     lift = r.first_negative_normal_force
     assert lift is not None and lift["wheel"] == "front" and lift["force"] < 0.0
     assert "lift off" in r.message and f"t = {lift['t']:.6g} s" in r.message
-    assert np.all(r["front_normal_force"][r.t < lift["t"]] >= 0.0)
+    # The wheel is loaded at the start: the lift-off comes later, so the samples before it are not
+    # vacuous, and the first row's front normal force is the reference path's at the initial state
+    # (both paths agree to verify's paths_agree threshold, 100 kappa eps of the force scale with kappa
+    # below 400 at upright states: 1e-11 of the weight).
+    assert lift["t"] > 0.0 and np.count_nonzero(r.t < lift["t"]) >= 2
+    assert np.all(r["front_normal_force"][r.t < lift["t"]] > 0.0)
+    initial = bike.state(steer_rate=5.0, rear_wheel_rate=-6.0 / bike.parameters.rR)
+    expected = bike.evaluate(initial, Loads(steer_torque=20.0), "constant-speed").normal_force("front")
+    weight = bike.parameters.total_mass * bike.parameters.g
+    assert expected > 0.0
+    assert r["front_normal_force"][0] == pytest.approx(expected, abs=1e-11 * weight)

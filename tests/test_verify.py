@@ -9,7 +9,8 @@ from bicycle_mb.model.dynamics import Bicycle
 from bicycle_mb.model.parameters import benchmark_parameters, load_model
 from bicycle_mb.figures.verification import write_report
 from bicycle_mb.verification.report import format_table
-from bicycle_mb.verification.verify import Thresholds, digits_of, relative_errors, verify
+from bicycle_mb.verification.records import Check, guarded, json_ready
+from bicycle_mb.verification.verify import CHECK_NAMES, digits_of, relative_errors, verify, verify_parameters
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -27,19 +28,29 @@ def test_benchmark_passes_every_check(benchmark_report):
     r = benchmark_report
     names = [c.name for c in r.checks]
     assert names == ["linearization_constant_energy", "linearization_constant_speed", "modes", "eigenvalues",
-                     "characteristic_speeds", "small_deviation_modes", "small_deviation_linear"]
+                     "characteristic_speeds", "small_deviation_modes", "small_deviation_linear", "nonlinear_reference",
+                     "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs"]
+    assert names == list(CHECK_NAMES)
     assert r.passed, format_table(r)
+    # On the benchmark bicycle every check applies, including Basu-Mandal et al.'s state.
+    assert all(c.passed is True for c in r.checks)
     # Issue 5 target: 13 digits or more for every coefficient, in both modes.
     for c in r.checks[:3]:
         assert c.digits >= 13, c
 
 
 def test_small_deviation_differences_scale_as_perturbation_squared(benchmark_report):
-    for c in benchmark_report.checks[-2:]:
+    by_name = {c.name: c for c in benchmark_report.checks}
+    for name in ("small_deviation_modes", "small_deviation_linear"):
+        c = by_name[name]
         d = c.details["scaled_differences"]
         # A tenfold smaller perturbation: a hundredfold smaller scaled difference (order 2 within 0.1).
         assert 80 < d[0] / d[1] < 125, d
         assert 1.9 < c.details["order"] < 2.1
+        # The eps^2 coefficient at eps = 1e-3 (d / eps^2) is the one measured at EPS_CUBIC = 1e-2 on
+        # the reference path, up to its O(eps^2) change: 1e-4 relative at 1e-2 (times an O(1) factor).
+        coef = c.details["eps_squared_coefficient"]
+        assert d[0] / 1e-3 ** 2 == pytest.approx(coef["reference"], rel=1e-3)
 
 
 def test_default_speed_is_inside_the_self_stable_range(benchmark_report):
@@ -65,6 +76,8 @@ def test_report_files(benchmark_report, tmp_path):
     path = write_report(benchmark_report, tmp_path / "rep")
     text = path.read_text()
     assert "passed" in text and "linearization_constant_speed" in text
+    for name in CHECK_NAMES:
+        assert f"| {name} |" in text
     for png in ("coefficient_digits.png", "eigenvalues.png", "small_deviation.png"):
         assert (tmp_path / "rep" / png).stat().st_size > 10_000
 
@@ -86,9 +99,45 @@ def test_digit_helpers():
     assert err[0, 0] == pytest.approx(1e-13 / 8) and err[0, 1] == pytest.approx(1e-12)
 
 
-def test_thresholds_are_the_issue_targets():
-    th = Thresholds()
-    assert th.coefficient == 1e-13
+def test_check_records_have_three_states():
+    ok = Check("a", "d", 1e-14, 1e-13, True)
+    bad = guarded("b", "d", 1e-13, lambda: Check("b", "d", float("nan"), 1e-13, True))
+    raised = guarded("c", "d", 1e-13, lambda: 1 / 0)
+    na = Check("e", "d", float("nan"), 1e-13, None, {"applicable": False, "reason": "other bicycle"})
+    assert (ok.verdict, bad.verdict, raised.verdict, na.verdict) == ("pass", "FAIL", "FAIL", "n/a")
+    assert raised.details["error"] == "ZeroDivisionError: division by zero"
+    assert "not a finite number" in bad.details["error"]
+    # Strict JSON: non-finite numbers become null.
+    import json
+    text = json.dumps(raised.as_dict(), allow_nan=False)
+    assert json.loads(text)["worst"] is None and json.loads(text)["digits"] is None
+    assert json_ready({"x": [float("inf"), 1.0]}) == {"x": [None, 1.0]}
+
+
+def test_nonlinear_reference_is_not_applicable_to_other_bicycles():
+    """Basu-Mandal et al.'s Table 1 is a state of the benchmark bicycle; on another one the check is
+    reported as not applicable (passed None), which neither passes nor fails the verification."""
+    from bicycle_mb.verification.nonlinear_checks import nonlinear_reference_check
+
+    other = Bicycle(load_model(MODELS / "meijaard2007_simplified.toml"))
+    c = nonlinear_reference_check(other)
+    assert c.passed is None and c.details["applicable"] is False and "Table 1" in c.details["reason"]
+    assert c.as_dict()["passed"] is None and c.as_dict()["worst"] is None
+
+
+def test_unbuildable_model_fails_every_check(monkeypatch):
+    """When the tree cannot be built, verify_parameters returns a report whose every check failed
+    with the reason, instead of raising."""
+    import bicycle_mb.verification.verify as v
+
+    def broken(parameters):
+        raise RuntimeError("no tree")
+
+    monkeypatch.setattr(v, "Bicycle", broken)
+    report = verify_parameters(benchmark_parameters())
+    assert not report.passed and [c.name for c in report.failed] == list(CHECK_NAMES)
+    assert all("no tree" in c.details["error"] for c in report.checks)
+    assert "FAILED" in format_table(report)
 
 
 @pytest.mark.parametrize("model", ["meijaard2007_simplified.toml", "CrescendoBenchmark.txt"])
