@@ -8,7 +8,8 @@ its own numba cache inside the copy; then, on that copy:
 1. ``python -m bicycle_mb verify --json`` (the embedded benchmark bicycle): *caught* when it exits 1
    with a complete JSON document naming the failed checks; *survived* when it exits 0; *crashed*
    otherwise (a traceback, another exit status, no JSON document, or the time limit);
-2. the test suite (``pytest -x -q``, stopping at the first failure): *caught* or *survived*.
+2. the test suite (``pytest -x -q``, stopping at the first failure; without ``tests/test_mutants.py``,
+   which mutates copies of the real package): *caught* or *survived*.
 
 It prints one line per mutant and the scores: the share of suite-caught mutants that ``verify``
 names a failed check for (target >= 80%), the number of ``verify`` crashes (target 0) and the
@@ -200,7 +201,9 @@ def run_verify(root: Path, extra_env: dict | None = None, timeout: float = VERIF
 def run_suite(root: Path, timeout: float = SUITE_TIMEOUT) -> dict:
     """The test suite against the copy at ``root`` (stops at the first failure)."""
     try:
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", str(ROOT / "tests")],
+        # tests/test_mutants.py mutates copies of the real package, not of this mutant: left out.
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", str(ROOT / "tests"),
+                               f"--ignore={ROOT / 'tests' / 'test_mutants.py'}"],
                               cwd=ROOT, env=mutant_env(root), capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {"caught": True, "why": f"timeout after {timeout:g} s"}
