@@ -12,6 +12,9 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   alongside, and the same run without the output samples and with DOP853 for comparison);
 * ``linearize``: one full finite-difference linearization, each mode (s);
 * ``eig_sweep_1000``: analytic eigenvalues at 1000 speeds (s);
+* ``verify``: one :func:`bicycle_mb.verify` of the embedded benchmark bicycle in a process that has
+  loaded the compiled kernels (s), and ``verify_process``: a whole ``python -m bicycle_mb verify
+  --json`` process from a cold start with the kernels in the cache (issue 11's target: 5 s);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
   scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
   ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
@@ -155,6 +158,36 @@ def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]
     return out
 
 
+def time_verify(bike: Bicycle, repeat: int) -> list[float]:
+    """One whole verification in this process, after an untimed one (which loads the kernels)."""
+    from bicycle_mb.verification.verify import verify
+
+    verify(bike)
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        report = verify(bike)
+        out.append(time.perf_counter() - t0)
+        if not report.passed:
+            raise SystemExit(f"verify failed: {[c.name for c in report.failed]}")
+    return out
+
+
+def time_verify_process(repeat: int) -> list[float]:
+    """A whole ``python -m bicycle_mb verify --json`` process on the embedded benchmark bicycle, with
+    the compiled kernels in numba's cache (one untimed process first makes sure they are)."""
+    out = []
+    for i in range(repeat + 1):
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "bicycle_mb", "verify", "--json"], capture_output=True,
+                              text=True, cwd=ROOT)
+        if i:
+            out.append(time.perf_counter() - t0)
+        if proc.returncode != 0:
+            raise SystemExit(f"verify process failed: {proc.stderr}")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object of medians (s)")
@@ -178,6 +211,10 @@ def main(argv=None) -> int:
         result["linearize"][k], result["spread"][f"linearize.{k}"] = _stats(time_linearize(bike, mode, args.repeat))
     say("eigenvalue sweep")
     result["eig_sweep_1000"], result["spread"]["eig_sweep_1000"] = _stats(time_eig_sweep(args.repeat))
+    say("verify")
+    result["verify"], result["spread"]["verify"] = _stats(time_verify(bike, max(1, args.repeat // 2)))
+    say("verify process")
+    result["verify_process"], result["spread"]["verify_process"] = _stats(time_verify_process(max(1, args.repeat // 2)))
     say("simulate process")
     result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
     if args.empty_cache:
@@ -194,6 +231,8 @@ def main(argv=None) -> int:
     rows += [(f"transient {m}", result["transient"][_key(m)], f"transient.{_key(m)}") for m in MODES]
     rows += [(f"linearize {m}", result["linearize"][_key(m)], f"linearize.{_key(m)}") for m in MODES]
     rows += [("eig sweep, 1000 speeds", result["eig_sweep_1000"], "eig_sweep_1000"),
+             ("verify, in process", result["verify"], "verify"),
+             ("verify process", result["verify_process"], "verify_process"),
              ("simulate process", result["simulate_process"], "simulate_process")]
     for label, median, key in rows:
         lo, hi = result["spread"][key]
@@ -211,9 +250,10 @@ def main(argv=None) -> int:
     return 0
 
 
-#: The issue's targets on this machine (s): right-hand side, transient, linearization (each mode),
-#: 1000-speed eigen sweep, whole simulate process.
-TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5}
+#: The issues' targets on this machine (s): right-hand side, transient, linearization (each mode),
+#: 1000-speed eigen sweep, whole simulate process (issue 6); whole verify process (issue 11).
+TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5,
+           "verify_process": 5.0}
 
 
 def _targets(result: dict) -> dict:
@@ -226,6 +266,8 @@ def _targets(result: dict) -> dict:
 
 
 def _fmt(seconds: float) -> str:
+    if seconds >= 1.0:
+        return f"{seconds:.2f} s"
     return f"{seconds * 1e6:.1f} us" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
 
 
