@@ -47,6 +47,9 @@ def test_benchmark_json_has_the_issue_keys():
     assert abs(data["transient_details"]["constant_energy"]["energy_drift_relative"]) < 1e-9
     # Each of issue 6's targets is reported with its value and verdict (the verdict is not asserted:
     # performance lives in the benchmark, not in tests).
-    assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process"}
+    assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process",
+                                    "verify_process"}
+    # verify in a process that has loaded the kernels is part of the whole verify process.
+    assert 0 < data["verify"] < data["verify_process"]
     for item in data["targets"].values():
         assert item["target_s"] > 0 and item["worst_median_s"] > 0 and isinstance(item["met"], bool)
