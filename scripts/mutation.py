@@ -198,12 +198,24 @@ def run_verify(root: Path, extra_env: dict | None = None, timeout: float = VERIF
             "returncode": proc.returncode}
 
 
+#: Test files run first: the fast ones that exercise the model directly, so that a caught mutant
+#: stops early (``-x``); the rest follow in name order.
+FIRST_TESTS = ("test_contact.py", "test_kernels.py", "test_dynamics.py", "test_independent_reference.py",
+               "test_verify.py", "test_simulate.py")
+
+
+def suite_files() -> list[str]:
+    """The test files in the order they run: :data:`FIRST_TESTS`, then the others, without
+    ``test_mutants.py`` (it mutates copies of the real package, not of the mutant under test)."""
+    tests = ROOT / "tests"
+    rest = sorted(p.name for p in tests.glob("test_*.py") if p.name not in FIRST_TESTS and p.name != "test_mutants.py")
+    return [str(tests / name) for name in (*FIRST_TESTS, *rest)]
+
+
 def run_suite(root: Path, timeout: float = SUITE_TIMEOUT) -> dict:
     """The test suite against the copy at ``root`` (stops at the first failure)."""
     try:
-        # tests/test_mutants.py mutates copies of the real package, not of this mutant: left out.
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", str(ROOT / "tests"),
-                               f"--ignore={ROOT / 'tests' / 'test_mutants.py'}"],
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *suite_files()],
                               cwd=ROOT, env=mutant_env(root), capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {"caught": True, "why": f"timeout after {timeout:g} s"}
