@@ -22,7 +22,7 @@ fail too):
 * the output rows: the front normal force's sign in the row (the simulation's lift-off report) must
   be named by ``outputs``;
 * grossly wrong models: the integrated system returning NaN, the reference path raising, the tree
-  that cannot be built: every check that depends on them fails naming why, exit 1, a complete JSON
+  that cannot be built, a model module that cannot even be imported: every check that depends on them fails naming why, exit 1, a complete JSON
   document.
 """
 
@@ -67,6 +67,9 @@ PYTHON_MUTANTS = {
                          f"        check_mode(mode)\n        if {_on('reference_raises')}:\n"
                          "            raise RuntimeError('deliberately broken reference path')\n"
                          "        q, qdot = _at_origin(state.q), state.qdot"),
+    "module_unloadable": ("model/dynamics.py", '\nCONSTANT_ENERGY = "constant-energy"\n',
+                          f'\nif {_on("module_unloadable")}:\n    raise RuntimeError("deliberately unloadable module")\n'
+                          'CONSTANT_ENERGY = "constant-energy"\n'),
     "tree_unbuildable": ("model/tree.py", '    """Build the Pinocchio tree of a Whipple bicycle from its benchmark parameters."""\n',
                          '    """Build the Pinocchio tree of a Whipple bicycle from its benchmark parameters."""\n'
                          f"    if {_on('tree_unbuildable')}:\n        raise ValueError('deliberately unbuildable tree')\n"),
@@ -88,6 +91,7 @@ MUST_NAME = {
     "nan_integrated": {"linearization_constant_energy", "energy_large_motion"},
     "reference_raises": {"paths_agree", "outputs", "nonlinear_reference"},
     "tree_unbuildable": {"paths_agree", "linearization_constant_speed"},
+    "module_unloadable": set(CHECK_NAMES),
     "front_normalization_in_kernels": {"paths_agree", "energy_large_motion"},
     "front_normal_force_sign_in_row": {"outputs"},
 }
@@ -138,6 +142,8 @@ def test_grossly_wrong_models_say_why(outcomes):
     doc = outcomes["tree_unbuildable"]["document"]
     assert all(c["passed"] is False for c in doc["checks"])
     assert all("deliberately unbuildable tree" in c["details"]["error"] for c in doc["checks"])
+    doc = outcomes["module_unloadable"]["document"]
+    assert all("deliberately unloadable module" in c["details"]["error"] for c in doc["checks"])
     doc = outcomes["reference_raises"]["document"]
     errors = {c["name"]: c["details"].get("error", "") for c in doc["checks"]}
     assert "deliberately broken reference path" in errors["paths_agree"]

@@ -24,8 +24,11 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
                     "finite-difference linearization at constant speed and at constant energy against the "
                     "Appendix A coefficients and each other, eigenvalues over 0-10 m/s and the weave and capsize "
                     "speeds, and nonlinear small-deviation runs (lean-rate perturbations of 1e-3, 1e-4, 1e-5 "
-                    "rad/s) in both modes against each other and against the linear solution.  Exits 1 when a "
-                    "check falls short, naming it.")
+                    "rad/s) in both modes against each other and against the linear solution; then, at large "
+                    "angles, the Basu-Mandal et al. (2007) Table 1 state (benchmark bicycle only), the reference "
+                    "path against the integrated path at random states, energy and constraints along runs through "
+                    "large lean and steer, and the output rows.  Exits 1 when a check falls short or cannot be "
+                    "computed, naming it; 2 for a bad parameter file.")
     p.add_argument("model", nargs="?", default=None,
                    help=f"{MODEL_FILE_HELP} (default: the embedded Meijaard et al. 2007 benchmark bicycle)")
     p.add_argument("--speed", type=float, default=None,
@@ -39,9 +42,13 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_verify(args) -> int:
     from ..model.parameters import benchmark_parameters, load_model
-    from ..figures.verification import write_report
-    from ..verification.report import format_table
-    from ..verification.verify import verify_parameters
+
+    try:
+        from ..figures.verification import write_report
+        from ..verification.report import format_table
+        from ..verification.verify import verify_parameters
+    except Exception as exc:  # noqa: BLE001 -- the model code itself does not load: every check fails
+        return _unloadable(args, exc)
 
     # A bad parameter file is bad input (exit 2); everything after it is the model under test, and a
     # model that cannot be built or evaluated fails its checks (exit 1), never with a traceback.
@@ -70,6 +77,22 @@ def run_verify(args) -> int:
         print(f"bicycle-mb: verification failed: {', '.join(c.name for c in report.failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _unloadable(args, exc: Exception) -> int:
+    """Every check failed because the model code could not be imported; exit 1 (the JSON document
+    is complete: each check's record says why)."""
+    from ..verification.records import CHECK_NAMES, describe_exception, failed
+
+    reason = f"the model code could not be loaded: {describe_exception(exc)}"
+    checks = [failed(name, name.replace("_", " "), math.nan, reason) for name in CHECK_NAMES]
+    if args.json:
+        print(json.dumps({"model": args.model or "meijaard2007_benchmark", "speed": args.speed, "passed": False,
+                          "failed": list(CHECK_NAMES), "not_applicable": [], "checks": [c.as_dict() for c in checks]}))
+    else:
+        print("\n".join([f"{c.name:<32} FAIL  {reason}" for c in checks]))
+    print(f"bicycle-mb: verification failed: {', '.join(CHECK_NAMES)}", file=sys.stderr)
+    return 1
 
 
 def _check_writable(folder: Path) -> None:

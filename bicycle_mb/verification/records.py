@@ -24,7 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Check", "digits_of", "relative_errors", "digits", "guarded", "not_applicable", "json_ready"]
+__all__ = ["CHECK_NAMES", "Check", "digits_of", "relative_errors", "digits", "guarded", "not_applicable", "json_ready"]
+
+#: The checks of :func:`bicycle_mb.verification.verify.verify`, in the order of the table.
+CHECK_NAMES = ("linearization_constant_energy", "linearization_constant_speed", "modes", "eigenvalues",
+               "characteristic_speeds", "small_deviation_modes", "small_deviation_linear", "nonlinear_reference",
+               "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs")
 
 
 @dataclass

@@ -36,16 +36,12 @@ from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle
 from ..linear.eigen import characteristic_speeds, eigenvalues
 from ..linear.linearize import MATRIX_NAMES, Linearization, linearize
 from ..model.parameters import BicycleParameters
-from .records import Check, describe_exception, digits, digits_of, failed, guarded, relative_errors
+from .records import CHECK_NAMES, Check, describe_exception, digits, digits_of, failed, guarded, relative_errors
 from .small_deviation import linear_response, small_deviation_checks, small_deviation_runs
 
 __all__ = ["Thresholds", "Check", "VerificationReport", "verify", "verify_parameters", "CHECK_NAMES", "digits",
            "digits_of", "relative_errors", "linear_response", "small_deviation_runs"]
 
-#: The checks, in the order of the table.
-CHECK_NAMES = ("linearization_constant_energy", "linearization_constant_speed", "modes", "eigenvalues",
-               "characteristic_speeds", "small_deviation_modes", "small_deviation_linear", "nonlinear_reference",
-               "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs")
 
 
 @dataclass(frozen=True)
