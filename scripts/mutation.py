@@ -153,11 +153,25 @@ def _byte_to_char(line: str, offset: int) -> int:
     return len(line.encode()[:offset].decode())
 
 
-def copy_package(dest: Path, package: Path = PACKAGE) -> Path:
+#: What the test suite needs beside the package, copied with it for a suite run: the tests find
+#: models, scenarios and scripts beside themselves and run ``python -m bicycle_mb`` from the root.
+REPOSITORY_PARTS = ("tests", "models", "scenarios", "scripts", "pyproject.toml", "README.md")
+
+
+def copy_package(dest: Path, package: Path = PACKAGE, with_repository: bool = False) -> Path:
     """Copy the package (with its numba cache, which stays valid where the kernels are unchanged and
-    is dropped by the kernels' digest where they are not) into ``dest``; returns the copy's root."""
+    is dropped by the kernels' digest where they are not) into ``dest``, with ``with_repository``
+    also :data:`REPOSITORY_PARTS`; returns the copy's root."""
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copytree(package, dest / package.name, ignore=shutil.ignore_patterns("*.pyc"), copy_function=shutil.copy2)
+    ignore = shutil.ignore_patterns("*.pyc", ".pytest_cache")
+    shutil.copytree(package, dest / package.name, ignore=ignore, copy_function=shutil.copy2)
+    if with_repository:
+        for part in REPOSITORY_PARTS:
+            source = package.parent / part
+            if source.is_dir():
+                shutil.copytree(source, dest / part, ignore=ignore)
+            elif source.is_file():
+                shutil.copy2(source, dest / part)
     return dest
 
 
@@ -204,19 +218,22 @@ FIRST_TESTS = ("test_contact.py", "test_kernels.py", "test_dynamics.py", "test_i
                "test_verify.py", "test_simulate.py")
 
 
-def suite_files() -> list[str]:
-    """The test files in the order they run: :data:`FIRST_TESTS`, then the others, without
-    ``test_mutants.py`` (it mutates copies of the real package, not of the mutant under test)."""
-    tests = ROOT / "tests"
+def suite_files(root: Path = ROOT) -> list[str]:
+    """The test files of the repository (or copy) at ``root`` in the order they run:
+    :data:`FIRST_TESTS`, then the others, without ``test_mutants.py`` (it mutates copies of the
+    package it is given, and costs minutes)."""
+    tests = root / "tests"
     rest = sorted(p.name for p in tests.glob("test_*.py") if p.name not in FIRST_TESTS and p.name != "test_mutants.py")
     return [str(tests / name) for name in (*FIRST_TESTS, *rest)]
 
 
 def run_suite(root: Path, timeout: float = SUITE_TIMEOUT) -> dict:
-    """The test suite against the copy at ``root`` (stops at the first failure)."""
+    """The copy's test suite at ``root`` (from :func:`copy_package` ``with_repository``), run from
+    the copy's root so that every import and every ``python -m bicycle_mb`` of the tests finds the
+    mutant (``python -m`` puts the working folder first on the path); stops at the first failure."""
     try:
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *suite_files()],
-                              cwd=ROOT, env=mutant_env(root), capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *suite_files(root)],
+                              cwd=root, env=mutant_env(root), capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {"caught": True, "why": f"timeout after {timeout:g} s"}
     lines = proc.stdout.strip().splitlines()
@@ -232,7 +249,7 @@ class Outcome:
 
 
 def run_mutant(site: Site, workdir: Path, suite: bool) -> Outcome:
-    root = copy_package(workdir)
+    root = copy_package(workdir, with_repository=suite)
     target = root / PACKAGE.name / site.file
     target.write_text(apply(target.read_text(), site))
     outcome = Outcome(site, run_verify(root))
