@@ -373,3 +373,21 @@ def test_kernel_sources_cover_the_kernels_and_their_compile_time_constants():
     names = {p.name for p in jit.SOURCES}
     assert {"conventions.py", "contact.py", "stages.py", "nullspace.py", "jit.py"} <= names
     assert all(p.exists() for p in jit.SOURCES)
+
+
+def test_singularity_of_rows_sign_is_the_determinants():
+    """kernels.singularity_of_rows (the step-end check from the last evaluation's rows) gives the
+    sign of det A_d exactly (the product of the LU pivots' signs and the permutation's) and its
+    reciprocal condition number to 1e-12 relative, for matrices whose pivots are of any size and sign
+    (entries of order 0.1-1, like the rows' lever arms in m; the mutation run found the sign test
+    blind to pivots between 0 and 1 at the bicycle's states)."""
+    rng = np.random.default_rng(12)
+    dep = np.array(DEP, dtype=np.int64)
+    for i in range(60):
+        A = rng.normal(size=(5, N_COORDINATES)) * (0.1 if i % 2 else 1.0)
+        Ad, piv, work = np.zeros((5, 5)), np.zeros(5, dtype=np.int64), np.zeros(64)
+        sign, rcond = kernels.singularity_of_rows(A, dep, Ad, piv, work)
+        B = A[:, dep]
+        sv = np.linalg.svd(B, compute_uv=False)
+        assert sign == np.sign(np.linalg.det(B))
+        assert rcond == pytest.approx(sv[-1] / sv[0], rel=1e-12)
