@@ -17,6 +17,9 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   count), and the same hands-free (``steady_turn_hands_free``);
 * ``turn_family_100``: the family at 5 m/s by continuation, 100 leans from 0 to 0.7 rad, every turn
   linearized and the stability changes located (s; ``turn_family_details`` gives the turn count);
+* ``verify``: one :func:`bicycle_mb.verify` of the embedded benchmark bicycle in a process that has
+  loaded the compiled kernels (s), and ``verify_process``: a whole ``python -m bicycle_mb verify
+  --json`` process from a cold start with the kernels in the cache (issue 11's target: 5 s);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
   scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
   ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
@@ -388,6 +391,36 @@ def run_studies(args, say) -> dict:
     return result
 
 
+def time_verify(bike: Bicycle, repeat: int) -> list[float]:
+    """One whole verification in this process, after an untimed one (which loads the kernels)."""
+    from bicycle_mb.verification.verify import verify
+
+    verify(bike)
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        report = verify(bike)
+        out.append(time.perf_counter() - t0)
+        if not report.passed:
+            raise SystemExit(f"verify failed: {[c.name for c in report.failed]}")
+    return out
+
+
+def time_verify_process(repeat: int) -> list[float]:
+    """A whole ``python -m bicycle_mb verify --json`` process on the embedded benchmark bicycle, with
+    the compiled kernels in numba's cache (one untimed process first makes sure they are)."""
+    out = []
+    for i in range(repeat + 1):
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "bicycle_mb", "verify", "--json"], capture_output=True,
+                              text=True, cwd=ROOT)
+        if i:
+            out.append(time.perf_counter() - t0)
+        if proc.returncode != 0:
+            raise SystemExit(f"verify process failed: {proc.stderr}")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object of medians (s)")
@@ -430,6 +463,10 @@ def main(argv=None) -> int:
     samples, n = time_turn_family(bike, args.repeat)
     result["turn_family_100"], result["spread"]["turn_family_100"] = _stats(samples)
     result["turn_family_details"] = {"leans": 100, "turns": n}
+    say("verify")
+    result["verify"], result["spread"]["verify"] = _stats(time_verify(bike, max(1, args.repeat // 2)))
+    say("verify process")
+    result["verify_process"], result["spread"]["verify_process"] = _stats(time_verify_process(max(1, args.repeat // 2)))
     say("simulate process")
     result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
     if args.empty_cache:
@@ -451,6 +488,8 @@ def main(argv=None) -> int:
              ("steady turn (search + linearizations)", result["steady_turn"], "steady_turn"),
              ("steady turn, hands-free", result["steady_turn_hands_free"], "steady_turn_hands_free"),
              ("turn family, 100 leans", result["turn_family_100"], "turn_family_100"),
+             ("verify, in process", result["verify"], "verify"),
+             ("verify process", result["verify_process"], "verify_process"),
              ("simulate process", result["simulate_process"], "simulate_process")]
     for label, median, key in rows:
         lo, hi = result["spread"][key]
@@ -511,7 +550,7 @@ def _format_studies(result: dict) -> str:
 #: 1000-speed eigen sweep, whole simulate process; issue 13: one steady turn with its linearization
 #: (well under 50 ms), a family of 100 turns (2 s).
 TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5,
-           "steady_turn": 50e-3, "turn_family_100": 2.0}
+           "steady_turn": 50e-3, "turn_family_100": 2.0, "verify_process": 5.0}
 
 
 def _targets(result: dict) -> dict:
@@ -524,6 +563,8 @@ def _targets(result: dict) -> dict:
 
 
 def _fmt(seconds: float) -> str:
+    if seconds >= 1.0:
+        return f"{seconds:.2f} s"
     return f"{seconds * 1e6:.1f} us" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
 
 

@@ -156,7 +156,7 @@ def check_verify(text: str, check: Checker) -> None:
         if (result == "pass") != bool(c["passed"]):
             check.problem(f"verify: {name}: the README says {result}, the program gives passed = {c['passed']}")
     for name in ("small_deviation_modes", "small_deviation_linear"):
-        line = check.find(rf"(?m)^{name}: scaled differences by perturbation \((.*?)\); order ({_NUMBER})$", block,
+        line = check.find(rf"(?m)^{name}: scaled differences by perturbation \((.*?)\); order ({_NUMBER})(?:;.*)?$", block,
                           f"verify block: {name} line")
         if not line or name not in checks:
             continue

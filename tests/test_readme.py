@@ -36,7 +36,7 @@ def test_the_tolerance_is_half_a_unit_in_the_last_printed_digit(script):
 @pytest.mark.parametrize("check, old, new", [
     ("falls", "`slow_capsize`: 7 m/s; it falls at 45.7 s.", "`slow_capsize`: 7 m/s; it falls at 47 s."),
     ("falls", "it falls at 2.3 s", "it falls at 2.4 s"),
-    ("verify", "small_deviation_linear              5.421e-12   11.27", "small_deviation_linear              5.431e-12   11.27"),
+    ("verify", "small_deviation_linear              2.205e-09    8.66", "small_deviation_linear              2.215e-09    8.66"),
     ("eig", "-0.322866429004085", "-0.322866429004095"),  # one unit in the 15th digit
     ("eig", "capsize speed v_c:     none in the searched range", "capsize speed v_c:     5.9 m/s"),
     ("columns", "| `lean_rate` | rad/s |", "| `lean_rate` | deg/s |"),

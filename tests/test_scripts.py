@@ -107,7 +107,9 @@ def test_benchmark_json_has_the_issue_keys():
     # Each of issue 6's targets is reported with its value and verdict (the verdict is not asserted:
     # performance lives in the benchmark, not in tests).
     assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process",
-                                    "steady_turn", "turn_family_100"}
+                                    "steady_turn", "turn_family_100", "verify_process"}
+    # verify in a process that has loaded the kernels is part of the whole verify process.
+    assert 0 < data["verify"] < data["verify_process"]
     for item in data["targets"].values():
         assert item["target_s"] > 0 and item["worst_median_s"] > 0 and isinstance(item["met"], bool)
 
