@@ -15,7 +15,7 @@ from bicycle_mb.cli import main
 from bicycle_mb.errors import ScenarioError
 from bicycle_mb.linear.analytic import benchmark_coefficients
 from bicycle_mb.model.dynamics import Bicycle, Loads
-from bicycle_mb.motion import limits, stepper
+from bicycle_mb.motion import limits, rows
 from bicycle_mb.motion.limits import (ATOL_MIN, DURATION_MIN, ERROR_ORDER, MAX_SAMPLES, MAX_STEPS, RATE_MAX, RTOL_MAX,
                                       RTOL_MIN, STEP_MARGIN, step_estimate)
 from bicycle_mb.motion.output import read_trajectory_csv
@@ -51,8 +51,8 @@ def write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
 def test_the_constants_are_the_derived_ones():
     assert RTOL_MIN == 100 * EPS and ATOL_MIN == 100 * EPS and RTOL_MAX == 1e-2
     assert DURATION_MIN == 1e3 * limits.TIME_MATCH and RATE_MAX == 1 / DURATION_MIN
-    # The stepper merges samples with the same rule the duration's floor is derived from.
-    assert stepper.TIME_MATCH is limits.TIME_MATCH
+    # The row table merges samples with the same rule the duration's floor is derived from.
+    assert rows.TIME_MATCH is limits.TIME_MATCH
 
 
 # The hangs (duration 1e-300 and 1e300, max_step 1e-300, steer_torque 1e300, sample_interval 1e-9)

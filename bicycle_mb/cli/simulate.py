@@ -111,7 +111,8 @@ def run(args) -> int:
 
     from ..errors import ConfigurationError, ScenarioError
     from ..model.shipped import find_scenario
-    from ..motion.output import FolderLock, default_output_folder, prepare_output_folder, write_results
+    from ..motion.output import (FolderLock, TrajectoryStream, default_output_folder, prepare_output_folder,
+                                 write_results)
     from ..motion.scenario import load_scenario
     from .interrupts import INTERRUPTS
     from .registry import EXIT_INTERRUPTED, EXIT_STATUS, PROG
@@ -127,16 +128,16 @@ def run(args) -> int:
         figures = None
         if scenario.plots:
             from ..figures.trajectory import draw_run_figures as figures
-        with INTERRUPTS.deferred():
+        with INTERRUPTS.deferred(), TrajectoryStream(folder) as rows:  # rows streamed to a temporary file
             progress = ProgressBar(sys.stderr)
             try:
-                result = run_scenario(scenario, progress=progress, should_stop=INTERRUPTS.requested)
+                result = run_scenario(scenario, progress=progress, should_stop=INTERRUPTS.requested, rows=rows)
             except (ConfigurationError, ValueError) as exc:
                 raise ScenarioError(f"{scenario.path}: [initial] {_initial(scenario)}, speed = {scenario.speed!r}: "
                                     f"the run cannot start: {exc}") from None
             finally:
                 progress.close()
-            summary = write_results(result, folder, scenario=scenario, figures=figures)
+            summary = write_results(result, folder, scenario=scenario, figures=figures, trajectory=rows)
             if args.json:
                 from ..motion.output import jsonable
 
@@ -163,6 +164,6 @@ def _print_summary(scenario, result, summary, folder) -> None:
           f"nonholonomic {result.max_nonholonomic_residual:.3g} m/s")
     print(f"energy: drift {result.energy_drift_relative:.3g} relative; applied work {result.applied_work:.6g} J "
           f"(balance {result.energy_balance_relative:.3g} relative)")
-    print(f"{result.n_rhs} right-hand-side evaluations, {result.n_steps} steps, {len(result.t)} samples, "
+    print(f"{result.n_rhs} right-hand-side evaluations, {result.n_steps} steps, {result.n_samples} samples, "
           f"{result.wall_time_s:.3f} s")
     print(f"written to {folder}: {', '.join([*summary['files'], 'summary.json'])}")

@@ -32,6 +32,7 @@ _I_PITCH = INDEX["pitch"]
 _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
 _I_REAR_WHEEL = INDEX["rear_wheel"]
 _I_STEER = INDEX["steer"]
+_FLOAT = np.dtype(np.float64)
 
 
 def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
@@ -126,6 +127,8 @@ class ReducedODE:
         # maps the Eigen members without copying; a test checks it).
         data = self.bicycle.data
         self._J, self._M, self._h = data.J, data.M, data.nle
+        self._oMi = data.oMi
+        self._model, self._data = self.bicycle.model, data
         # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
         ws = kernels.make_workspace(
             iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
@@ -198,10 +201,9 @@ class ReducedODE:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
         and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
         Raises ConfigurationError where the front wheel cannot touch the ground."""
-        bike, ws = self.bicycle, self._ws
-        model, data, q = bike.model, bike.data, self._q
-        status = kernels.stage_configure(ws, self._checked(y))
-        if status != kernels.PITCH_OK:
+        q = self._q
+        status = kernels.stage_configure(self._ws, self._checked(y))
+        if status:  # (PITCH_OK is 0)
             if status == kernels.PITCH_LEAN:
                 raise ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
                                          f"lies on the ground")
@@ -211,11 +213,13 @@ class ReducedODE:
         if not abs(height) <= PITCH_TOLERANCE:
             raise ConfigurationError(f"the front contact residual {height:.3g} m at {describe_configuration(q)} is above "
                                      f"{PITCH_TOLERANCE:g} m after the pitch iteration")
-        pin.computeJointJacobians(model, data, q)
+        pin.computeJointJacobians(self._model, self._data, q)
 
     def _checked(self, y: np.ndarray) -> np.ndarray:
         """``y`` as a contiguous float array of this system's length (the kernels index it without
         bounds checks; a contiguous layout also keeps them to one compiled version)."""
+        if type(y) is np.ndarray and y.dtype is _FLOAT and y.shape == self._y_shape and y.flags.c_contiguous:
+            return y
         y = np.ascontiguousarray(y, dtype=float)
         if y.shape != self._y_shape:
             raise ValueError(f"the state vector has shape {y.shape}, not {self._y_shape}: {', '.join(self.names)}")
@@ -238,33 +242,39 @@ class ReducedODE:
         """
         if ydot is None:
             ydot = self._ydot
+        tau = self._prepare(t, y)
+        if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
+            raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
+        if self.with_work:
+            self.power = ydot[-1] = (kernels.stage_power(self._ws, self._M, self._h, tau, self._constant_speed)
+                                     if (tau is not self._no_tau or self._constant_speed) else 0.0)
+        self.last_t = t
+
+    def _prepare(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Everything of :meth:`_reduced` before the accelerations: the configuration, the dependent
+        rates, ``M`` and ``h`` on Pinocchio's data, the applied loads and the controller's torques
+        (kept for :attr:`last_loads`, :attr:`control`, :attr:`applied`).  Returns ``tau``."""
         self.last_t = math.nan
         self._configure(y)
         ratio, _ = kernels.stage_rates(self._ws, self._J)  # dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
-        bike = self.bicycle
-        model, data, q, qdot = bike.model, bike.data, self._q, self._qdot
+        model, data, q = self._model, self._data, self._q
         loads = self.loads
         if callable(loads):
             loads = loads(t)
         pin.crba(model, data, q)
-        pin.nonLinearEffects(model, data, q, qdot)
+        pin.nonLinearEffects(model, data, q, self._qdot)
         if loads is NO_LOADS or not loads.any:
             tau, external = self._no_tau, NO_FORCE
         else:
             if self._constant_speed and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-            tau, external = bike.generalized_loads(q, qdot, loads)
+            tau, external = self.bicycle.generalized_loads(q, self._qdot, loads)
         if self.controller is not None:
             tau = self._controlled(t, y, tau)
-        if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
-            raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(q)}")
         self._tau, self._external, self._loads = tau, external, loads
-        if self.with_work:
-            self.power = ydot[-1] = (kernels.stage_power(self._ws, self._M, self._h, tau, self._constant_speed)
-                                     if (tau is not self._no_tau or self._constant_speed) else 0.0)
-        self.last_t = t
+        return tau
 
     def _controlled(self, t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``tau`` plus the controller's torques at the evaluated state; raises ControllerError if the
@@ -355,12 +365,21 @@ class ReducedODE:
                   and out.flags.c_contiguous and out.flags.writeable):
             raise ValueError(f"out must be a writeable contiguous float64 vector of at least "
                              f"{kernels.N_OUTPUTS} entries")
-        self._reduced(t, y)
-        oMi = self.bicycle.data.oMi  # computeJointJacobians' placements at this configuration
-        kernels.stage_outputs(self._ws, self._J, self._M, self._h, self._tau, oMi[self._rear_joint].homogeneous,
-                              oMi[self._front_joint].homogeneous, self._external[2], self._constant_speed,
-                              self._loads.drive_torque, out)
+        self.output_row(t, y, out)
         return out
+
+    def output_row(self, t: float, y: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`outputs` without checking ``out`` (a writeable contiguous float64 vector of at least
+        :data:`~bicycle_mb.model.kernels.N_OUTPUTS` entries): the row the simulations record, one
+        evaluation and one compiled pass for the accelerations and the row.  The with-work power is
+        not evaluated (the row's ``applied_power`` is)."""
+        tau = self._prepare(t, y)
+        oMi = self._oMi  # computeJointJacobians' placements at this configuration
+        if not kernels.stage_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot,
+                                     oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous,
+                                     self._external[2], self._constant_speed, self._loads.drive_torque, out):
+            raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
+        self.last_t = t
 
     @property
     def q(self) -> np.ndarray:

@@ -49,7 +49,7 @@ except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
 __all__ = ["TRAJECTORY_FILE", "SUMMARY_FILE", "LOCK_FILE", "TEMP_PREFIX", "default_output_folder",
-           "prepare_output_folder", "write_trajectory_csv", "write_summary_json", "write_results",
+           "prepare_output_folder", "write_trajectory_csv", "TrajectoryStream", "write_summary_json", "write_results",
            "read_trajectory_csv", "build_summary", "jsonable", "previous_run_files", "remove_previous_run",
            "FolderLock"]
 
@@ -146,16 +146,94 @@ def _write_atomic(path: Path, write) -> int:
     return size
 
 
+_CSV_HEADER = (",".join(COLUMNS) + "\n").encode()
+
+
+def _csv_rows(f, data: np.ndarray) -> None:
+    """Rows of ``data`` (columns in :data:`COLUMNS` order) as CSV lines, round-trip precision."""
+    for i in range(0, len(data), _CSV_CHUNK_ROWS):
+        rows = data[i: i + _CSV_CHUNK_ROWS].tolist()
+        f.write("".join(",".join(repr(v) for v in row) + "\n" for row in rows).encode())
+
+
 def _csv_writer(result):
     data = np.column_stack([result.columns[name] for name in COLUMNS]) if len(result.t) else np.zeros((0, len(COLUMNS)))
 
     def write(f):
-        f.write((",".join(COLUMNS) + "\n").encode())
-        for i in range(0, len(data), _CSV_CHUNK_ROWS):
-            rows = data[i: i + _CSV_CHUNK_ROWS].tolist()
-            f.write("".join(",".join(repr(v) for v in row) + "\n" for row in rows).encode())
+        f.write(_CSV_HEADER)
+        _csv_rows(f, data)
 
     return write
+
+
+class TrajectoryStream:
+    """``trajectory.csv`` written while a run goes, so that a long run does not hold its table in
+    memory: pass it as ``rows`` to :func:`bicycle_mb.motion.simulate.simulate` (it is called with each
+    block of rows, columns in :data:`COLUMNS` order) and then to :func:`write_results`, which renames
+    it into place.
+
+    The rows go to a temporary file in the output folder (:data:`TEMP_PREFIX`), never to
+    ``trajectory.csv`` itself: the file appears whole, by one rename, when the run's results are
+    written (also for a run that failed or was interrupted, which end normally with their rows so
+    far), and not at all if the run raises; a killed process leaves only the temporary file, which the
+    next :class:`FolderLock` removes.  Use as a context manager: leaving it without :meth:`commit`
+    removes the temporary file.
+
+    Raises OutputError naming ``trajectory.csv`` when the temporary file cannot be created or written.
+    """
+
+    def __init__(self, folder):
+        self.path = Path(folder) / TRAJECTORY_FILE
+        try:
+            fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f"{TEMP_PREFIX}{os.getpid()}-",
+                                             suffix="-" + TRAJECTORY_FILE)
+        except OSError as exc:
+            raise OutputError(self.path, exc.strerror or str(exc)) from None
+        self._file = os.fdopen(fd, "wb")
+        self.n_rows = 0
+        self._guard(lambda: (hasattr(os, "fchmod") and os.fchmod(self._file.fileno(), _default_mode()),
+                             self._file.write(_CSV_HEADER)))
+
+    def _guard(self, action):
+        try:
+            return action()
+        except OSError as exc:
+            self.discard()
+            raise OutputError(self.path, exc.strerror or str(exc)) from None
+
+    def __call__(self, rows: np.ndarray) -> None:
+        """Append ``rows`` (shape (k, len(COLUMNS)))."""
+        if self._file is None:
+            raise ValueError(f"{self.path}: the stream is closed")
+        self._guard(lambda: _csv_rows(self._file, rows))
+        self.n_rows += len(rows)
+
+    def commit(self) -> int:
+        """Flush the rows to disk and rename the file onto ``trajectory.csv``; returns its size (bytes)."""
+        def finish():
+            _flush_to_disk(self._file)
+            size = self._file.tell()
+            self._file.close()
+            self._file = None
+            os.replace(self._tmp, self.path)
+            return size
+        return self._guard(finish)
+
+    def discard(self) -> None:
+        """Close and remove the temporary file (nothing happens to ``trajectory.csv``)."""
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+            self._file = None
+            _remove_quietly(self._tmp)
+
+    def __enter__(self) -> "TrajectoryStream":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.discard()
 
 
 def write_trajectory_csv(result, path) -> Path:
@@ -324,7 +402,7 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def write_results(result, folder, *, scenario=None, figures=None) -> dict:
+def write_results(result, folder, *, scenario=None, figures=None, trajectory=None) -> dict:
     """Remove an earlier run's files, then write ``trajectory.csv``, the figures (if ``figures`` is
     given) and, last, ``summary.json`` into ``folder``, each whole or not at all (module docstring).
 
@@ -337,6 +415,9 @@ def write_results(result, folder, *, scenario=None, figures=None) -> dict:
     figures : callable (result, folder, scenario) -> list of Path, optional
         Draws the run's figures into the folder it is given and returns their paths (e.g.
         :func:`bicycle_mb.figures.trajectory.draw_run_figures`); not called for a run with no samples.
+    trajectory : TrajectoryStream, optional
+        The rows of a run that streamed them (``result`` then holds a thinned table): renamed into
+        place instead of writing ``result``'s columns.
 
     Returns
     -------
@@ -350,7 +431,10 @@ def write_results(result, folder, *, scenario=None, figures=None) -> dict:
     """
     folder = Path(folder)
     remove_previous_run(folder)
-    files = {TRAJECTORY_FILE: _write_atomic(folder / TRAJECTORY_FILE, _csv_writer(result))}
+    if trajectory is not None:
+        files = {TRAJECTORY_FILE: trajectory.commit()}
+    else:
+        files = {TRAJECTORY_FILE: _write_atomic(folder / TRAJECTORY_FILE, _csv_writer(result))}
     if figures is not None and len(result.t) > 0:
         files.update(_draw_figures(figures, result, folder, scenario))
     summary = build_summary(result, scenario)

@@ -136,6 +136,11 @@ class SimulationResult:
         Wall time of the whole run, sampling included (s).
     settings : dict
         The run's settings (duration, speed, initial values, tolerances ...), for the summary.
+    stream_stats : dict, optional
+        For a run whose rows were streamed (:func:`bicycle_mb.motion.simulate.simulate` with ``rows``):
+        ``columns`` is then a thinned table, and the maxima, the first violations and the sample
+        count come from every row, accumulated as they were streamed
+        (:meth:`bicycle_mb.motion.rows.RowStats.as_dict`).
     """
 
     status: Status
@@ -148,6 +153,7 @@ class SimulationResult:
     n_steps: int
     wall_time_s: float
     settings: dict = field(default_factory=dict)
+    stream_stats: dict | None = None
 
     @property
     def success(self) -> bool:
@@ -168,14 +174,24 @@ class SimulationResult:
         return {n: float(self.columns[n][-1]) for n in COORDINATE_NAMES + RATE_NAMES}
 
     @property
+    def n_samples(self) -> int:
+        """Rows of the run (all of them, also where ``columns`` is thinned)."""
+        return self.stream_stats["n_samples"] if self.stream_stats is not None else int(len(self.t))
+
+    def _streamed(self, name: str):
+        return None if self.stream_stats is None else self.stream_stats[name]
+
+    @property
     def max_holonomic_residual(self) -> float:
         """Largest wheel contact height residual over the samples (m)."""
-        return float(np.max(self.columns["holonomic_residual"]))
+        s = self._streamed("max_holonomic_residual")
+        return float(np.max(self.columns["holonomic_residual"])) if s is None else s
 
     @property
     def max_nonholonomic_residual(self) -> float:
         """Largest contact-point slip velocity component over the samples (m/s)."""
-        return float(np.max(self.columns["nonholonomic_residual"]))
+        s = self._streamed("max_nonholonomic_residual")
+        return float(np.max(self.columns["nonholonomic_residual"])) if s is None else s
 
     @property
     def initial_energy(self) -> float:
@@ -191,6 +207,9 @@ class SimulationResult:
     @property
     def max_energy_deviation_relative(self) -> float:
         """``max |E(t) - E(0)| / |E(0)|`` over the samples."""
+        s = self._streamed("max_energy_deviation_relative")
+        if s is not None:
+            return s
         e = self.columns["total_energy"]
         return float(np.max(np.abs(e - e[0])) / abs(e[0]))
 
@@ -224,6 +243,9 @@ class SimulationResult:
     @property
     def max_energy_balance_relative(self) -> float:
         """``max |E(t) - E(0) - W(t)| / |E(0)|`` over the samples, W the applied work so far."""
+        s = self._streamed("max_energy_balance_relative")
+        if s is not None:
+            return s
         e = self.columns["total_energy"]
         return float(np.max(np.abs(e - e[0] - self.cumulative_applied_work)) / abs(e[0]))
 
@@ -238,18 +260,25 @@ class SimulationResult:
         """
         if not len(self.t):
             return None
-        e = self.columns["total_energy"]
-        error = np.abs(e - e[0] - self.cumulative_applied_work) / abs(e[0])
-        loaded = bool(np.any(self.columns["applied_power"] != 0.0)) and "applied_work" not in self.columns
-        limit = ENERGY_BALANCE_TOLERANCE_LOADED if loaded else ENERGY_BALANCE_TOLERANCE
-        bad = np.flatnonzero(error > limit)
-        if not bad.size:
-            return None
+        if self.stream_stats is not None:  # streamed: the work was integrated with the motion
+            loaded, limit = False, ENERGY_BALANCE_TOLERANCE
+            worst, first = self.max_energy_balance_relative, self.stream_stats["first_energy_balance_violation_t"]
+            if first is None:
+                return None
+        else:
+            e = self.columns["total_energy"]
+            error = np.abs(e - e[0] - self.cumulative_applied_work) / abs(e[0])
+            loaded = bool(np.any(self.columns["applied_power"] != 0.0)) and "applied_work" not in self.columns
+            limit = ENERGY_BALANCE_TOLERANCE_LOADED if loaded else ENERGY_BALANCE_TOLERANCE
+            bad = np.flatnonzero(error > limit)
+            if not bad.size:
+                return None
+            worst, first = float(np.max(error)), float(self.t[bad[0]])
         causes = "the motion passed close to a singular configuration or the tolerances are too loose"
         if loaded:
             causes += " (or the samples are too far apart for the work of the applied loads)"
-        return (f"the energy balance is violated by {float(np.max(error)):.3g} relative (first above {limit:g} at "
-                f"t = {float(self.t[bad[0]]):.6g} s): {causes}; do not trust the results after that time")
+        return (f"the energy balance is violated by {worst:.3g} relative (first above {limit:g} at "
+                f"t = {first:.6g} s): {causes}; do not trust the results after that time")
 
     @property
     def first_negative_normal_force(self) -> dict | None:
@@ -257,6 +286,11 @@ class SimulationResult:
         ground would have to pull: a real wheel lifts off there, the model's bilateral contact does not),
         or None."""
         first = None
+        if self.stream_stats is not None:
+            for wheel, found in self.stream_stats["first_negative_normal_force"].items():
+                if found is not None and (first is None or found[0] < first["t"]):
+                    first = {"wheel": wheel, "t": found[0], "force": found[1]}
+            return first
         for wheel in ("rear", "front"):
             n = self.columns[f"{wheel}_normal_force"]
             idx = np.flatnonzero(n < 0.0)
@@ -287,7 +321,7 @@ class SimulationResult:
             "first_negative_normal_force": self.first_negative_normal_force,
             "n_rhs": self.n_rhs,
             "n_steps": self.n_steps,
-            "n_samples": int(len(self.t)),
+            "n_samples": self.n_samples,
             "wall_time_s": self.wall_time_s,
             "mode": self.mode,
             "method": self.method,

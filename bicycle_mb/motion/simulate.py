@@ -160,7 +160,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
              fall_lean: float = DEFAULTS["fall_lean"],
              progress: Callable[[float, float], None] | None = None,
              controller: Callable[[float, Mapping[str, float]], Mapping[str, float]] | None = None,
-             should_stop: Callable[[], str | None] | None = None) -> SimulationResult:
+             should_stop: Callable[[], str | None] | None = None,
+             rows: Callable | None = None) -> SimulationResult:
     """Integrate the rolling bicycle from a consistent initial state.
 
     Parameters
@@ -197,6 +198,14 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     should_stop : callable () -> str or None, optional
         Asked before every step; a string (the reason, e.g. ``"SIGINT"``) stops the run there with status
         ``interrupted`` and what was computed (the command line passes its signal handler's flag).
+    rows : callable (block: ndarray (k, n)) -> None, optional
+        Receives every output row as it is evaluated, in blocks, in order (such as
+        :class:`bicycle_mb.motion.output.TrajectoryStream`, which writes them to ``trajectory.csv``; a
+        row is the time, :meth:`~bicycle_mb.model.reduced_ode.ReducedODE.outputs`' row and the load
+        columns, see :class:`bicycle_mb.motion.rows.RowTable`).  Memory then stays bounded: the
+        result's columns are thinned to at most :data:`bicycle_mb.motion.rows.KEEP_ROWS` rows (first
+        and last kept), and its residuals, energy figures and sample count are still those of every
+        row (``stream_stats``).
 
     Returns
     -------
@@ -253,7 +262,7 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     stepper = Stepper(ode, METHODS[method], rtol=rtol, atol=atol, max_step=max_step, duration=duration,
                        sample_interval=sample_interval, fall_lean=fall_lean, progress=progress,
                        breakpoints=getattr(loads, "breakpoints", ()), pitch0=state0.coordinate("pitch"),
-                       max_steps=limits.max_steps, should_stop=should_stop)
+                       max_steps=limits.max_steps, should_stop=should_stop, sink=rows)
     try:
         rcond0 = stepper.step_end(y0)[2]
     except SampleFailure as exc:
@@ -272,7 +281,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
         "step_estimate": limits.step_estimate, "warnings": list(limits.warnings),
     }
     result = SimulationResult(status=status, message=message, t=t, columns=columns, mode=mode, method=method,
-                              n_rhs=ode.n_evaluations, n_steps=stepper.n_steps, wall_time_s=0.0, settings=settings)
+                              n_rhs=ode.n_evaluations, n_steps=stepper.n_steps, wall_time_s=0.0, settings=settings,
+                              stream_stats=None if rows is None else stepper.table.stats.as_dict())
     warnings = [result.energy_warning] if result.energy_warning is not None else []
     lift = result.first_negative_normal_force
     if lift is not None:
@@ -286,9 +296,10 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
 
 
 def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = None,
-                 should_stop: Callable[[], str | None] | None = None) -> SimulationResult:
+                 should_stop: Callable[[], str | None] | None = None, rows: Callable | None = None) -> SimulationResult:
     """Run a :class:`bicycle_mb.motion.scenario.Scenario` (any object with its attributes); one with
-    ``[initial.steady_turn]`` starts on that turn (:func:`bicycle_mb.motion.turn_start.start_on_turn`)."""
+    ``[initial.steady_turn]`` starts on that turn (:func:`bicycle_mb.motion.turn_start.start_on_turn`).
+    ``rows``: as for :func:`simulate`."""
     speed, initial, loads = scenario.speed, scenario.initial, scenario.loads()
     if getattr(scenario, "steady_turn", None) is not None:
         from .turn_start import start_on_turn
@@ -298,7 +309,8 @@ def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = 
         scenario.bicycle(), mode=scenario.mode, duration=scenario.duration, speed=speed,
         initial=initial, loads=loads, method=scenario.method, rtol=scenario.rtol,
         atol=scenario.atol, max_step=scenario.max_step, sample_interval=scenario.sample_interval,
-        fall_lean=scenario.fall_lean, progress=progress, controller=scenario.controller(), should_stop=should_stop)
+        fall_lean=scenario.fall_lean, progress=progress, controller=scenario.controller(), should_stop=should_stop,
+        rows=rows)
 
 
 def _show(initial: Mapping[str, float]) -> str:

@@ -1,11 +1,13 @@
 """The stepper: a scipy ``solve_ivp`` solver class stepped by hand over [0, duration], with the stop
 events (fall, singular constraints, solver failure), retries after a failing right-hand side, and
-sampling of the output rows through each step's dense output.  See :mod:`bicycle_mb.motion.simulate`
+sampling of the output states through each step's dense output (their rows are evaluated in batches by
+:class:`bicycle_mb.motion.rows.RowTable`).  See :mod:`bicycle_mb.motion.simulate`
 for the events and statuses; this module carries them out.
 
-Relies on one private attribute of scipy: LSODA's dense output's Nordsieck history (``yh``, ``h``,
-``t`` of ``LsodaDenseOutput``), read by :func:`fast_dense`, which falls back to scipy's own
-evaluation where that is missing (a test checks both agree).
+Relies on private attributes of scipy: LSODA's Nordsieck history in its Fortran work arrays, read
+by :func:`lsoda_history` for sampling, and the dense output's (``yh``, ``h``, ``t`` of
+``LsodaDenseOutput``), read by :func:`fast_dense`; both fall back to scipy's own evaluation where
+those are missing (a test checks they agree).
 """
 
 from __future__ import annotations
@@ -17,11 +19,11 @@ from scipy.optimize import brentq
 
 from ..errors import ConfigurationError
 from ..model import kernels
-from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE
 from ..model.control import ControllerError
-from .limits import MAX_SAMPLES, TIME_MATCH
-from .result import COLUMNS, COMPLETED, FAILED, FELL, INTERRUPTED, LOAD_COLUMNS, SINGULAR
+from .limits import MAX_SAMPLES
+from .result import COLUMNS, COMPLETED, FAILED, FELL, INTERRUPTED, SINGULAR
+from .rows import RowTable, SampleFailure
 
 __all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense"]
 
@@ -38,11 +40,13 @@ _RETRY_SHRINK = 8.0
 
 class Stepper:
     """Steps a scipy solver over [0, duration], segment by segment between load breakpoints, and
-    evaluates the full state at the sample times as it goes (so the pitch Newton iteration is always
-    warm-started close by, and a run that stops keeps everything up to then)."""
+    samples the state at the sample times as it goes; the rows are evaluated in batches of
+    :data:`~bicycle_mb.motion.rows.PENDING_ROWS` states, each with its pitch iteration warm-started
+    from its step, so a run that stops keeps everything up to then.  ``sink`` (optional) receives the
+    rows in blocks as they are evaluated (see :class:`~bicycle_mb.motion.rows.RowTable`)."""
 
     def __init__(self, ode: ReducedODE, solver_class, *, rtol, atol, max_step, duration, sample_interval,
-                 fall_lean, progress, breakpoints, pitch0, max_steps, should_stop=None):
+                 fall_lean, progress, breakpoints, pitch0, max_steps, should_stop=None, sink=None):
         self.ode = ode
         self.solver_class = solver_class
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
@@ -54,13 +58,9 @@ class Stepper:
         self.bounds = [b for b in sorted(set(float(b) for b in breakpoints)) if 0.0 < b < duration] + [duration]
         self.i_lean = ode.index["lean"]
         self.n_steps = 0
-        # Output rows: t, then ReducedODE.outputs' row (COLUMNS are its leading entries), then the loads.
-        # (The settings' check keeps duration / sample_interval below MAX_SAMPLES; the buffer still
-        # grows if it must, by doubling.)
-        self._buf = np.empty((int(min(duration / sample_interval, MAX_SAMPLES)) + 8,
-                              1 + N_OUTPUTS + len(LOAD_COLUMNS)))
-        self._n = 0
-        self._t_last = math.nan  # time of the last row, as a float
+        # Output rows (the settings' check keeps duration / sample_interval below MAX_SAMPLES; the
+        # table still grows if it must, by doubling).
+        self.table = RowTable(ode, int(min(duration / sample_interval, MAX_SAMPLES)), sink=sink)
         self._next_k = 1
         # Pitch of the latest state solved here (Newton warm start for the next one, so that every
         # sample stays on the branch of the pitch solution the motion is on), and at the last
@@ -91,54 +91,39 @@ class Stepper:
         self._pitch = self._pitch_accepted
 
     def _record(self, t: float, y: np.ndarray) -> None:
-        """Append the sample (t, y), replacing a last sample at the same time.
-
-        The row (see :data:`COLUMNS`) is written in place by :meth:`ReducedODE.outputs`, the
-        integrated system itself, its pitch iteration warm-started from the latest solved state."""
-        n, buf = self._n, self._buf
-        if n == len(buf):
-            self._buf = buf = np.concatenate([buf, np.empty_like(buf)])
-        ode = self.ode
-        ode.pitch_guess = self._pitch
-        try:
-            ode.outputs(t, y, buf[n, 1:1 + N_OUTPUTS])
-        except (ConfigurationError, ControllerError) as exc:
-            raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
-        buf[n, 0] = t
-        loads, (control_lean, control_steer) = ode.last_loads, ode.control
-        force = [0.0, 0.0, 0.0]
-        for f in loads.forces:
-            force = [a + b for a, b in zip(force, f.force)]
-        buf[n, 1 + N_OUTPUTS:] = (loads.lean_torque + control_lean, loads.steer_torque + control_steer, control_lean,
-                                  control_steer, *force, y[-1] if ode.with_work else math.nan)
-        self._pitch = ode.pitch_guess
-        if n and abs(self._t_last - t) <= TIME_MATCH * max(1.0, t):
-            buf[n - 1] = buf[n]
-        else:
-            self._n = n + 1
-        self._t_last = t
+        """Add the sample (t, y) (a copy is kept), replacing a last sample at the same time; its row is
+        evaluated with the next batch, its pitch iteration started from the latest accepted step's."""
+        self.table.record(t, y, self._pitch)
 
     @property
     def _last_row(self) -> np.ndarray:
-        return self._buf[self._n - 1, : len(COLUMNS)]
+        self.table.flush()
+        return self.table.last_row[: len(COLUMNS)]
 
     def _sample_until(self, t_new: float, dense) -> None:
-        """Record the samples k * dt in (previous, t_new] from a step's dense output."""
-        dense = fast_dense(dense)
+        """Record the samples k * dt in (previous, t_new] from a step's dense output (a solver whose
+        step just ended at ``t_new``: for LSODA its history is read in place, see :func:`lsoda_history`)."""
+        history = lsoda_history(dense)
+        if history is None and not callable(dense):
+            dense = dense.dense_output()
+        if history is None:
+            dense = fast_dense(dense)
         while True:
             tk = self._next_k * self.dt
             if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
                 return
             tk = min(tk, t_new)
-            self._record(tk, np.asarray(dense(tk), dtype=float))
+            if history is None:
+                self._record(tk, np.asarray(dense(tk), dtype=float))
+            else:
+                flat, n, t_n, h = history
+                kernels.nordsieck_flat(flat, n, (tk - t_n) / h, self.table.slot(tk, self._pitch))
             self._next_k += 1
 
     def columns(self) -> tuple[np.ndarray, dict]:
-        rows = self._buf[: self._n]
-        lead = len(COLUMNS) - len(LOAD_COLUMNS)
-        columns = {name: rows[:, i].copy() for i, name in enumerate(COLUMNS[:lead])}
-        columns.update({name: rows[:, 1 + N_OUTPUTS + i].copy() for i, name in enumerate(LOAD_COLUMNS)})
-        return columns["t"], columns
+        """``(t, columns)`` after :meth:`run` (with a sink: the thinned table, see
+        :class:`~bicycle_mb.motion.rows.RowTable`)."""
+        return self.table.finish()
 
     # right-hand side per segment ------------------------------------------------------------------
     def _fun_for(self, a: float, b: float):
@@ -146,6 +131,7 @@ class Stepper:
         schedule, so at ``b`` the value just before it).  A failing evaluation raises
         ConfigurationError and leaves its time in ``ode.failed_t``."""
         ode, loads = self.ode, self.loads
+        self.table.flush()  # the samples so far with the loads of their segment
         if callable(loads) and len(self.bounds) > 1:
             b_in = math.nextafter(b, -math.inf)
             ode.loads = lambda t: loads(min(max(t, a), b_in))
@@ -160,9 +146,11 @@ class Stepper:
     # the loop -------------------------------------------------------------------------------------
     def run(self, y0: np.ndarray) -> tuple[str, str]:
         try:
-            return self._run(np.array(y0, dtype=float))
+            ending = self._run(np.array(y0, dtype=float))
+            self.table.flush()
+            return ending
         except SampleFailure as failure:
-            t_last = float(self._last_row[0]) if self._n else 0.0
+            t_last = float(self.table.last_row[0]) if self.table.n_rows else 0.0
             return FAILED, f"{failure}; the output ends at the last good sample, t = {t_last:.6g} s"
         finally:
             self.ode.loads = self.loads
@@ -239,7 +227,7 @@ class Stepper:
                     # Dense output only for steps with a sample inside (it costs DOP853 three more
                     # evaluations, LSODA a copy of its history); a sample at the step's end is the
                     # step's own result.
-                    self._sample_until(t, solver.dense_output())
+                    self._sample_until(t, solver)
                 elif self._next_k * self.dt == t:
                     self._sample_until(t, lambda s: y)
                 self._accept(*end)
@@ -279,6 +267,27 @@ class Stepper:
                       f"t = {t_fall:.6g} s")
 
 
+def lsoda_history(solver):
+    """``(history, n, t, h)`` of the step an LSODA solver just took, read in place from its work
+    array: the Nordsieck history up to the order of that step, column after column (see
+    :func:`bicycle_mb.model.kernels.nordsieck_flat`), with the step's end ``t`` and the scale ``h``, the
+    same interpolant as scipy's ``LSODA._dense_output_impl`` (a test checks both agree) without
+    building its object and copying the history.  None for any other solver, or where the work
+    arrays are not where scipy 1.x keeps them."""
+    integrator = getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
+    rwork, iwork = getattr(integrator, "rwork", None), getattr(integrator, "iwork", None)
+    if type(solver).__name__ != "LSODA" or not isinstance(rwork, np.ndarray) or not isinstance(iwork, np.ndarray):
+        return None
+    n, order, h = solver.n, int(iwork[13]), float(rwork[11])
+    if not h or rwork.dtype != np.float64 or len(rwork) < 20 + (order + 1) * n:
+        return None
+    flat = rwork[20:20 + (order + 1) * n]
+    if iwork[14] < order:  # the last column was not rescaled to the next step size (as scipy does)
+        flat = flat.copy()
+        flat[order * n:] *= (h / rwork[10]) ** order
+    return flat, n, float(solver.t), h
+
+
 def fast_dense(dense):
     """LSODA's dense output evaluated by :func:`bicycle_mb.model.kernels.outputs.nordsieck` (Horner on its
     Nordsieck history, a few times cheaper than scipy's numpy power and dot; a test checks they
@@ -296,6 +305,4 @@ def fast_dense(dense):
     return evaluate
 
 
-class SampleFailure(Exception):
-    pass
 

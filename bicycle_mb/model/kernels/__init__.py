@@ -42,7 +42,7 @@ from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVER
                             chain_placement, load_state, pitch_solve)
 from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
 from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
-                      sample_outputs)
+                      nordsieck_flat, sample_outputs)
 from .rates import dependent_rates
 from .conditioning import singularity, singularity_near, singularity_of_rows
 from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_singularity,
@@ -52,7 +52,7 @@ from .workspace import make_workspace
 __all__ = [
     # the workspace and the entry points from Python
     "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
-    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck",
+    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "nordsieck_flat",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",

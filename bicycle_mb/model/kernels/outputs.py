@@ -136,3 +136,15 @@ def nordsieck(yh, x, out):
         for j in range(k - 2, -1, -1):
             acc = acc * x + yh[i, j]
         out[i] = acc
+
+
+@kernel
+def nordsieck_flat(history, n, x, out):
+    """:func:`nordsieck` on a history stored column after column (Fortran order: ``history[j * n + i]``
+    is ``yh[i, j]``, as LSODA keeps it in its work array), into ``out[:n]``."""
+    k = history.shape[0] // n
+    for i in range(n):
+        acc = history[(k - 1) * n + i]
+        for j in range(k - 2, -1, -1):
+            acc = acc * x + history[j * n + i]
+        out[i] = acc

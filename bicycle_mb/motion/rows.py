@@ -1,0 +1,261 @@
+"""The output rows of a run: sampled states are kept as they come and evaluated in batches.
+
+The stepper hands every sample's state here (:meth:`RowTable.record`, a copy of a vector taken
+from a step's dense output); :meth:`RowTable.flush` evaluates the pending states one after the other
+(:meth:`bicycle_mb.model.reduced_ode.ReducedODE.output_row`, one Pinocchio pass and one compiled pass
+each) into the table.  A row is the time, the output row of the integrated system
+(:data:`bicycle_mb.motion.result.COLUMNS` are its leading entries) and the applied loads
+(:data:`~bicycle_mb.motion.result.LOAD_COLUMNS`).  Each state's pitch iteration starts from the pitch
+of the step it was sampled from, so a row does not depend on how the states were batched, and the
+integration's own warm start is left as it was.
+
+Without a sink the whole table stays in memory (a run's result holds every row).  With a sink (a
+callable taking a block of rows, such as :class:`bicycle_mb.motion.output.TrajectoryStream`) the rows
+go to it in blocks of :data:`BLOCK_ROWS`, every row exactly once and in order, and memory stays
+bounded: the table kept for the result is thinned to at most :data:`KEEP_ROWS` rows (every second,
+fourth ... row, the first and the last always kept), and :class:`RowStats` accumulates over all
+rows what the summary needs (maximum residuals, energy deviations, the first negative normal force).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ConfigurationError
+from ..model.control import ControllerError
+from ..model.kernels import N_OUTPUTS
+from ..model.reduced_ode import ReducedODE
+from .limits import TIME_MATCH
+from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS
+
+__all__ = ["RowTable", "RowStats", "SampleFailure", "BLOCK_ROWS", "KEEP_ROWS", "PENDING_ROWS", "ROW_WIDTH"]
+
+#: States evaluated per batch: a failing state stops the run at most this many samples late.
+PENDING_ROWS = 64
+#: Rows per block handed to a sink (about 1.5 MB).
+BLOCK_ROWS = 4096
+#: With a sink, the table kept in memory for the result (and its figures) is thinned to at most this
+#: many rows (about 7 MB).
+KEEP_ROWS = 20000
+#: A row: the time, the output row of :meth:`ReducedODE.outputs`, the load columns.
+ROW_WIDTH = 1 + N_OUTPUTS + len(LOAD_COLUMNS)
+_LEAD = len(COLUMNS) - len(LOAD_COLUMNS)
+_COL = {name: i for i, name in enumerate(COLUMNS[:_LEAD])} | {name: 1 + N_OUTPUTS + i
+                                                             for i, name in enumerate(LOAD_COLUMNS)}
+
+
+class SampleFailure(Exception):
+    """A sampled state that cannot be evaluated (the run stops as failed at the last good row)."""
+
+
+class RowStats:
+    """What a run's summary needs from all its rows, accumulated block by block (for a streamed run,
+    whose result keeps a thinned table only): the same quantities as the properties of
+    :class:`bicycle_mb.motion.result.SimulationResult` computed from the whole columns."""
+
+    def __init__(self):
+        self.n = 0
+        self.e0 = math.nan
+        self.max_holonomic = -math.inf
+        self.max_nonholonomic = -math.inf
+        self.max_energy_deviation = 0.0  # |E - E0|, J
+        self.max_balance = 0.0  # |E - E0 - W|, J
+        self.first_balance_violation = None  # (t, relative error)
+        self.first_negative = {"rear": None, "front": None}  # (t, force)
+
+    def add(self, rows: np.ndarray) -> None:
+        if not len(rows):
+            return
+        if self.n == 0:
+            self.e0 = float(rows[0, _COL["total_energy"]])
+        self.n += len(rows)
+        t = rows[:, 0]
+        self.max_holonomic = max(self.max_holonomic, float(np.max(rows[:, _COL["holonomic_residual"]])))
+        self.max_nonholonomic = max(self.max_nonholonomic, float(np.max(rows[:, _COL["nonholonomic_residual"]])))
+        e = rows[:, _COL["total_energy"]]
+        self.max_energy_deviation = max(self.max_energy_deviation, float(np.max(np.abs(e - self.e0))))
+        error = np.abs(e - self.e0 - rows[:, _COL["applied_work"]])
+        self.max_balance = max(self.max_balance, float(np.max(error)))
+        if self.first_balance_violation is None:
+            bad = np.flatnonzero(error / abs(self.e0) > ENERGY_BALANCE_TOLERANCE)
+            if bad.size:
+                self.first_balance_violation = float(t[bad[0]])
+        for wheel, force in self.first_negative.items():
+            if force is None:
+                n = rows[:, _COL[f"{wheel}_normal_force"]]
+                idx = np.flatnonzero(n < 0.0)
+                if idx.size:
+                    self.first_negative[wheel] = (float(t[idx[0]]), float(n[idx[0]]))
+
+    def as_dict(self) -> dict:
+        """The accumulated values, for :class:`~bicycle_mb.motion.result.SimulationResult`'s
+        ``stream_stats``: residuals (m, m/s), energy deviation and balance (relative to ``|E(0)|``),
+        the first time the balance exceeds :data:`ENERGY_BALANCE_TOLERANCE` (s, or None), the first
+        negative normal force of each wheel (``(t, N)`` or None), the row count."""
+        scale = abs(self.e0)
+        return {"n_samples": self.n, "max_holonomic_residual": self.max_holonomic,
+                "max_nonholonomic_residual": self.max_nonholonomic,
+                "max_energy_deviation_relative": self.max_energy_deviation / scale,
+                "max_energy_balance_relative": self.max_balance / scale,
+                "first_energy_balance_violation_t": self.first_balance_violation,
+                "first_negative_normal_force": dict(self.first_negative)}
+
+
+class RowTable:
+    """The rows of one run (module docstring): ``record`` a sampled state, ``flush`` to evaluate the
+    pending ones, ``finish`` at the end.
+
+    Parameters
+    ----------
+    ode : ReducedODE
+        The integrated system; its loads at the time of a flush are those of the current segment.
+    capacity : int
+        Expected number of rows (the in-memory table grows beyond it by doubling).
+    sink : callable (rows: ndarray (k, ROW_WIDTH)) -> None, optional
+        Receives every row, in blocks, in order; then the memory is bounded (module docstring).
+    """
+
+    def __init__(self, ode: ReducedODE, capacity: int, sink=None):
+        self.ode = ode
+        self.sink = sink
+        n_state = len(ode.names) + (1 if ode.with_work else 0)
+        self._pt = np.empty(PENDING_ROWS)
+        self._py = np.empty((PENDING_ROWS, n_state))
+        self._pitch = np.empty(PENDING_ROWS)
+        self._np = 0
+        self._rows = np.empty((BLOCK_ROWS if sink is not None else max(int(capacity), 1) + 8, ROW_WIDTH))
+        self._n = 0  # rows evaluated and held in _rows (with a sink: not yet handed over, but the first)
+        self._t_last = math.nan
+        self.stats = RowStats() if sink is not None else None
+        self._kept = np.empty((KEEP_ROWS if sink is not None else 0, ROW_WIDTH))
+        self._n_kept, self._stride, self._n_sent = 0, 1, 0
+
+    # recording ----------------------------------------------------------------------------------
+    def record(self, t: float, y: np.ndarray, pitch: float) -> None:
+        """Add the sample ``(t, y)`` (replacing a last sample at the same time), its pitch iteration
+        to start from ``pitch`` (rad)."""
+        self.slot(t, pitch)[:] = y
+
+    def slot(self, t: float, pitch: float) -> np.ndarray:
+        """:meth:`record` for a state not known yet: returns the vector to fill with it."""
+        same = self._np + self._n > 0 and abs(self._t_last - t) <= TIME_MATCH * max(1.0, t)
+        if same:
+            if self._np:
+                self._np -= 1
+            else:  # the last row was evaluated already (and, with a sink, not handed over yet)
+                self._n -= 1
+        elif self._np == PENDING_ROWS:
+            self.flush()
+        k = self._np
+        self._pt[k] = t
+        self._pitch[k] = pitch
+        self._np = k + 1
+        self._t_last = t
+        return self._py[k]
+
+    def flush(self) -> None:
+        """Evaluate the pending states into the table (the integration's pitch warm start restored
+        afterwards).  Raises SampleFailure for a state that cannot be evaluated; the rows before it
+        are kept, the pending states after it dropped."""
+        m = self._np
+        if not m:
+            return
+        ode = self.ode
+        guess = ode.pitch_guess
+        self._np = 0
+        # Loads that are the same at every row (no schedule, no controller): their columns once.
+        fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads, (0.0, 0.0))
+        try:
+            k = 0
+            while k < m:
+                if self._n == len(self._rows):
+                    self._make_room()
+                j = min(m - k, len(self._rows) - self._n)
+                block = self._rows[self._n: self._n + j]
+                outs, ts, ys = block[:, 1:1 + N_OUTPUTS], self._pt[k: k + j], self._py[k: k + j]
+                block[:, 0] = ts
+                block[:, -1] = ys[:, -1] if ode.with_work else math.nan
+                if fixed is not None:
+                    block[:, 1 + N_OUTPUTS:-1] = fixed
+                for i, t in enumerate(ts.tolist()):
+                    ode.pitch_guess = self._pitch[k + i]
+                    try:
+                        ode.output_row(t, ys[i], outs[i])
+                    except (ConfigurationError, ControllerError) as exc:
+                        self._n += i
+                        self._t_last = float(self._rows[self._n - 1, 0]) if self._n else math.nan
+                        raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
+                    if fixed is None:
+                        block[i, 1 + N_OUTPUTS:-1] = self._load_columns(ode.last_loads, ode.control)
+                self._n += j
+                k += j
+        finally:
+            ode.pitch_guess = guess
+
+    @staticmethod
+    def _load_columns(loads, control) -> tuple:
+        """The load columns but the work: torques (the controller's included), the controller's,
+        the sum of the point forces (N m, N)."""
+        control_lean, control_steer = control
+        fx = fy = fz = 0.0
+        for f in loads.forces:
+            fx, fy, fz = fx + f.force[0], fy + f.force[1], fz + f.force[2]
+        return (loads.lean_torque + control_lean, loads.steer_torque + control_steer, control_lean, control_steer,
+                fx, fy, fz)
+
+    def _make_room(self) -> None:
+        rows = self._rows
+        if self.sink is None:
+            self._rows = np.concatenate([rows, np.empty_like(rows)])
+            return
+        # Hand over all but the last row (a later sample at the same time may still replace it).
+        self._send(rows[: self._n - 1])
+        rows[0] = rows[self._n - 1]
+        self._n = 1
+
+    def _send(self, block: np.ndarray) -> None:
+        if not len(block):
+            return
+        self.sink(block)
+        self.stats.add(block)
+        # The thinned table: global rows 0, s, 2s, ...; halved (s doubled) when full.
+        first = (-self._n_sent) % self._stride
+        picked = block[first::self._stride]
+        while self._n_kept + len(picked) > len(self._kept):
+            kept = self._kept[: self._n_kept: 2].copy()
+            self._n_kept = len(kept)
+            self._kept[: self._n_kept] = kept
+            self._stride *= 2
+            first = (-self._n_sent) % self._stride
+            picked = block[first::self._stride]
+        self._kept[self._n_kept: self._n_kept + len(picked)] = picked
+        self._n_kept += len(picked)
+        self._n_sent += len(block)
+
+    # reading ------------------------------------------------------------------------------------
+    @property
+    def n_rows(self) -> int:
+        """Rows evaluated so far (the pending states not included)."""
+        return self._n_sent + self._n
+
+    @property
+    def last_row(self) -> np.ndarray:
+        """The last evaluated row (after :meth:`flush`), its first ``len(COLUMNS)``... see ``columns``."""
+        return self._rows[self._n - 1]
+
+    def finish(self) -> tuple[np.ndarray, dict]:
+        """Hand the last rows over (with a sink) and return ``(t, columns)``: every row without a sink,
+        the thinned table with one (the last row included).  Call after the last :meth:`flush`."""
+        if self.sink is None:
+            rows = self._rows[: self._n]
+        else:
+            last = self._rows[self._n - 1].copy() if self._n else None
+            self._send(self._rows[: self._n])
+            self._n = 0
+            rows = self._kept[: self._n_kept]
+            if last is not None and (not self._n_kept or rows[-1, 0] != last[0]):
+                rows = np.concatenate([rows, last[None]])
+        columns = {name: rows[:, i].copy() for name, i in _COL.items()}
+        return columns["t"], {name: columns[name] for name in COLUMNS}
