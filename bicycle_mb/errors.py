@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["BicycleError", "ParameterError", "ParameterWarning", "ConfigurationError", "ScenarioError",
-           "OutputError", "StudyError"]
+__all__ = ["BicycleError", "ParameterError", "ParameterWarning", "CompileNotice", "ConfigurationError",
+           "ScenarioError", "OutputError", "StudyError"]
 
 
 class BicycleError(Exception):
@@ -28,6 +28,12 @@ class ParameterWarning(UserWarning):
     """A parameter set that is computed with but looks wrong: a value outside its plausible
     range, or inertias that break the triangle inequality.  The command line prints it on stderr
     as ``bicycle-mb: warning: <message>``."""
+
+
+class CompileNotice(UserWarning):
+    """The compiled kernels are not in numba's cache and are being compiled (the first run after
+    installing or changing them takes several seconds longer).  Issued once per process, at the first
+    kernel compiled; the command line prints it on stderr as ``bicycle-mb: <message>``."""
 
 
 class ConfigurationError(BicycleError, ValueError):

@@ -24,7 +24,7 @@ import re
 import sys
 import warnings
 
-from ..errors import BicycleError, OutputError, ParameterWarning
+from ..errors import BicycleError, CompileNotice, OutputError, ParameterWarning
 from . import animate, catalog, draw, evaluate, linear, plot, simulate, steady_turn, study, verify
 from . import registry
 from .interrupts import INTERRUPTS, Interrupted
@@ -102,7 +102,7 @@ def _warning_printer():
 
     def show(message, category, filename, lineno, file=None, line=None):
         kind = "" if issubclass(category, ParameterWarning) else f"{category.__name__}: "
-        text = f"{PROG}: warning: {kind}{message}"
+        text = f"{PROG}: {message}" if issubclass(category, CompileNotice) else f"{PROG}: warning: {kind}{message}"
         if text not in shown:
             shown.add(text)
             print(text, file=sys.stderr)

@@ -6,17 +6,24 @@ the coordinate layout of :mod:`bicycle_mb.model.conventions` and the contact row
 :mod:`bicycle_mb.model.contact`).  The kernels are split over several files, so :func:`refresh_cache`
 keeps a digest of all those sources beside numba's in-tree cache and removes every cached kernel of
 this folder when the digest changes: an edit of any of them recompiles them all, never a stale mix.
+
+Compiling them all takes several seconds (README "Performance"); at the first kernel that is not in
+the cache, a :class:`bicycle_mb.errors.CompileNotice` warning says so (once per process), so that a
+first run is not silent (the command line prints it on stderr).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 
 from numba import njit
 
-__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER"]
+from ...errors import CompileNotice
+
+__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE"]
 
 _HERE = Path(__file__).resolve().parent
 #: The files whose content the compiled kernels depend on.
@@ -69,4 +76,34 @@ def kernel(function):
         return njit(cache=False)(function)
 
 
+#: What :class:`~bicycle_mb.errors.CompileNotice` says.
+COMPILE_MESSAGE = ("compiling the numerical kernels into numba's cache (once after installing or updating: "
+                   "about 10-20 s; later runs load them in well under a second) ...")
+_noticed = False
+
+
+def _notice_first_compile() -> None:
+    """Warn (:class:`CompileNotice`) when the first of this package's kernels is compiled, not loaded
+    from the cache: numba's event ``numba:compile`` fires only on a cache miss."""
+    try:
+        from numba.core import event
+    except ImportError:  # pragma: no cover - numba without the event API: no notice
+        return
+
+    class FirstCompile(event.Listener):
+        def on_start(self, ev):
+            global _noticed
+            function = getattr(ev.data.get("dispatcher") if isinstance(ev.data, dict) else None, "py_func", None)
+            if _noticed or not getattr(function, "__module__", "").startswith(__package__):
+                return
+            _noticed = True
+            warnings.warn(CompileNotice(COMPILE_MESSAGE), stacklevel=2)
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", FirstCompile())
+
+
 refresh_cache()
+_notice_first_compile()
