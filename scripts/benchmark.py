@@ -5,11 +5,14 @@ Reads the embedded benchmark bicycle and the shipped transient scenario
 writes nothing but a temporary output folder, removed afterwards.  Prints the median and spread
 (min-max) over repeated runs of:
 
-* ``rhs``: one right-hand-side evaluation of the integrated system, each mode (s);
+* ``rhs``: one right-hand-side evaluation of the integrated system, each mode (s), and
+  ``rhs_pinocchio``: the three Pinocchio calls it makes (``computeJointJacobians``, ``crba``,
+  ``nonLinearEffects``) alone at the same state, timed in alternation with it;
 * ``transient``: the 5 s transient at 4.6 m/s with lean rate 0.5 rad/s, rtol 1e-10, atol 1e-12, the
   default integrator (LSODA) and output every 0.01 s (501 sampled rows with forces, energies and
   residuals), each mode (wall time s; evaluations, steps, final residuals and energy drift
-  alongside, and the same run without the output samples and with DOP853 for comparison);
+  alongside), and ``transient_bare``: the same run without the output rows (two samples), timed in
+  alternation with it; the DOP853 run for comparison in ``transient_details``;
 * ``linearize``: one full finite-difference linearization, each mode (s);
 * ``eig_sweep_1000``: analytic eigenvalues at 1000 speeds (s);
 * ``steady_turn``: one steady-turn problem at 5 m/s and 0.3 rad of lean, the search over the whole
@@ -20,7 +23,13 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
   scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
   ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
-  run after installing costs).
+  run after installing costs; ``compile_s`` is its excess over the warm process);
+* ``interpreter``: a bare ``python -c pass`` process, timed in alternation with the simulate processes;
+* ``light_commands``: whole processes of ``analytic``, ``eig`` and ``--help`` (s).
+
+Ratios measured in the same run (``ratios``; they hold on a loaded machine where the absolute
+times do not): ``transient_rows_over_bare`` and ``rhs_over_pinocchio_calls`` (each mode, the ratio
+of the medians of the alternated timings) and ``simulate_process_over_interpreter``.
 
     python scripts/benchmark.py [--json] [--repeat N] [--empty-cache] [--studies | --only-studies]
                                 [--study-cases N]
@@ -38,8 +47,8 @@ With ``--studies`` (or ``--only-studies``, which skips the items above) it also 
 
 With ``--json`` it prints one object whose values are medians in seconds (``rhs``, ``transient``
 and ``linearize`` each with ``constant_energy`` and ``constant_speed``), plus ``spread`` (min, max
-per item), ``transient_details``, ``targets`` (the issue's targets, s, and whether each is met) and
-``machine``.
+per item), ``transient_details``, ``ratios``, ``targets`` (the issues' targets, s or a ratio, and
+whether each is met) and ``machine``.
 """
 
 from __future__ import annotations
@@ -81,19 +90,31 @@ def _stats(samples: list[float]) -> tuple[float, list[float]]:
     return statistics.median(samples), [min(samples), max(samples)]
 
 
-def time_rhs(bike: Bicycle, mode: str, repeat: int, n: int = 2000) -> list[float]:
+def time_rhs(bike: Bicycle, mode: str, repeat: int, n: int = 2000) -> tuple[list[float], list[float]]:
+    """One evaluation (s) and, alternated with it, the three Pinocchio calls it makes at the same
+    state (``q`` and ``q'`` as the evaluation leaves them)."""
+    import pinocchio as pin
+
     rate = -SPEED / bike.parameters.rR
     ode = ReducedODE(bike, mode, rear_wheel_rate=rate)
     # A generic state: leaned, steered, turning, so every term is exercised.
     y = ode.y_from_state(bike.state(lean=0.1, steer=0.05, lean_rate=0.5, steer_rate=0.2, rear_wheel_rate=rate))
     ode(0.0, y)
-    out = []
+    model, data, q, qdot = bike.model, bike.data, ode.q.copy(), ode.qdot.copy()
+    out, floor = [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(n):
             ode(0.0, y)
-        out.append((time.perf_counter() - t0) / n)
-    return out
+        t1 = time.perf_counter()
+        for _ in range(n):
+            pin.computeJointJacobians(model, data, q)
+            pin.crba(model, data, q)
+            pin.nonLinearEffects(model, data, q, qdot)
+        t2 = time.perf_counter()
+        out.append((t1 - t0) / n)
+        floor.append((t2 - t1) / n)
+    return out, floor
 
 
 def _run_transient(bike: Bicycle, mode: str, repeat: int, **settings):
@@ -108,12 +129,17 @@ def _run_transient(bike: Bicycle, mode: str, repeat: int, **settings):
 
 
 def time_transient(bike: Bicycle, mode: str, repeat: int):
-    out, last = _run_transient(bike, mode, repeat)
+    """The transient with its 501 rows and, alternated with it, without them (s each)."""
+    out, bare = [], []
+    for _ in range(repeat):
+        samples, last = _run_transient(bike, mode, 1)
+        out += samples
+        bare += _run_transient(bike, mode, 1, sample_interval=DURATION)[0]
     s = last.summary()
     details = {k: s[k] for k in ("status", "method", "n_rhs", "n_steps", "n_samples", "max_holonomic_residual",
                                  "max_nonholonomic_residual", "energy_drift_relative")}
-    bare, run = _run_transient(bike, mode, repeat, sample_interval=DURATION)
     details["without_samples_s"] = statistics.median(bare)
+    details["bare_samples"] = bare
     dop, run = _run_transient(bike, mode, repeat, method="DOP853")
     details["dop853_s"], details["dop853_n_rhs"] = statistics.median(dop), run.n_rhs
     return out, details
@@ -161,11 +187,12 @@ def time_turn_family(bike: Bicycle, repeat: int) -> tuple[list[float], int]:
     return out, n
 
 
-def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]:
+def time_simulate_process(repeat: int, empty_cache: bool = False, interpreter: list | None = None) -> list[float]:
     """A whole ``bicycle-mb simulate`` process on the transient scenario with plots off.  The shipped
     scenario is copied with its model path made absolute and ``[output] plots = false``.  With
     ``empty_cache`` each process gets a new empty numba cache folder (``NUMBA_CACHE_DIR``), so it
-    compiles the kernels first."""
+    compiles the kernels first.  With ``interpreter`` (a list), a bare ``python -c pass`` process is
+    timed after each one and appended to it."""
     data = tomllib.loads(SCENARIO.read_text())
     model = (SCENARIO.parent / data["model"]).resolve()
     lines = [f"model = {json.dumps(model.as_posix())}"]
@@ -191,6 +218,25 @@ def time_simulate_process(repeat: int, empty_cache: bool = False) -> list[float]
             out.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 raise SystemExit(f"simulate process failed: {proc.stderr}")
+            if interpreter is not None:
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
+                interpreter.append(time.perf_counter() - t0)
+    return out
+
+
+#: The light commands, whose processes must start fast (issue 17: under 0.2 s).
+LIGHT_COMMANDS = {"analytic": ["analytic"], "eig": ["eig"], "help": ["--help"]}
+
+
+def time_light_commands(repeat: int) -> dict[str, list[float]]:
+    out = {}
+    for name, argv in LIGHT_COMMANDS.items():
+        out[name] = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "bicycle_mb", *argv], check=True, capture_output=True)
+            out[name].append(time.perf_counter() - t0)
     return out
 
 
@@ -289,14 +335,21 @@ def main(argv=None) -> int:
         print(json.dumps(result, indent=1) if args.json else _format_studies(result))
         return 0
 
-    result: dict = {"rhs": {}, "transient": {}, "linearize": {}, "spread": {}, "transient_details": {}}
+    result: dict = {"rhs": {}, "rhs_pinocchio": {}, "transient": {}, "transient_bare": {}, "linearize": {},
+                    "spread": {}, "transient_details": {}}
+    ratios: dict = {"transient_rows_over_bare": {}, "rhs_over_pinocchio_calls": {}}
     for mode in MODES:
         k = _key(mode)
         say(f"rhs {mode}")
-        result["rhs"][k], result["spread"][f"rhs.{k}"] = _stats(time_rhs(bike, mode, args.repeat))
+        rhs, floor = time_rhs(bike, mode, args.repeat)
+        result["rhs"][k], result["spread"][f"rhs.{k}"] = _stats(rhs)
+        result["rhs_pinocchio"][k], result["spread"][f"rhs_pinocchio.{k}"] = _stats(floor)
+        ratios["rhs_over_pinocchio_calls"][k] = result["rhs"][k] / result["rhs_pinocchio"][k]
         say(f"transient {mode}")
         samples, details = time_transient(bike, mode, args.repeat)
         result["transient"][k], result["spread"][f"transient.{k}"] = _stats(samples)
+        result["transient_bare"][k], result["spread"][f"transient_bare.{k}"] = _stats(details.pop("bare_samples"))
+        ratios["transient_rows_over_bare"][k] = result["transient"][k] / result["transient_bare"][k]
         result["transient_details"][k] = details
         say(f"linearize {mode}")
         result["linearize"][k], result["spread"][f"linearize.{k}"] = _stats(time_linearize(bike, mode, args.repeat))
@@ -313,10 +366,20 @@ def main(argv=None) -> int:
     result["turn_family_100"], result["spread"]["turn_family_100"] = _stats(samples)
     result["turn_family_details"] = {"leans": 100, "turns": n}
     say("simulate process")
-    result["simulate_process"], result["spread"]["simulate_process"] = _stats(time_simulate_process(args.repeat))
+    interpreter: list[float] = []
+    result["simulate_process"], result["spread"]["simulate_process"] = _stats(
+        time_simulate_process(args.repeat, interpreter=interpreter))
+    result["interpreter"], result["spread"]["interpreter"] = _stats(interpreter)
+    ratios["simulate_process_over_interpreter"] = result["simulate_process"] / result["interpreter"]
+    say("light commands")
+    result["light_commands"] = {}
+    for name, samples in time_light_commands(args.repeat).items():
+        result["light_commands"][name], result["spread"][f"light_commands.{name}"] = _stats(samples)
     if args.empty_cache:
         say("simulate process, empty kernel cache")
         result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
+        result["compile_s"] = result["simulate_process_empty_cache"] - result["simulate_process"]
+    result["ratios"] = ratios
     result["targets"] = _targets(result)
     if args.studies:
         result.update(run_studies(args, say))
@@ -327,18 +390,23 @@ def main(argv=None) -> int:
         return 0
     print(f"{'item':<34} {'median':>12} {'min':>12} {'max':>12}")
     rows = [(f"rhs {m}", result["rhs"][_key(m)], f"rhs.{_key(m)}") for m in MODES]
+    rows += [(f"  its Pinocchio calls {m}", result["rhs_pinocchio"][_key(m)], f"rhs_pinocchio.{_key(m)}") for m in MODES]
     rows += [(f"transient {m}", result["transient"][_key(m)], f"transient.{_key(m)}") for m in MODES]
+    rows += [(f"  without rows {m}", result["transient_bare"][_key(m)], f"transient_bare.{_key(m)}") for m in MODES]
     rows += [(f"linearize {m}", result["linearize"][_key(m)], f"linearize.{_key(m)}") for m in MODES]
     rows += [("eig sweep, 1000 speeds", result["eig_sweep_1000"], "eig_sweep_1000"),
              ("steady turn (search + linearizations)", result["steady_turn"], "steady_turn"),
              ("steady turn, hands-free", result["steady_turn_hands_free"], "steady_turn_hands_free"),
              ("turn family, 100 leans", result["turn_family_100"], "turn_family_100"),
-             ("simulate process", result["simulate_process"], "simulate_process")]
+             ("simulate process", result["simulate_process"], "simulate_process"),
+             ("  python -c pass", result["interpreter"], "interpreter")]
+    rows += [(f"{name} process", result["light_commands"][name], f"light_commands.{name}") for name in LIGHT_COMMANDS]
     for label, median, key in rows:
         lo, hi = result["spread"][key]
         print(f"{label:<34} {_fmt(median):>12} {_fmt(lo):>12} {_fmt(hi):>12}")
     if "simulate_process_empty_cache" in result:
-        print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}")
+        print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}"
+              f"  (compiling: {result['compile_s']:.1f} s)")
     for mode in MODES:
         d = result["transient_details"][_key(mode)]
         print(f"transient {mode}: {d['status']}, {d['method']}, {d['n_rhs']} evaluations, {d['n_steps']} steps, "
@@ -349,6 +417,10 @@ def main(argv=None) -> int:
     d = result["steady_turn_details"]
     print(f"steady turn: {d['turns']} turns at 5 m/s, {d['turns_hands_free']} hands-free, at lean 0.3 rad; "
           f"turn family: {result['turn_family_details']['turns']} turns at 100 leans")
+    r = result["ratios"]
+    print("ratios (same run): rows/no rows " + ", ".join(f"{m} {r['transient_rows_over_bare'][_key(m)]:.2f}" for m in MODES)
+          + "; rhs/its Pinocchio calls " + ", ".join(f"{m} {r['rhs_over_pinocchio_calls'][_key(m)]:.2f}" for m in MODES)
+          + f"; simulate process/python -c pass {r['simulate_process_over_interpreter']:.1f}")
     print("targets: " + ", ".join(f"{k} {'met' if v['met'] else 'MISSED'}" for k, v in result["targets"].items()))
     if args.studies:
         print(_format_studies(result))
@@ -376,16 +448,23 @@ def _format_studies(result: dict) -> str:
 #: The issue's targets on this machine (s): right-hand side, transient, linearization (each mode),
 #: 1000-speed eigen sweep, whole simulate process; issue 13: one steady turn with its linearization
 #: (well under 50 ms), a family of 100 turns (2 s).
-TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 1.5,
-           "steady_turn": 50e-3, "turn_family_100": 2.0}
+TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000": 10e-3, "simulate_process": 0.7,
+           "steady_turn": 50e-3, "turn_family_100": 2.0, "light_commands": 0.2, "compile_s": 6.0}
+#: Issue 17's targets on ratios measured in the same run (at most).
+RATIO_TARGETS = {"transient_rows_over_bare": 1.3, "rhs_over_pinocchio_calls": 2.0}
 
 
 def _targets(result: dict) -> dict:
     out = {}
     for item, limit in TARGETS.items():
+        if item not in result:
+            continue
         value = result[item]
         worst = max(value.values()) if isinstance(value, dict) else value
         out[item] = {"target_s": limit, "worst_median_s": worst, "met": worst <= limit}
+    for item, limit in RATIO_TARGETS.items():
+        worst = max(result["ratios"][item].values())
+        out[item] = {"target_ratio": limit, "worst_ratio": worst, "met": worst <= limit}
     return out
 
 

@@ -119,3 +119,18 @@ def test_importing_the_package_loads_neither_pinocchio_nor_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                          cwd=PACKAGE.parent)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
+
+
+def test_the_light_commands_load_no_heavy_module():
+    """`analytic`, `eig` and `--help` (issue 17: processes under 0.2 s) import numpy only: neither the
+    dynamics nor scipy's optimizers, integrators or plotting (each 0.1-0.5 s of start-up)."""
+    import subprocess
+    import sys
+
+    heavy = ("pinocchio", "numba", "scipy.optimize", "scipy.integrate", "matplotlib")
+    for argv in (["analytic"], ["eig", "--speeds", "4:6:3"], ["--help"]):
+        code = (f"import sys; from bicycle_mb.cli import main\ntry: main({argv!r})\nexcept SystemExit: pass\n"
+                f"print([m for m in {heavy!r} if m in sys.modules], file=sys.stderr)")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                             cwd=PACKAGE.parent)
+        assert out.returncode == 0 and out.stderr.strip().splitlines()[-1] == "[]", (argv, out.stderr)

@@ -163,7 +163,7 @@ def test_the_cli_streams_into_a_temporary_file_and_renames_it(tmp_path, small_bl
     """`simulate` writes its rows while running into a temporary file in the output folder, which
     becomes trajectory.csv by one rename: during the run the folder never holds a trajectory.csv,
     afterwards it holds the whole table and no temporary file."""
-    from bicycle_mb.motion import output
+    from bicycle_mb.motion import stream as output
 
     seen = []
     real = output.TrajectoryStream.__call__
@@ -193,7 +193,7 @@ def test_the_cli_streams_into_a_temporary_file_and_renames_it(tmp_path, small_bl
 def test_a_failing_stream_leaves_no_file(tmp_path):
     """A stream left without commit (the run raised) removes its temporary file and leaves no
     trajectory.csv; a closed stream refuses more rows."""
-    from bicycle_mb.motion.output import TrajectoryStream
+    from bicycle_mb.motion.stream import TrajectoryStream
 
     with TrajectoryStream(tmp_path) as stream:
         stream(np.zeros((3, len(COLUMNS))))

@@ -107,9 +107,20 @@ def test_benchmark_json_has_the_issue_keys():
     # Each of issue 6's targets is reported with its value and verdict (the verdict is not asserted:
     # performance lives in the benchmark, not in tests).
     assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process",
-                                    "steady_turn", "turn_family_100"}
-    for item in data["targets"].values():
-        assert item["target_s"] > 0 and item["worst_median_s"] > 0 and isinstance(item["met"], bool)
+                                    "steady_turn", "turn_family_100", "light_commands", "transient_rows_over_bare",
+                                    "rhs_over_pinocchio_calls"}
+    for name, item in data["targets"].items():
+        value, target = (item["worst_ratio"], item["target_ratio"]) if "target_ratio" in item else (
+            item["worst_median_s"], item["target_s"])
+        assert target > 0 and value > 0 and isinstance(item["met"], bool), name
+    # Issue 17: the ratios measured in the same run, each the quotient of the medians reported beside it.
+    for ratio, (num, den) in {"transient_rows_over_bare": ("transient", "transient_bare"),
+                              "rhs_over_pinocchio_calls": ("rhs", "rhs_pinocchio")}.items():
+        for mode in ("constant_energy", "constant_speed"):
+            assert data["ratios"][ratio][mode] == pytest.approx(data[num][mode] / data[den][mode], rel=1e-12)
+    assert data["ratios"]["simulate_process_over_interpreter"] == pytest.approx(
+        data["simulate_process"] / data["interpreter"], rel=1e-12)
+    assert set(data["light_commands"]) == {"analytic", "eig", "help"}
 
 
 def test_linearizer_bound_sweep_reports_ratios_and_digits():

@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..linear.analytic import benchmark_coefficients
 from ..motion.scenario_loads import load_control
@@ -28,6 +27,8 @@ def _gains(law) -> dict:
 def _stable_ranges(coeffs, law, speeds: np.ndarray, eigs: np.ndarray) -> list[list[float]]:
     """Speed intervals where every closed-loop eigenvalue has a negative real part: runs of sampled
     speeds, each end refined to where the largest real part crosses zero (brentq)."""
+    from scipy.optimize import brentq  # (here: scipy.optimize alone would double the light commands' start-up)
+
     from ..linear.closed_loop import closed_loop_eigenvalues
 
     def margin(v: float) -> float:

@@ -111,8 +111,8 @@ def run(args) -> int:
 
     from ..errors import ConfigurationError, ScenarioError
     from ..model.shipped import find_scenario
-    from ..motion.output import (FolderLock, TrajectoryStream, default_output_folder, prepare_output_folder,
-                                 write_results)
+    from ..motion.output import FolderLock, default_output_folder, prepare_output_folder, write_results
+    from ..motion.stream import TrajectoryStream
     from ..motion.scenario import load_scenario
     from .interrupts import INTERRUPTS
     from .registry import EXIT_INTERRUPTED, EXIT_STATUS, PROG

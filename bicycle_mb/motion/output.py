@@ -10,6 +10,10 @@
 * figures, when the caller passes a function that draws them (the command line passes
   :func:`bicycle_mb.figures.trajectory.draw_run_figures`; this layer draws nothing itself).
 
+A run may also stream its rows into a temporary ``trajectory.csv`` while it goes
+(:class:`bicycle_mb.motion.stream.TrajectoryStream`, what the command line does), which
+:func:`write_results` then renames into place like any other file.
+
 Whatever a run computed is written, whether it completed, fell, reached the singular configuration,
 failed or was interrupted.  How (:func:`write_results`):
 
@@ -49,7 +53,7 @@ except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
 __all__ = ["TRAJECTORY_FILE", "SUMMARY_FILE", "LOCK_FILE", "TEMP_PREFIX", "default_output_folder",
-           "prepare_output_folder", "write_trajectory_csv", "TrajectoryStream", "write_summary_json", "write_results",
+           "prepare_output_folder", "write_trajectory_csv", "write_summary_json", "write_results",
            "read_trajectory_csv", "build_summary", "jsonable", "previous_run_files", "remove_previous_run",
            "FolderLock"]
 
@@ -164,76 +168,6 @@ def _csv_writer(result):
         _csv_rows(f, data)
 
     return write
-
-
-class TrajectoryStream:
-    """``trajectory.csv`` written while a run goes, so that a long run does not hold its table in
-    memory: pass it as ``rows`` to :func:`bicycle_mb.motion.simulate.simulate` (it is called with each
-    block of rows, columns in :data:`COLUMNS` order) and then to :func:`write_results`, which renames
-    it into place.
-
-    The rows go to a temporary file in the output folder (:data:`TEMP_PREFIX`), never to
-    ``trajectory.csv`` itself: the file appears whole, by one rename, when the run's results are
-    written (also for a run that failed or was interrupted, which end normally with their rows so
-    far), and not at all if the run raises; a killed process leaves only the temporary file, which the
-    next :class:`FolderLock` removes.  Use as a context manager: leaving it without :meth:`commit`
-    removes the temporary file.
-
-    Raises OutputError naming ``trajectory.csv`` when the temporary file cannot be created or written.
-    """
-
-    def __init__(self, folder):
-        self.path = Path(folder) / TRAJECTORY_FILE
-        try:
-            fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f"{TEMP_PREFIX}{os.getpid()}-",
-                                             suffix="-" + TRAJECTORY_FILE)
-        except OSError as exc:
-            raise OutputError(self.path, exc.strerror or str(exc)) from None
-        self._file = os.fdopen(fd, "wb")
-        self.n_rows = 0
-        self._guard(lambda: (hasattr(os, "fchmod") and os.fchmod(self._file.fileno(), _default_mode()),
-                             self._file.write(_CSV_HEADER)))
-
-    def _guard(self, action):
-        try:
-            return action()
-        except OSError as exc:
-            self.discard()
-            raise OutputError(self.path, exc.strerror or str(exc)) from None
-
-    def __call__(self, rows: np.ndarray) -> None:
-        """Append ``rows`` (shape (k, len(COLUMNS)))."""
-        if self._file is None:
-            raise ValueError(f"{self.path}: the stream is closed")
-        self._guard(lambda: _csv_rows(self._file, rows))
-        self.n_rows += len(rows)
-
-    def commit(self) -> int:
-        """Flush the rows to disk and rename the file onto ``trajectory.csv``; returns its size (bytes)."""
-        def finish():
-            _flush_to_disk(self._file)
-            size = self._file.tell()
-            self._file.close()
-            self._file = None
-            os.replace(self._tmp, self.path)
-            return size
-        return self._guard(finish)
-
-    def discard(self) -> None:
-        """Close and remove the temporary file (nothing happens to ``trajectory.csv``)."""
-        if self._file is not None:
-            try:
-                self._file.close()
-            except OSError:
-                pass
-            self._file = None
-            _remove_quietly(self._tmp)
-
-    def __enter__(self) -> "TrajectoryStream":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.discard()
 
 
 def write_trajectory_csv(result, path) -> Path:
@@ -415,7 +349,7 @@ def write_results(result, folder, *, scenario=None, figures=None, trajectory=Non
     figures : callable (result, folder, scenario) -> list of Path, optional
         Draws the run's figures into the folder it is given and returns their paths (e.g.
         :func:`bicycle_mb.figures.trajectory.draw_run_figures`); not called for a run with no samples.
-    trajectory : TrajectoryStream, optional
+    trajectory : bicycle_mb.motion.stream.TrajectoryStream, optional
         The rows of a run that streamed them (``result`` then holds a thinned table): renamed into
         place instead of writing ``result``'s columns.
 
