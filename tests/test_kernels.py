@@ -181,6 +181,14 @@ def test_pinocchio_views_stay_valid_when_data_is_used_in_between():
     fresh.pitch_guess = state.coordinate("pitch")
     np.testing.assert_array_equal(again, first)
     np.testing.assert_array_equal(fresh(0.0, y), first)
+    # The output rows read the wheels' placements through views of Data.oMi the same way.
+    ode.pitch_guess = state.coordinate("pitch")
+    row = ode.outputs(0.0, y)
+    bike.evaluate(other, Loads(steer_torque=2.0))
+    ode.pitch_guess = state.coordinate("pitch")
+    np.testing.assert_array_equal(ode.outputs(0.0, y), row)
+    fresh.pitch_guess = state.coordinate("pitch")
+    np.testing.assert_array_equal(fresh.outputs(0.0, y), row)
 
 
 def test_failures_name_their_cause():

@@ -127,7 +127,11 @@ class ReducedODE:
         # maps the Eigen members without copying; a test checks it).
         data = self.bicycle.data
         self._J, self._M, self._h = data.J, data.M, data.nle
-        self._oMi = data.oMi
+        # The wheels' placements as computeJointJacobians leaves them (views of Data.oMi's rotations and
+        # translations, which track every call like J; a test checks it).
+        oMi = data.oMi
+        self._wheel_placements = (oMi[self._rear_joint].rotation, oMi[self._rear_joint].translation,
+                                  oMi[self._front_joint].rotation, oMi[self._front_joint].translation)
         self._model, self._data = self.bicycle.model, data
         # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
         ws = kernels.make_workspace(
@@ -374,9 +378,7 @@ class ReducedODE:
         evaluation and one compiled pass for the accelerations and the row.  The with-work power is
         not evaluated (the row's ``applied_power`` is)."""
         tau = self._prepare(t, y)
-        oMi = self._oMi  # computeJointJacobians' placements at this configuration
-        if not kernels.stage_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot,
-                                     oMi[self._rear_joint].homogeneous, oMi[self._front_joint].homogeneous,
+        if not kernels.stage_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot, *self._wheel_placements,
                                      self._external[2], self._constant_speed, self._loads.drive_torque, out):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         self.last_t = t

@@ -63,15 +63,16 @@ N_OUTPUTS = MULTIPLIERS_AT + len(CONSTRAINT_ROWS)
 
 
 @kernel
-def placement_height(H, r):
-    """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement (4x4)."""
-    az = H[2, 1]
-    return H[2, 3] + r * math.sqrt(max(0.0, 1.0 - az * az))
+def placement_height(R, p, r):
+    """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement: rotation ``R``
+    (3x3, the axle ``a`` its second column) and position ``p`` (3, the centre ``c``)."""
+    az = R[2, 1]
+    return p[2] + r * math.sqrt(max(0.0, 1.0 - az * az))
 
 
 @kernel
 def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch, i_rear_wheel, constant_speed,
-                   applied_drive, Hr, Hf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
+                   applied_drive, Rr, pr, Rf, pf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
     """One output row at an evaluated state (after :func:`accelerations`), into ``out``
     (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``(x0, y0)``, the x and y of
     the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows
@@ -80,7 +81,7 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
     ``rR``, ``rF`` are the wheel radii, ``mass`` the total mass.  Speed: ``-rR (pitch' + rear_wheel')``, the rear
     contact's along the ground.  Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all
     mass on the ground plane).  The holonomic residual is measured on Pinocchio's wheel placements
-    ``Hr``, ``Hf``, independently of ``geo``.  The rear normal force follows from the vertical
+    (rotations ``Rr``, ``Rf`` and positions ``pr``, ``pf``), independently of ``geo``.  The rear normal force follows from the vertical
     momentum balance of the whole bicycle, ``m (a_com,z - g) = F_rear,z + F_front,z + F_drag,z`` (the
     tree holds the rear wheel on the ground, so it is not a multiplier); normal forces are positive
     when pressing (``-F_z``).  Power: ``tau . q'``, plus the drive torque's in constant-speed mode.
@@ -115,7 +116,7 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
     out[k + 1] = 0.5 * kinetic
     out[k + 2] = -mass * g * com_z
     out[k + 3] = out[k + 1] + out[k + 2]
-    out[k + 4] = max(abs(placement_height(Hr, rR)), abs(placement_height(Hf, rF)))
+    out[k + 4] = max(abs(placement_height(Rr, pr, rR)), abs(placement_height(Rf, pf, rF)))
     out[k + 5] = worst
     out[k + 6] = -(mass * (acom_z - g) - lam[4] - drag_z)
     out[k + 7] = -lam[4]

@@ -56,11 +56,12 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
 
 
 @kernel
-def stage_outputs(ws, J, M, h, tau, ydot, Hr, Hf, drag_z, constant_speed, applied_drive, out):
+def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed, applied_drive, out):
     """An output row in one call: :func:`accelerations` (as :func:`stage_accelerations`, the state
     derivative into ``ydot``), then :func:`sample_outputs` on the workspace, the rear contact at the
-    state's ``x0``, ``y0``, with the mass centre from :func:`mass_centre_z`.  Returns False (and writes
-    no row) where the reduced mass matrix is singular."""
+    state's ``x0``, ``y0``, with the mass centre from :func:`mass_centre_z` and the wheels' placements
+    ``Rr``, ``pr``, ``Rf``, ``pf`` (views of Pinocchio's).  Returns False (and writes no row) where the
+    reduced mass matrix is singular."""
     w = ws[0]
     if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
                          w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot):
@@ -68,7 +69,7 @@ def stage_outputs(ws, J, M, h, tau, ydot, Hr, Hf, drag_z, constant_speed, applie
     com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
                                   w.body_kinds, w.body_masses, w.body_levers, w.work)
     sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch, w.i_rear_wheel,
-                   constant_speed, applied_drive, Hr, Hf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
+                   constant_speed, applied_drive, Rr, pr, Rf, pf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
                    w.geo, out, w.work[:40])
     return True
 
