@@ -14,10 +14,13 @@ quoted are ``sum_ij |d ln(x) / d ln(A_ij)|`` over the nonzero entries of M, C1, 
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from bicycle_mb import benchmark_coefficients, load_model
 
 from bicycle_mb.linear.eigen import (
     MODE_NAMES,
@@ -379,3 +382,37 @@ def test_singular_mass_matrix_is_a_parameter_error(simplified_parameters):
         eigenvalues(coeffs, [0.0, 1.0])
     with pytest.raises(ParameterError, match="singular"):
         characteristic_speeds(coeffs)
+
+
+def test_characteristic_speeds_are_brentq_roots_to_full_precision():
+    """The weave and capsize speeds are refined without scipy.optimize (issue 17: the light commands'
+    start-up): on every shipped bicycle they are the roots scipy's brentq finds at rtol = 4 eps, to
+    that tolerance, whatever the bracket (two sweeps of different spacing give the same double)."""
+    from scipy.optimize import brentq
+
+    from bicycle_mb.linear import eigen
+
+    calls = []
+    real = eigen._refine
+
+    def both(f, a, b):
+        mine = real(f, a, b)
+        fa, fb = f(a), f(b)
+        if mine is not None and fa != 0.0 and fb != 0.0:
+            calls.append((mine, brentq(f, a, b, xtol=np.finfo(float).tiny, rtol=4 * np.finfo(float).eps)))
+        return mine
+
+    eigen._refine = both
+    try:
+        for path in sorted(p for p in (Path(__file__).resolve().parent.parent / "models").iterdir()
+                           if p.suffix in (".toml", ".txt")):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                coeffs = benchmark_coefficients(load_model(path))
+            wide, narrow = characteristic_speeds(coeffs, 0.0, 10.0), characteristic_speeds(coeffs, 0.0, 10.0, n=37)
+            assert (wide.weave_speed, wide.capsize_speed) == (narrow.weave_speed, narrow.capsize_speed), path.name
+    finally:
+        eigen._refine = real
+    assert len(calls) >= 16
+    for mine, ref in calls:
+        assert abs(mine - ref) <= 4 * np.finfo(float).eps * abs(ref)

@@ -13,7 +13,9 @@ characteristic speeds of Meijaard et al. (2007) are zeros of polynomials derived
   solved in closed form;
 * weave speed ``v_w``: a pair of roots ``s = +-i w`` (``w > 0``), where the Hurwitz determinant
   ``a3 a2 a1 - a4 a1**2 - a0 a3**2`` of the quartic ``a4 s**4 + ... + a0`` changes sign;
-  bracketed from a sweep of speeds and solved with :func:`scipy.optimize.brentq`;
+  bracketed from a sweep of speeds and solved to full precision by :func:`bicycle_mb.linear.roots.refine_root` (bisection
+  with false-position steps; scipy's brentq would do, but scipy.optimize alone takes longer to import
+  than the light commands may take in all);
 * double-root speed ``v_d``: ``p = dp/ds = 0``, solved by two-dimensional Newton iteration
   in ``(s, v)`` from the sweep's estimate.
 
@@ -36,9 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
-from scipy.optimize import brentq
 
 from .analytic import LinearCoefficients
+from .roots import refine_root as _refine
 from ..errors import ParameterError
 from .branches import MODE_NAMES, follow_branches, label_eigenvalues
 
@@ -322,18 +324,6 @@ def _capsize_candidates(P: np.ndarray, v_min: float, v_max: float) -> list[float
         roots = [-d0 / d1]
     speeds = sorted(float(np.sqrt(u)) for u in roots if u >= 0.0)
     return [v for v in speeds if v_min <= v <= v_max]
-
-
-def _refine(f, a: float, b: float) -> float | None:
-    """Root of ``f`` in [a, b] to full double precision, or None if f does not change sign."""
-    fa, fb = f(a), f(b)
-    if fa == 0.0:
-        return a
-    if fb == 0.0:
-        return b
-    if np.sign(fa) == np.sign(fb):
-        return None
-    return float(brentq(f, a, b, xtol=np.finfo(float).tiny, rtol=4 * _EPS, maxiter=200))
 
 
 def _weave_crossings(P: np.ndarray, speeds: np.ndarray, weave: np.ndarray,
