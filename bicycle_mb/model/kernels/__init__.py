@@ -19,8 +19,8 @@ Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs
     pin.crba(q), pin.nonLinearEffects(q, q')          -> M, h
     stage_accelerations accelerations                 -> zeta, s, u'       (nullspace.py)
 
-and an output row adds ``stage_outputs`` (multipliers, energies, mass centre, residuals;
-outputs.py); the step-end check is ``stage_singularity`` (conditioning.py).  The ``stage_*``
+and an output row takes ``stage_outputs`` instead of ``stage_accelerations`` (the accelerations, then
+multipliers, energies, mass centre, residuals, in one call; outputs.py); the step-end check is ``stage_singularity`` (conditioning.py).  The ``stage_*``
 functions (stages.py) are the entry points from Python; each takes the workspace of
 :func:`make_workspace` (workspace.py).  The files, by stage: ``geometry`` (the ``geo`` buffer's
 layout), ``configuration``, ``rates``, ``nullspace`` (accelerations and multipliers), ``outputs``, ``conditioning`` (the singularity check), with
@@ -33,8 +33,9 @@ and :class:`bicycle_mb.model.reduced_ode.ReducedODE` (null-space form).
 
 The kernels are compiled on first use and cached on disk next to these files (numba's
 ``cache=True``; :mod:`.jit` keeps the cache consistent across the files): the first run after
-installing compiles them (8-17 s on the development machine); later processes load the cache (about
-0.3 s, mostly numba's own start-up).
+installing compiles them (10-20 s on the development machine, announced by a
+:class:`bicycle_mb.errors.CompileNotice`); later processes load the cache (about 0.3 s, mostly numba's
+own start-up).
 """
 
 from .nullspace import accelerations, multipliers
