@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from .output import TEMP_PREFIX, TRAJECTORY_FILE, _CSV_HEADER, _csv_rows, _default_mode, _flush_to_disk, _remove_quietly
+from . import output as _output  # its helpers, looked up at each use (the soak's faults replace the flush)
+from .output import TEMP_PREFIX, TRAJECTORY_FILE
 
 __all__ = ["TrajectoryStream"]
 
@@ -44,8 +45,8 @@ class TrajectoryStream:
             raise OutputError(self.path, exc.strerror or str(exc)) from None
         self._file = os.fdopen(fd, "wb")
         self.n_rows = 0
-        self._guard(lambda: (hasattr(os, "fchmod") and os.fchmod(self._file.fileno(), _default_mode()),
-                             self._file.write(_CSV_HEADER)))
+        self._guard(lambda: (hasattr(os, "fchmod") and os.fchmod(self._file.fileno(), _output._default_mode()),
+                             self._file.write(_output._CSV_HEADER)))
 
     def _guard(self, action):
         try:
@@ -58,13 +59,13 @@ class TrajectoryStream:
         """Append ``rows`` (shape (k, len(COLUMNS)))."""
         if self._file is None:
             raise ValueError(f"{self.path}: the stream is closed")
-        self._guard(lambda: _csv_rows(self._file, rows))
+        self._guard(lambda: _output._csv_rows(self._file, rows))
         self.n_rows += len(rows)
 
     def commit(self) -> int:
         """Flush the rows to disk and rename the file onto ``trajectory.csv``; returns its size (bytes)."""
         def finish():
-            _flush_to_disk(self._file)
+            _output._flush_to_disk(self._file)
             size = self._file.tell()
             self._file.close()
             self._file = None
@@ -80,7 +81,7 @@ class TrajectoryStream:
             except OSError:
                 pass
             self._file = None
-            _remove_quietly(self._tmp)
+            _output._remove_quietly(self._tmp)
 
     def __enter__(self) -> "TrajectoryStream":
         return self
