@@ -33,6 +33,10 @@ _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"
 _I_REAR_WHEEL = INDEX["rear_wheel"]
 _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
+# The calls of every evaluation, bound once (a module attribute lookup each is measurable at 7 us).
+_stage_configure, _stage_rates, _stage_accelerations = (kernels.stage_configure, kernels.stage_rates,
+                                                        kernels.stage_accelerations)
+_computeJointJacobians, _crba, _nonLinearEffects = pin.computeJointJacobians, pin.crba, pin.nonLinearEffects
 
 
 def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
@@ -205,19 +209,24 @@ class ReducedODE:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
         and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
         Raises ConfigurationError where the front wheel cannot touch the ground."""
+        status = _stage_configure(self._ws, self._checked(y))
+        if status or not abs(self._geo[_FRONT_HEIGHT]) <= PITCH_TOLERANCE:  # (PITCH_OK is 0)
+            raise self._configuration_error(status)
+        _computeJointJacobians(self._model, self._data, self._q)
+
+    def _configuration_error(self, status: int) -> ConfigurationError:
+        """The error of a configuration :meth:`_configure` could not solve (``status`` of the pitch
+        solve; PITCH_OK with a front contact residual above tolerance)."""
         q = self._q
-        status = kernels.stage_configure(self._ws, self._checked(y))
-        if status:  # (PITCH_OK is 0)
-            if status == kernels.PITCH_LEAN:
-                raise ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
-                                         f"lies on the ground")
-            raise ConfigurationError(f"the front wheel cannot touch the ground at {describe_configuration(q)}: "
-                                     f"{_PITCH_FAILURES[status]}")
+        if status == kernels.PITCH_LEAN:
+            return ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
+                                      f"lies on the ground")
+        if status:
+            return ConfigurationError(f"the front wheel cannot touch the ground at {describe_configuration(q)}: "
+                                      f"{_PITCH_FAILURES[status]}")
         height = self._geo[_FRONT_HEIGHT]
-        if not abs(height) <= PITCH_TOLERANCE:
-            raise ConfigurationError(f"the front contact residual {height:.3g} m at {describe_configuration(q)} is above "
-                                     f"{PITCH_TOLERANCE:g} m after the pitch iteration")
-        pin.computeJointJacobians(self._model, self._data, q)
+        return ConfigurationError(f"the front contact residual {height:.3g} m at {describe_configuration(q)} is above "
+                                  f"{PITCH_TOLERANCE:g} m after the pitch iteration")
 
     def _checked(self, y: np.ndarray) -> np.ndarray:
         """``y`` as a contiguous float array of this system's length (the kernels index it without
@@ -247,7 +256,7 @@ class ReducedODE:
         if ydot is None:
             ydot = self._ydot
         tau = self._prepare(t, y)
-        if not kernels.stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
+        if not _stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         if self.with_work:
             self.power = ydot[-1] = (kernels.stage_power(self._ws, self._M, self._h, tau, self._constant_speed)
@@ -260,15 +269,15 @@ class ReducedODE:
         (kept for :attr:`last_loads`, :attr:`control`, :attr:`applied`).  Returns ``tau``."""
         self.last_t = math.nan
         self._configure(y)
-        ratio, _ = kernels.stage_rates(self._ws, self._J)  # dependent rates
+        ratio = _stage_rates(self._ws, self._J)[0]  # dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
         model, data, q = self._model, self._data, self._q
         loads = self.loads
         if callable(loads):
             loads = loads(t)
-        pin.crba(model, data, q)
-        pin.nonLinearEffects(model, data, q, self._qdot)
+        _crba(model, data, q)
+        _nonLinearEffects(model, data, q, self._qdot)
         if loads is NO_LOADS or not loads.any:
             tau, external = self._no_tau, NO_FORCE
         else:
