@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .geometry import FLAT_AXLE, GEO_BLOCK, set_geometry
 from .jit import kernel
 
@@ -97,7 +99,7 @@ def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     sl, cl = math.sin(q[i_lean]), math.cos(q[i_lean])
     ex, ey, ez = -sy * cl, cy * cl, sl
     ox, oy, oz = -rR * sy * sl, rR * cy * sl, -rR * cl
-    if not set_geometry(geo, 0, ox, oy, oz, ex, ey, ez, rR):
+    if not set_geometry(geo, np.int64(0), ox, oy, oz, ex, ey, ez, rR):
         return PITCH_FLAT, 0.0
     vx, vy, vz = H[0, 3] - ox, H[1, 3] - oy, H[2, 3] - oz
     ax0, ay0, az0 = H[0, 1], H[1, 1], H[2, 1]
@@ -137,7 +139,7 @@ def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     ax = ax0 * cd + (ey * az0 - ez * ay0) * sd + ex * ea * k
     ay = ay0 * cd + (ez * ax0 - ex * az0) * sd + ey * ea * k
     az = az0 * cd + exa_z * sd + ez * ea * k
-    if not set_geometry(geo, GEO_BLOCK, cx, cy_, cz, ax, ay, az, rF):
+    if not set_geometry(geo, np.int64(GEO_BLOCK), cx, cy_, cz, ax, ay, az, rF):
         return PITCH_FLAT, slope
     if slope > 0.0 or not abs(q[i_pitch]) < 0.5 * math.pi:
         return PITCH_UNPHYSICAL, slope

@@ -7,6 +7,11 @@ the coordinate layout of :mod:`bicycle_mb.model.conventions` and the contact row
 keeps a digest of all those sources beside numba's in-tree cache and removes every cached kernel of
 this folder when the digest changes: an edit of any of them recompiles them all, never a stale mix.
 
+numba compiles a function anew for each integer constant it is called with (a literal type) and
+for each shape of a record's nested array, so the kernels pass offsets as ``np.int64(k)`` and slice
+record fields (``w.front_chain[:]``) where a helper is called from several places: each helper is
+then compiled once (it was compiled up to three times).
+
 Compiling them all takes several seconds (README "Performance"); at the first kernel that is not in
 the cache, a :class:`bicycle_mb.errors.CompileNotice` warning says so (once per process), so that a
 first run is not silent (the command line prints it on stderr).

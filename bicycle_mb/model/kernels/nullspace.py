@@ -77,10 +77,11 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
     n = M.shape[0]
     m = dep.shape[0]
     t = work[:24]
-    chain_terms(J, qdot, rear_chain, t, 0)
-    chain_terms(J, qdot, front_chain, t, 12)
-    wheel_zeta(geo, 0, t, 0, zeta, 0, 2)
-    wheel_zeta(geo, GEO_BLOCK, t, 12, zeta, 2, 3)
+    # (Offsets as np.int64 and chains sliced: one compiled version of each helper, see jit.py.)
+    chain_terms(J, qdot, rear_chain[:], t, np.int64(0))
+    chain_terms(J, qdot, front_chain[:], t, np.int64(12))
+    wheel_zeta(geo, np.int64(0), t, np.int64(0), zeta, np.int64(0), np.int64(2))
+    wheel_zeta(geo, np.int64(GEO_BLOCK), t, np.int64(12), zeta, np.int64(2), np.int64(3))
     x = work[24:24 + m]
     for i in range(m):
         work[40 + i] = -zeta[i]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..contact import CONSTRAINT_ROWS
 from ..conventions import N_COORDINATES
 from .nullspace import chain_terms, multipliers
@@ -31,7 +33,7 @@ def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses,
         px = H[0, 0] * lx + H[0, 1] * ly + H[0, 2] * lz + H[0, 3]
         py = H[1, 0] * lx + H[1, 1] * ly + H[1, 2] * lz + H[1, 3]
         pz = H[2, 0] * lx + H[2, 1] * ly + H[2, 2] * lz + H[2, 3]
-        chain_terms(J, qdot, chain, t, 0)
+        chain_terms(J, qdot, chain, t, np.int64(0))
         vx, vy, wx, wy, wz = t[0], t[1], t[3], t[4], t[5]
         az_, alx, aly = t[8], t[9], t[10]  # (z of a_O, x and y of alpha: all the z component needs)
         for n in range(chain.shape[0]):

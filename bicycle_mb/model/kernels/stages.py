@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .nullspace import accelerations
 from .configuration import PITCH_FLAT, PITCH_OK, chain_placement, load_state, pitch_solve
 from .geometry import GEO_BLOCK, set_geometry
@@ -26,15 +28,16 @@ def stage_configure(ws, y):
             w.x0 = y[i]
         elif w.iq[i] == w.i_y:
             w.y0 = y[i]
-    chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, w.H, w.work)
+    # (Record fields sliced: the same compiled chain_placement as mass_centre_z's, see jit.py.)
+    chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], w.H[:], w.work)
     status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
     if status == PITCH_OK:
         w.pitch = w.q[w.i_pitch]
         # The front geometry anew at the solved pitch, so that it is a function of the configuration
         # alone, not of the Newton path from the guess (the rotation by delta rounds differently).
         H = w.H
-        chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, H, w.work)
-        if not set_geometry(w.geo, GEO_BLOCK, H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
+        chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], H[:], w.work)
+        if not set_geometry(w.geo, np.int64(GEO_BLOCK), H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
             return PITCH_FLAT
     return status
 
