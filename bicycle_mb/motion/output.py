@@ -10,6 +10,10 @@
 * figures, when the caller passes a function that draws them (the command line passes
   :func:`bicycle_mb.figures.trajectory.draw_run_figures`; this layer draws nothing itself).
 
+A run may also stream its rows into a temporary ``trajectory.csv`` while it goes
+(:class:`bicycle_mb.motion.stream.TrajectoryStream`, what the command line does), which
+:func:`write_results` then renames into place like any other file.
+
 Whatever a run computed is written, whether it completed, fell, reached the singular configuration,
 failed or was interrupted.  How (:func:`write_results`):
 
@@ -146,14 +150,22 @@ def _write_atomic(path: Path, write) -> int:
     return size
 
 
+_CSV_HEADER = (",".join(COLUMNS) + "\n").encode()
+
+
+def _csv_rows(f, data: np.ndarray) -> None:
+    """Rows of ``data`` (columns in :data:`COLUMNS` order) as CSV lines, round-trip precision."""
+    for i in range(0, len(data), _CSV_CHUNK_ROWS):
+        rows = data[i: i + _CSV_CHUNK_ROWS].tolist()
+        f.write("".join(",".join(repr(v) for v in row) + "\n" for row in rows).encode())
+
+
 def _csv_writer(result):
     data = np.column_stack([result.columns[name] for name in COLUMNS]) if len(result.t) else np.zeros((0, len(COLUMNS)))
 
     def write(f):
-        f.write((",".join(COLUMNS) + "\n").encode())
-        for i in range(0, len(data), _CSV_CHUNK_ROWS):
-            rows = data[i: i + _CSV_CHUNK_ROWS].tolist()
-            f.write("".join(",".join(repr(v) for v in row) + "\n" for row in rows).encode())
+        f.write(_CSV_HEADER)
+        _csv_rows(f, data)
 
     return write
 
@@ -324,7 +336,7 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def write_results(result, folder, *, scenario=None, figures=None) -> dict:
+def write_results(result, folder, *, scenario=None, figures=None, trajectory=None) -> dict:
     """Remove an earlier run's files, then write ``trajectory.csv``, the figures (if ``figures`` is
     given) and, last, ``summary.json`` into ``folder``, each whole or not at all (module docstring).
 
@@ -337,6 +349,9 @@ def write_results(result, folder, *, scenario=None, figures=None) -> dict:
     figures : callable (result, folder, scenario) -> list of Path, optional
         Draws the run's figures into the folder it is given and returns their paths (e.g.
         :func:`bicycle_mb.figures.trajectory.draw_run_figures`); not called for a run with no samples.
+    trajectory : bicycle_mb.motion.stream.TrajectoryStream, optional
+        The rows of a run that streamed them (``result`` then holds a thinned table): renamed into
+        place instead of writing ``result``'s columns.
 
     Returns
     -------
@@ -350,7 +365,10 @@ def write_results(result, folder, *, scenario=None, figures=None) -> dict:
     """
     folder = Path(folder)
     remove_previous_run(folder)
-    files = {TRAJECTORY_FILE: _write_atomic(folder / TRAJECTORY_FILE, _csv_writer(result))}
+    if trajectory is not None:
+        files = {TRAJECTORY_FILE: trajectory.commit()}
+    else:
+        files = {TRAJECTORY_FILE: _write_atomic(folder / TRAJECTORY_FILE, _csv_writer(result))}
     if figures is not None and len(result.t) > 0:
         files.update(_draw_figures(figures, result, folder, scenario))
     summary = build_summary(result, scenario)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..contact import CONSTRAINT_ROWS
 from ..conventions import N_COORDINATES
 from .nullspace import chain_terms, multipliers
@@ -31,7 +33,7 @@ def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses,
         px = H[0, 0] * lx + H[0, 1] * ly + H[0, 2] * lz + H[0, 3]
         py = H[1, 0] * lx + H[1, 1] * ly + H[1, 2] * lz + H[1, 3]
         pz = H[2, 0] * lx + H[2, 1] * ly + H[2, 2] * lz + H[2, 3]
-        chain_terms(J, qdot, chain, t, 0)
+        chain_terms(J, qdot, chain, t, np.int64(0))
         vx, vy, wx, wy, wz = t[0], t[1], t[3], t[4], t[5]
         az_, alx, aly = t[8], t[9], t[10]  # (z of a_O, x and y of alpha: all the z component needs)
         for n in range(chain.shape[0]):
@@ -63,15 +65,16 @@ N_OUTPUTS = MULTIPLIERS_AT + len(CONSTRAINT_ROWS)
 
 
 @kernel
-def placement_height(H, r):
-    """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement (4x4)."""
-    az = H[2, 1]
-    return H[2, 3] + r * math.sqrt(max(0.0, 1.0 - az * az))
+def placement_height(R, p, r):
+    """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement: rotation ``R``
+    (3x3, the axle ``a`` its second column) and position ``p`` (3, the centre ``c``)."""
+    az = R[2, 1]
+    return p[2] + r * math.sqrt(max(0.0, 1.0 - az * az))
 
 
 @kernel
 def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch, i_rear_wheel, constant_speed,
-                   applied_drive, Hr, Hf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
+                   applied_drive, Rr, pr, Rf, pf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
     """One output row at an evaluated state (after :func:`accelerations`), into ``out``
     (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``(x0, y0)``, the x and y of
     the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows
@@ -80,7 +83,7 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
     ``rR``, ``rF`` are the wheel radii, ``mass`` the total mass.  Speed: ``-rR (pitch' + rear_wheel')``, the rear
     contact's along the ground.  Energies: ``T = q'^T M q' / 2``, ``V = -m g z_com`` (zero with all
     mass on the ground plane).  The holonomic residual is measured on Pinocchio's wheel placements
-    ``Hr``, ``Hf``, independently of ``geo``.  The rear normal force follows from the vertical
+    (rotations ``Rr``, ``Rf`` and positions ``pr``, ``pf``), independently of ``geo``.  The rear normal force follows from the vertical
     momentum balance of the whole bicycle, ``m (a_com,z - g) = F_rear,z + F_front,z + F_drag,z`` (the
     tree holds the rear wheel on the ground, so it is not a multiplier); normal forces are positive
     when pressing (``-F_z``).  Power: ``tau . q'``, plus the drive torque's in constant-speed mode.
@@ -115,7 +118,7 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
     out[k + 1] = 0.5 * kinetic
     out[k + 2] = -mass * g * com_z
     out[k + 3] = out[k + 1] + out[k + 2]
-    out[k + 4] = max(abs(placement_height(Hr, rR)), abs(placement_height(Hf, rF)))
+    out[k + 4] = max(abs(placement_height(Rr, pr, rR)), abs(placement_height(Rf, pf, rF)))
     out[k + 5] = worst
     out[k + 6] = -(mass * (acom_z - g) - lam[4] - drag_z)
     out[k + 7] = -lam[4]
@@ -135,4 +138,16 @@ def nordsieck(yh, x, out):
         acc = yh[i, k - 1]
         for j in range(k - 2, -1, -1):
             acc = acc * x + yh[i, j]
+        out[i] = acc
+
+
+@kernel
+def nordsieck_flat(history, n, x, out):
+    """:func:`nordsieck` on a history stored column after column (Fortran order: ``history[j * n + i]``
+    is ``yh[i, j]``, as LSODA keeps it in its work array), into ``out[:n]``."""
+    k = history.shape[0] // n
+    for i in range(n):
+        acc = history[(k - 1) * n + i]
+        for j in range(k - 2, -1, -1):
+            acc = acc * x + history[j * n + i]
         out[i] = acc

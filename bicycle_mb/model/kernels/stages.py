@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .nullspace import accelerations
 from .configuration import PITCH_FLAT, PITCH_OK, chain_placement, load_state, pitch_solve
 from .geometry import GEO_BLOCK, set_geometry
@@ -26,15 +28,16 @@ def stage_configure(ws, y):
             w.x0 = y[i]
         elif w.iq[i] == w.i_y:
             w.y0 = y[i]
-    chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, w.H, w.work)
+    # (Record fields sliced: the same compiled chain_placement as mass_centre_z's, see jit.py.)
+    chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], w.H[:], w.work)
     status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
     if status == PITCH_OK:
         w.pitch = w.q[w.i_pitch]
         # The front geometry anew at the solved pitch, so that it is a function of the configuration
         # alone, not of the Newton path from the guess (the rotation by delta rounds differently).
         H = w.H
-        chain_placement(w.q, w.front_chain, w.front_placements, w.front_kinds, H, w.work)
-        if not set_geometry(w.geo, GEO_BLOCK, H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
+        chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], H[:], w.work)
+        if not set_geometry(w.geo, np.int64(GEO_BLOCK), H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
             return PITCH_FLAT
     return status
 
@@ -56,15 +59,22 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
 
 
 @kernel
-def stage_outputs(ws, J, M, h, tau, Hr, Hf, drag_z, constant_speed, applied_drive, out):
-    """:func:`sample_outputs` on the workspace, the rear contact at the state's ``x0``, ``y0``, with
-    the mass centre from :func:`mass_centre_z`."""
+def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed, applied_drive, out):
+    """An output row in one call: :func:`accelerations` (as :func:`stage_accelerations`, the state
+    derivative into ``ydot``), then :func:`sample_outputs` on the workspace, the rear contact at the
+    state's ``x0``, ``y0``, with the mass centre from :func:`mass_centre_z` and the wheels' placements
+    ``Rr``, ``pr``, ``Rf``, ``pf`` (views of Pinocchio's).  Returns False (and writes no row) where the
+    reduced mass matrix is singular."""
     w = ws[0]
+    if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
+                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot):
+        return False
     com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
                                   w.body_kinds, w.body_masses, w.body_levers, w.work)
     sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch, w.i_rear_wheel,
-                   constant_speed, applied_drive, Hr, Hf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
+                   constant_speed, applied_drive, Rr, pr, Rf, pf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z, acom_z, drag_z,
                    w.geo, out, w.work[:40])
+    return True
 
 
 @kernel
