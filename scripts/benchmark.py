@@ -157,6 +157,31 @@ def time_transient(bike: Bicycle, mode: str, repeat: int):
     return out, details
 
 
+def time_transient_controlled(bike: Bicycle, mode: str, repeat: int) -> dict:
+    """Issue 14: the transient with a steer-torque PD law evaluated inside the right-hand side, alternated
+    with the uncontrolled one (501 rows each).  With zero gains the law adds nothing to the motion, so the
+    runs take the same steps and the ratio is the law's cost per evaluation (the target, 1.3); with the
+    gains of ``scenarios/pd_control_2p0_push.toml`` the closed loop has faster modes (closed-loop
+    eigenvalues to -20 1/s), takes more steps, and its ratio is reported beside its evaluations."""
+    from bicycle_mb.model.control import PDController
+
+    laws = {"zero_gains": PDController(), "pd": PDController(lean=80.0, lean_rate=18.0, steer=-18.0, steer_rate=-2.0)}
+    times = {"uncontrolled": [], **{k: [] for k in laws}}
+    n_rhs = {}
+    for _ in range(repeat):
+        samples, run = _run_transient(bike, mode, 1)
+        times["uncontrolled"] += samples
+        n_rhs["uncontrolled"] = run.n_rhs
+        for name, law in laws.items():
+            samples, run = _run_transient(bike, mode, 1, controller=law)
+            times[name] += samples
+            n_rhs[name] = run.n_rhs
+    medians = {k: statistics.median(v) for k, v in times.items()}
+    return {"median_s": medians, "spread_s": {k: [min(v), max(v)] for k, v in times.items()}, "n_rhs": n_rhs,
+            "zero_gains_over_uncontrolled": medians["zero_gains"] / medians["uncontrolled"],
+            "pd_over_uncontrolled": medians["pd"] / medians["uncontrolled"]}
+
+
 def time_linearize(bike: Bicycle, mode: str, repeat: int) -> list[float]:
     linearize(bike, speed=5.0, mode=mode)  # untimed: loads the compiled kernels
     out = []
@@ -502,6 +527,11 @@ def main(argv=None) -> int:
         result["transient_bare"][k], result["spread"][f"transient_bare.{k}"] = _stats(details.pop("bare_samples"))
         ratios["transient_rows_over_bare"][k] = result["transient"][k] / result["transient_bare"][k]
         result["transient_details"][k] = details
+        say(f"controlled transient {mode}")
+        controlled = time_transient_controlled(bike, mode, args.repeat)
+        result.setdefault("transient_controlled", {})[k] = controlled
+        ratios.setdefault("transient_controlled_over_uncontrolled", {})[k] = controlled["zero_gains_over_uncontrolled"]
+        ratios.setdefault("transient_pd_over_uncontrolled", {})[k] = controlled["pd_over_uncontrolled"]
         say(f"linearize {mode}")
         result["linearize"][k], result["spread"][f"linearize.{k}"] = _stats(time_linearize(bike, mode, args.repeat))
     say("eigenvalue sweep")
@@ -578,6 +608,12 @@ def main(argv=None) -> int:
     print("ratios (same run): rows/no rows " + ", ".join(f"{m} {r['transient_rows_over_bare'][_key(m)]:.2f}" for m in MODES)
           + "; rhs/its Pinocchio calls " + ", ".join(f"{m} {r['rhs_over_pinocchio_calls'][_key(m)]:.2f}" for m in MODES)
           + f"; simulate process/python -c pass {r['simulate_process_over_interpreter']:.1f}")
+    print("PD law in the right-hand side (same run): zero gains/uncontrolled "
+          + ", ".join(f"{m} {r['transient_controlled_over_uncontrolled'][_key(m)]:.2f}" for m in MODES)
+          + "; the scenario's gains/uncontrolled "
+          + ", ".join(f"{m} {r['transient_pd_over_uncontrolled'][_key(m)]:.2f} "
+                      f"({result['transient_controlled'][_key(m)]['n_rhs']['pd']} vs "
+                      f"{result['transient_controlled'][_key(m)]['n_rhs']['uncontrolled']} evaluations)" for m in MODES))
     print("targets: " + ", ".join(f"{k} {'met' if v['met'] else 'MISSED'}" for k, v in result["targets"].items()))
     if args.studies:
         print(_format_studies(result))
@@ -625,7 +661,8 @@ TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000
            "steady_turn": 50e-3, "turn_family_100": 2.0, "light_commands": 0.2, "compile_s": 6.0,
            "verify_process": 5.0}
 #: Issue 17's targets on ratios measured in the same run (at most).
-RATIO_TARGETS = {"transient_rows_over_bare": 1.3, "rhs_over_pinocchio_calls": 2.0}
+RATIO_TARGETS = {"transient_rows_over_bare": 1.3, "rhs_over_pinocchio_calls": 2.0,
+                 "transient_controlled_over_uncontrolled": 1.3}
 
 
 def _targets(result: dict) -> dict:

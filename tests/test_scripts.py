@@ -85,10 +85,21 @@ def test_eigenvalue_figure_draws_the_analytic_branches(model, check_branches):
 
 
 def test_transient_script_reports_both_modes(tmp_path):
+    """The printed report is the runs' own: both complete, the constraints hold to the 1e-10 the
+    simulation tests accept (CONSTRAINT_TOL in test_simulate; round-off is ~1e-16), and at constant
+    energy the drift is within the run's energy threshold (ENERGY_BALANCE_TOLERANCE, 1e-7)."""
+    import re
+
     proc = run_script("nonlinear_transient.py", "--out", str(tmp_path / "t.png"), "--duration", "1")
     assert proc.returncode == 0, proc.stderr
     for mode in ("constant-energy", "constant-speed"):
-        assert f"{mode}: completed" in proc.stdout
+        line = next(ln for ln in proc.stdout.splitlines() if ln.strip().startswith(f"{mode}:"))
+        assert f"{mode}: completed at t = 1.000 s" in line
+        holonomic, nonholonomic, drift = (float(x) for x in re.search(
+            r"max residuals (\S+) m, (\S+) m/s; energy drift (\S+);", line).groups())
+        assert holonomic <= 1e-10 and nonholonomic <= 1e-10, line
+        if mode == "constant-energy":
+            assert abs(drift) <= 1e-7, line
 
 
 def test_benchmark_json_has_the_issue_keys():
@@ -108,7 +119,7 @@ def test_benchmark_json_has_the_issue_keys():
     # performance lives in the benchmark, not in tests).
     assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process",
                                     "steady_turn", "turn_family_100", "verify_process", "light_commands", "transient_rows_over_bare",
-                                    "rhs_over_pinocchio_calls"}
+                                    "rhs_over_pinocchio_calls", "transient_controlled_over_uncontrolled"}
     for name, item in data["targets"].items():
         value, target = (item["worst_ratio"], item["target_ratio"]) if "target_ratio" in item else (
             item["worst_median_s"], item["target_s"])

@@ -140,7 +140,8 @@ def test_unbuildable_model_fails_every_check(monkeypatch):
     assert "FAILED" in format_table(report)
 
 
-@pytest.mark.parametrize("model", ["meijaard2007_simplified.toml", "CrescendoBenchmark.txt"])
+@pytest.mark.parametrize("model", sorted(p.name for p in MODELS.iterdir() if p.suffix in (".toml", ".txt")
+                                          and p.stem != "meijaard2007_benchmark"))
 def test_other_models_pass(model):
     report = verify(Bicycle(load_model(MODELS / model)), **FAST)
     assert report.passed, format_table(report)

@@ -14,7 +14,10 @@ set by the cubic terms of the equations and the speed change.  Each check tests 
 law:
 
 * the *order*: ``d`` at the SPACAR perturbations (1e-3, 1e-4, 1e-5 rad/s, as the paper did) is fitted
-  as ``eps^p``; ``p`` must lie in :data:`ORDER_RANGE`, 2 +- 0.2.  An error in the linear terms makes
+  as ``eps^p`` over those the runs resolve (``d`` above the integrator's local error tolerance per
+  step on the scaled state, ``sqrt(n) (atol/eps + rtol S)``, about 1e-11: on some bicycles ``C eps^2``
+  is of that size at 1e-5, and there ``d`` is the integrator's); at least two must be resolved, and
+  ``p`` must lie in :data:`ORDER_RANGE`, 2 +- 0.2.  An error in the linear terms makes
   ``d`` O(1) (``p`` near 0), one that breaks the symmetry O(eps) (``p`` near 1).  The O(eps^2)
   corrections move ``p`` by ~1e-6; the integration error at 1e-5 (measured ~0.4% of ``d``) by ~1e-3;
   0.2 would allow an error of ~60% of ``d`` at the smallest perturbation and still tells 2 from 1
@@ -151,22 +154,32 @@ def small_deviation_checks(small: dict) -> list:
     cubic = small["cubic"]
     floor = (SAFETY * math.sqrt(cubic["n_components"]) * SMALL_DEVIATION_RTOL * cubic["scale"] * cubic["growth"]
              * (cubic["integrated"]["n_steps"] + cubic["reference"]["n_steps"]))
+    step_tolerance = math.sqrt(cubic["n_components"]) * (SMALL_DEVIATION_ATOL_PER_EPS
+                                                         + SMALL_DEVIATION_RTOL * cubic["scale"])
     out = []
     for key, name, what in (("modes_difference", "small_deviation_modes", "constant speed vs constant energy"),
                             ("linear_difference", "small_deviation_linear", "nonlinear vs analytic linear solution")):
         diffs = np.array(small[key])
-        order = fit_order(eps, diffs)
+        # The order is fitted over the perturbations whose scaled difference the runs resolve: above the
+        # integrator's local error tolerance per step on the scaled state, sqrt(n) (atol/eps + rtol S).
+        # Below it (on some bicycles at 1e-5, where C eps^2 is ~1e-12) the difference is the integrator's.
+        resolved = diffs > step_tolerance
+        order = fit_order(eps[resolved], diffs[resolved]) if resolved.sum() >= 2 else math.nan
         ref, got = cubic["reference"][key], cubic["integrated"][key]
         worst = abs(got - ref) / ref if ref > 0 else math.nan
         threshold = floor / ref if ref > 0 else math.nan
         order_ok = ORDER_RANGE[0] <= order <= ORDER_RANGE[1]
         details = {"perturbations": eps.tolist(), "scaled_differences": diffs.tolist(),
+                   "resolved": resolved.tolist(), "step_tolerance": step_tolerance,
                    "digits": [-math.log10(d) if d > 0 else 16.0 for d in diffs], "order": order,
                    "order_range": list(ORDER_RANGE), "order_ok": order_ok,
                    "eps_squared_coefficient": {"eps": cubic["eps"], "integrated": got / cubic["eps"] ** 2,
                                                "reference": ref / cubic["eps"] ** 2}}
         passed = bool(worst <= threshold and order_ok)
-        if not order_ok:
+        if resolved.sum() < 2:
+            details["error"] = (f"fewer than two perturbations give a scaled difference above the integrator's "
+                                f"per-step tolerance {step_tolerance:.2g}: the eps^2 law cannot be fitted")
+        elif not order_ok:
             details["error"] = (f"the scaled differences fall as eps^{order:.3g}, not eps^2 (accepted "
                                 f"{ORDER_RANGE[0]}-{ORDER_RANGE[1]})")
         out.append(Check(name, f"nonlinear small-deviation runs, {what}: the eps^2 law, its order over eps = "
