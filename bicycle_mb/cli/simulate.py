@@ -24,6 +24,8 @@ import json
 import sys
 import time
 
+from .progress import StreamProgress
+
 __all__ = ["add_parser", "run", "ProgressBar"]
 
 
@@ -72,19 +74,17 @@ def _key_value(text: str) -> str:
     return text
 
 
-class ProgressBar:
+class ProgressBar(StreamProgress):
     """A text progress bar on a stream, shown only once a run has taken ``delay`` seconds.
 
     On a terminal it redraws one line; otherwise it writes a line at every 10 %.
     """
 
     def __init__(self, stream=None, *, delay: float = 1.0, width: int = 30):
-        self.stream = stream if stream is not None else sys.stderr
+        super().__init__(stream)
         self.delay = delay
         self.width = width
         self.start = time.perf_counter()
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.shown = False
         self._last_draw = 0.0
         self._last_decile = -1
 
@@ -110,11 +110,6 @@ class ProgressBar:
         self.stream.flush()
         self.shown = True
         self._last_draw = now
-
-    def close(self) -> None:
-        if self.shown and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def run(args) -> int:

@@ -17,6 +17,8 @@ import argparse
 import json
 import sys
 
+from .progress import StreamProgress
+
 __all__ = ["add_parser", "run", "StudyProgress"]
 
 
@@ -46,16 +48,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-class StudyProgress:
+class StudyProgress(StreamProgress):
     """Cases done, rate and ETA on a stream: one redrawn line on a terminal, else a line every 10 % or 10 s."""
 
     def __init__(self, stream=None):
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        super().__init__(stream)
         self.first = None
         self.last_line = -1.0
         self.last_decile = -1
-        self.shown = False
 
     def __call__(self, done: int, total: int, elapsed: float) -> None:
         if self.first is None:
@@ -77,11 +77,6 @@ class StudyProgress:
             self.stream.write(line + "\n")
         self.last_line, self.last_decile, self.shown = elapsed, decile, True
         self.stream.flush()
-
-    def close(self) -> None:
-        if self.shown and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def run(args) -> int:
