@@ -21,9 +21,12 @@ def plot_closed_loop_eigenvalues(speeds: np.ndarray, eigs: np.ndarray, path, sta
     for lo, hi in stable_ranges:
         ax.axvspan(lo, hi, color="tab:green", alpha=0.12, lw=0)
     ax.plot(speeds, eigs.real, ".", ms=3, color="k")
-    ax.plot(speeds, np.abs(eigs.imag), ".", ms=2, color="tab:blue")
+    imag = np.abs(eigs.imag)
+    v = np.broadcast_to(np.asarray(speeds)[:, None], imag.shape)
+    complex_ = imag > 0.0  # a real eigenvalue has no imaginary part to draw
+    ax.plot(v[complex_], imag[complex_], ".", ms=2, color="tab:blue")
     ax.plot([], [], ".", color="k", label="real part")
-    ax.plot([], [], ".", color="tab:blue", label="|imaginary part|")
+    ax.plot([], [], ".", color="tab:blue", label="|imaginary part| (complex pairs)")
     if stable_ranges:
         ax.fill_between([], [], color="tab:green", alpha=0.12, label="closed loop stable")
     ax.axhline(0.0, color="gray", lw=0.6)
