@@ -302,7 +302,7 @@ def _cpu_seconds_alive() -> float | None:
                     stack += [int(c) for c in (task / "children").read_text().split()]
             except (FileNotFoundError, ProcessLookupError):  # a process that has just exited
                 continue
-    except OSError:
+    except (OSError, ValueError, IndexError):  # no /proc, or one that does not read as proc(5) says
         return None
     return total / tick
 
@@ -318,7 +318,7 @@ def _cpu_seconds_finished() -> float:
 def _loadavg() -> float | None:
     try:
         return float(Path("/proc/loadavg").read_text().split()[0])
-    except OSError:
+    except (OSError, ValueError, IndexError):  # no /proc, or an empty or unreadable file in a sandbox
         return None
 
 
@@ -326,11 +326,14 @@ def _scheduler_share() -> dict:
     """What limits the CPU this process tree can get: Linux's autogroup (with it on, the kernel shares
     the CPUs fairly between sessions, not processes, so a pool in one session gets one session's share)."""
     out = {"cpus": os.cpu_count(), "load_average": _loadavg()}
-    try:
-        out["autogroup_enabled"] = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
-        out["autogroup"] = Path("/proc/self/autogroup").read_text().split()[0]
-    except OSError:
-        pass
+    for key, path in (("autogroup_enabled", "/proc/sys/kernel/sched_autogroup_enabled"),
+                      ("autogroup", "/proc/self/autogroup")):
+        try:
+            text = Path(path).read_text().strip()
+        except OSError:  # not Linux, no autogroup support, or a sandbox that hides /proc entries
+            continue
+        if text:  # some containers give an empty file: then the share is simply unknown
+            out[key] = text == "1" if key == "autogroup_enabled" else text.split()[0]
     return out
 
 

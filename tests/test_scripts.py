@@ -145,3 +145,20 @@ def test_linearizer_bound_sweep_reports_ratios_and_digits():
         assert 0 <= stats["min"] <= stats["median"] <= stats["max"] <= 1 and stats["fraction_failed"] == 0
     assert set(data["worst_relative_error"]) == {"0.0", "1.0"}
     assert 0 <= data["worst_speed_check_ratio"] <= 1
+
+
+@pytest.mark.parametrize("content", ["", "\n", "garbage"])
+def test_benchmark_machine_facts_survive_a_sandboxed_proc(monkeypatch, content):
+    """CI sandboxes may give empty or odd /proc files (an empty /proc/self/autogroup once failed a CI run):
+    the harness's machine facts then say "unknown", never raise."""
+    bench = load_script("benchmark.py")
+    real = Path.read_text
+
+    def fake(self, *args, **kwargs):
+        return content if str(self).startswith("/proc") else real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "read_text", fake)
+    share = bench._scheduler_share()
+    assert share["load_average"] is None
+    assert "autogroup" not in share or share["autogroup"] == "garbage"
+    assert bench._cpu_seconds_alive() is None
