@@ -21,6 +21,7 @@ from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SING
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
 from .control import CONTROL_OUTPUTS, ControllerError, PDController, StateView
+from .kernels.entry import bind_on_first_call
 from .tree import BODY_JOINTS, BicycleTree
 
 __all__ = ["ReducedODE"]
@@ -33,9 +34,9 @@ _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"
 _I_REAR_WHEEL = INDEX["rear_wheel"]
 _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
-# The calls of every evaluation, bound once (a module attribute lookup each is measurable at 7 us).
-_stage_configure, _stage_rates, _stage_accelerations = (kernels.stage_configure, kernels.stage_rates,
-                                                        kernels.stage_accelerations)
+_STRIDE = (_FLOAT.itemsize,)
+# Pinocchio's calls of every evaluation, bound once (a module attribute lookup each is measurable at
+# 7 us).  The kernels' are bound per instance to their compiled entry points (_bind_kernels).
 _computeJointJacobians, _crba, _nonLinearEffects = pin.computeJointJacobians, pin.crba, pin.nonLinearEffects
 
 
@@ -166,6 +167,21 @@ class ReducedODE:
         self.last_t = math.nan
         #: Time of the last evaluation that raised ConfigurationError (nan: none).
         self.failed_t = math.nan
+        self._bind_kernels()
+
+    #: The kernels an evaluation, an output row and a step-end check call, by attribute.
+    _KERNELS = {"_k_configure": kernels.stage_configure, "_k_rates": kernels.stage_rates,
+                "_k_accelerations": kernels.stage_accelerations, "_k_power": kernels.stage_power,
+                "_k_outputs": kernels.stage_outputs, "_k_singularity": kernels.stage_singularity,
+                "_k_singularity_near": kernels.stage_singularity_near}
+
+    def _bind_kernels(self) -> None:
+        """Each kernel of :attr:`_KERNELS` called through its compiled entry point, bound at its first
+        call (:mod:`bicycle_mb.model.kernels.entry`: no per-call type dispatch, 0.2-0.5 us a call).
+        That is safe because every call passes the same types: this object's workspace and Pinocchio
+        views, ``y`` through :meth:`_checked`, its own float64 buffers, floats and bools as such."""
+        for name, dispatcher in self._KERNELS.items():
+            setattr(self, name, bind_on_first_call(dispatcher, lambda fast, name=name: setattr(self, name, fast)))
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
@@ -209,7 +225,7 @@ class ReducedODE:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
         and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
         Raises ConfigurationError where the front wheel cannot touch the ground."""
-        status = _stage_configure(self._ws, self._checked(y))
+        status = self._k_configure(self._ws, self._checked(y))
         if status or not abs(self._geo[_FRONT_HEIGHT]) <= PITCH_TOLERANCE:  # (PITCH_OK is 0)
             raise self._configuration_error(status)
         _computeJointJacobians(self._model, self._data, self._q)
@@ -231,7 +247,8 @@ class ReducedODE:
     def _checked(self, y: np.ndarray) -> np.ndarray:
         """``y`` as a contiguous float array of this system's length (the kernels index it without
         bounds checks; a contiguous layout also keeps them to one compiled version)."""
-        if type(y) is np.ndarray and y.dtype is _FLOAT and y.shape == self._y_shape and y.flags.c_contiguous:
+        # (A vector of this shape is contiguous exactly when its stride is one float: cheaper than flags.)
+        if type(y) is np.ndarray and y.dtype is _FLOAT and y.shape == self._y_shape and y.strides == _STRIDE:
             return y
         y = np.ascontiguousarray(y, dtype=float)
         if y.shape != self._y_shape:
@@ -256,10 +273,10 @@ class ReducedODE:
         if ydot is None:
             ydot = self._ydot
         tau = self._prepare(t, y)
-        if not _stage_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
+        if not self._k_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         if self.with_work:
-            self.power = ydot[-1] = (kernels.stage_power(self._ws, self._M, self._h, tau, self._constant_speed)
+            self.power = ydot[-1] = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
                                      if (tau is not self._no_tau or self._constant_speed) else 0.0)
         self.last_t = t
 
@@ -268,11 +285,15 @@ class ReducedODE:
         rates, ``M`` and ``h`` on Pinocchio's data, the applied loads and the controller's torques
         (kept for :attr:`last_loads`, :attr:`control`, :attr:`applied`).  Returns ``tau``."""
         self.last_t = math.nan
-        self._configure(y)
-        ratio = _stage_rates(self._ws, self._J)[0]  # dependent rates
+        # self._configure(y), inline (this runs at every evaluation):
+        ws, model, data, q = self._ws, self._model, self._data, self._q
+        status = self._k_configure(ws, self._checked(y))
+        if status or not abs(self._geo[_FRONT_HEIGHT]) <= PITCH_TOLERANCE:  # (PITCH_OK is 0)
+            raise self._configuration_error(status)
+        _computeJointJacobians(model, data, q)
+        ratio = self._k_rates(ws, self._J)[0]  # dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
-        model, data, q = self._model, self._data, self._q
         loads = self.loads
         if callable(loads):
             loads = loads(t)
@@ -341,7 +362,7 @@ class ReducedODE:
         :attr:`pitch_guess` and leaves it at the solution."""
         self.last_t = math.nan  # the buffers will no longer hold a complete evaluation
         self._configure(y)
-        sign, rcond = kernels.stage_singularity(self._ws, self._J)
+        sign, rcond = self._k_singularity(self._ws, self._J)
         return self.pitch_guess, sign, rcond
 
     def last_constraint_check(self, t: float, y: np.ndarray, tol: float = 1e-8) -> tuple[float, float, float] | None:
@@ -357,7 +378,7 @@ class ReducedODE:
         """
         if t != self.last_t:
             return None
-        sign, rcond = kernels.stage_singularity_near(self._ws, self._checked(y), tol)
+        sign, rcond = self._k_singularity_near(self._ws, self._checked(y), float(tol))
         return None if sign != sign else (self.pitch_guess, sign, rcond)
 
     def outputs(self, t: float, y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -387,8 +408,8 @@ class ReducedODE:
         evaluation and one compiled pass for the accelerations and the row.  The with-work power is
         not evaluated (the row's ``applied_power`` is)."""
         tau = self._prepare(t, y)
-        if not kernels.stage_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot, *self._wheel_placements,
-                                     self._external[2], self._constant_speed, self._loads.drive_torque, out):
+        if not self._k_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot, *self._wheel_placements,
+                               float(self._external[2]), self._constant_speed, float(self._loads.drive_torque), out):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         self.last_t = t
 
