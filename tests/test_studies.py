@@ -387,3 +387,17 @@ def test_benchmark_reports_the_study_targets():
     assert set(data["study_targets"]) == {"study_linear", "study_speedup_2_workers", "study_dask_overhead_per_case"}
     for item in data["study_targets"].values():
         assert item["target"] > 0 and item["met"] in (True, False, None)
+
+
+def test_default_workers_are_the_cores_this_process_may_use(monkeypatch):
+    """A container or taskset may allow fewer CPUs than the machine has (os.cpu_count sees the machine):
+    the default pool follows the affinity; without an affinity call, the machine's count."""
+    from bicycle_mb.studies import executors
+
+    monkeypatch.setattr(executors.os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    monkeypatch.setattr(executors.os, "cpu_count", lambda: 64)
+    assert executors.usable_cores() == 1
+    executor = make_executor("processes", None, "linear")
+    assert executor.workers == 1
+    monkeypatch.delattr(executors.os, "sched_getaffinity", raising=False)
+    assert executors.usable_cores() == 64

@@ -2,7 +2,7 @@
 
 * ``serial``: one chunk after another in this process.
 * ``processes``: :class:`concurrent.futures.ProcessPoolExecutor` with ``workers`` processes (default:
-  the machine's cores), started with ``spawn``; each loads the compiled kernels once, in its initializer.
+  :func:`usable_cores`), started with ``spawn``; each loads the compiled kernels once, in its initializer.
 * ``dask-local``: a :class:`dask.distributed.LocalCluster` of ``workers`` single-threaded worker processes.
 * ``tcp://HOST:PORT``: a running Dask scheduler (``dask scheduler``, with ``dask worker`` processes);
   its workers must be able to import this package.
@@ -150,6 +150,16 @@ class _Dask(Executor):
             future.release()
 
 
+def usable_cores() -> int:
+    """The cores this process may run on: its CPU affinity where the system reports one (a container or
+    ``taskset`` may allow fewer than the machine has, which is all ``os.cpu_count`` sees), else the
+    machine's count, at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def make_executor(scheduler: str, workers: int | None, kind: str) -> Executor:
     """The executor for ``scheduler`` (see the module docstring); ``workers`` None means the cores.
 
@@ -160,7 +170,7 @@ def make_executor(scheduler: str, workers: int | None, kind: str) -> Executor:
     """
     if workers is not None and workers < 1:
         raise StudyError(f"--workers {workers!r}: must be at least 1")
-    cores = os.cpu_count() or 1
+    cores = usable_cores()
     if scheduler == "serial":
         return Executor(kind, 1)
     if scheduler == "processes":
