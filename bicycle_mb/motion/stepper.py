@@ -103,6 +103,9 @@ class Stepper:
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output (a solver whose
         step just ended at ``t_new``: for LSODA its history is read in place, see :func:`lsoda_history`)."""
+        first = self._next_k * self.dt
+        if first > t_new * (1 + 1e-14) or first > self.duration * (1 + 1e-14):
+            return  # no sample in this step (the test of the loop below, before reading the history)
         history = lsoda_history(dense)
         if history is None and not callable(dense):
             dense = dense.dense_output()
