@@ -67,12 +67,14 @@ def wheel_zeta(geo, k, t, i, zeta, first_row, rows):
 
 @kernel
 def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu, LU, piv, X,
-                  zeta, s, udot, qddot, work, iq, ydot):
+                  zeta, s, udot, qddot, work, iq, ydot, T, MT, f, R, g):
     """Independent accelerations ``u'`` (first ``nu`` independent speeds; the others' rates held)
     from the null-space form ``T^T M T u' = T^T (tau - h - M s)``, with ``T`` the rate map (``T_ind =
     I``, ``T_dep = -X``) and ``s`` the particular acceleration (``A s = -zeta``, ``s_ind = 0``).
     Also fills ``zeta`` (5), ``s``, ``qddot = T u' + s`` (8) and the state derivative ``ydot``: the
-    rates of the coordinates ``iq``, then ``u'``.  Uses the upper triangle of ``M``.  Returns False
+    rates of the coordinates ``iq``, then ``u'``.  Uses the upper triangle of ``M``.  Scratch (their
+    first ``nu`` columns): ``T`` and ``MT = M T`` (n, >= nu), ``f`` (n), ``R`` (>= nu, >= nu, the
+    reduced mass matrix and its Cholesky factor), ``g`` (>= nu, the reduced force).  Returns False
     if the reduced mass matrix is singular."""
     n = M.shape[0]
     m = dep.shape[0]
@@ -91,13 +93,12 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
     for i in range(m):
         s[dep[i]] = x[i]
     # T (n, nu) and the force f = tau - h - M s
-    T = np.zeros((n, nu))
     for c in range(nu):
+        for j in range(n):
+            T[j, c] = 0.0
         T[ind[c], c] = 1.0
         for i in range(m):
             T[dep[i], c] = -X[i, c]
-    f = np.empty(n)
-    MT = np.empty((n, nu))
     for i in range(n):
         acc = tau[i] - h[i]
         for j in range(n):
@@ -110,8 +111,6 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
                 Mij = M[i, j] if i <= j else M[j, i]
                 a += Mij * T[j, c]
             MT[i, c] = a
-    R = np.empty((nu, nu))
-    g = np.empty(nu)
     for a in range(nu):
         acc = 0.0
         for i in range(n):

@@ -55,7 +55,8 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
     """:func:`accelerations` on the workspace; the state derivative into ``ydot``."""
     w = ws[0]
     return accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
-                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot)
+                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
+                         w.reduced_force)
 
 
 @kernel
@@ -67,7 +68,8 @@ def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed
     reduced mass matrix is singular."""
     w = ws[0]
     if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
-                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot):
+                         w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
+                         w.reduced_force):
         return False
     com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
                                   w.body_kinds, w.body_masses, w.body_levers, w.work)
