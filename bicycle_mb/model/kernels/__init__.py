@@ -45,7 +45,7 @@ from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
 from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
                       nordsieck_flat, sample_outputs)
 from .rates import dependent_rates
-from .conditioning import singularity, singularity_near, singularity_of_rows
+from .conditioning import singularity_of_rows
 from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_singularity,
                      stage_singularity_near)
 from .workspace import make_workspace
@@ -56,7 +56,7 @@ __all__ = [
     "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "nordsieck_flat",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
-    "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",
+    "mass_centre_z", "sample_outputs", "singularity_of_rows",
     # layouts and codes
     "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
     "MULTIPLIERS_AT",

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .nullspace import accelerations
@@ -11,8 +13,8 @@ from .geometry import GEO_BLOCK, set_geometry
 from .jit import kernel
 from .nullspace import multipliers
 from .outputs import mass_centre_z, sample_outputs
-from .rates import dependent_rates
-from .conditioning import singularity, singularity_near
+from .rates import constraint_rows, dependent_rates
+from .conditioning import singularity_of_rows
 
 
 @kernel
@@ -81,17 +83,25 @@ def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed
 
 @kernel
 def stage_singularity(ws, J):
-    """:func:`singularity` at the workspace's configuration (after :func:`stage_configure` and the
-    Jacobian)."""
+    """:func:`singularity_of_rows` of the constraint rows (:func:`constraint_rows`, into ``A``) at the
+    workspace's configuration (after :func:`stage_configure` and the Jacobian).  (Here rather than in
+    a function of conditioning.py: each compiled layer costs a quarter second of the first run.)"""
     w = ws[0]
-    return singularity(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.A, w.Ad, w.piv2, w.work)
+    constraint_rows(J, w.geo, w.rear_mask, w.front_mask, w.A)
+    return singularity_of_rows(w.A, w.dep, w.Ad, w.piv2, w.work)
 
 
 @kernel
 def stage_singularity_near(ws, y, tol):
-    """:func:`singularity_near` of the last evaluation's rows."""
+    """:func:`singularity_of_rows` of the rows ``A`` the last evaluation computed at the configuration
+    ``q``, if the coordinates of the state vector ``y`` (other than x and y, which the evaluations
+    move to the origin) are within ``tol`` of it; else (nan, nan)."""
     w = ws[0]
-    return singularity_near(y, w.iq, w.i_x, w.i_y, w.q, tol, w.A, w.dep, w.Ad, w.piv2, w.work)
+    for i in range(w.iq.shape[0]):
+        j = w.iq[i]
+        if j != w.i_x and j != w.i_y and not abs(y[i] - w.q[j]) <= tol:
+            return math.nan, math.nan
+    return singularity_of_rows(w.A, w.dep, w.Ad, w.piv2, w.work)
 
 
 
