@@ -28,7 +28,7 @@ from numba import njit
 
 from ...errors import CompileNotice
 
-__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE"]
+__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE", "OPTIONS"]
 
 _HERE = Path(__file__).resolve().parent
 #: The files whose content the compiled kernels depend on.
@@ -71,14 +71,29 @@ def refresh_cache() -> bool:
     return True
 
 
+def _known_options() -> dict:
+    """numba's option ``no_cfunc_wrapper`` where this numba has it (an option of numba's own, not in
+    its user documentation): without it every kernel is also given a C-callable wrapper, for passing
+    it as a first-class function value, which these kernels never are (0.3 s of the first run)."""
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:  # pragma: no cover - a numba that moved it: compile with the wrapper
+        return {}
+    return {"no_cfunc_wrapper": True} if hasattr(CPUTargetOptions, "no_cfunc_wrapper") else {}
+
+
+#: The numba options of every kernel (besides ``cache``).
+OPTIONS = _known_options()
+
+
 def kernel(function):
     """Compile ``function`` with numba, cached on disk (next to this file, or in the user's cache
     folder where the package folder is read-only); where no cache folder is writable at all, it is
     compiled anew in each process instead of failing."""
     try:
-        return njit(cache=True)(function)
+        return njit(cache=True, **OPTIONS)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False)(function)
+        return njit(cache=False, **OPTIONS)(function)
 
 
 #: What :class:`~bicycle_mb.errors.CompileNotice` says.
