@@ -33,9 +33,9 @@ and :class:`bicycle_mb.model.reduced_ode.ReducedODE` (null-space form).
 
 The kernels are compiled on first use and cached on disk next to these files (numba's
 ``cache=True``; :mod:`.jit` keeps the cache consistent across the files): the first run after
-installing compiles them (10-20 s on the development machine, announced by a
-:class:`bicycle_mb.errors.CompileNotice`); later processes load the cache (about 0.3 s, mostly numba's
-own start-up).
+installing compiles them (about 5 s on the development machine's two cores, with a helper process
+compiling part of them, :mod:`.compile_helper`; announced by a :class:`bicycle_mb.errors.CompileNotice`);
+later processes load the cache (about 0.3 s, mostly numba's own start-up).
 """
 
 from .nullspace import accelerations, multipliers

@@ -14,7 +14,8 @@ then compiled once (it was compiled up to three times).
 
 Compiling them all takes several seconds (README "Performance"); at the first kernel that is not in
 the cache, a :class:`bicycle_mb.errors.CompileNotice` warning says so (once per process), so that a
-first run is not silent (the command line prints it on stderr).
+first run is not silent (the command line prints it on stderr).  On two cores a helper process
+compiles part of them meanwhile (:mod:`.compile_helper`, which every kernel's cache goes through).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pathlib import Path
 from numba import njit
 
 from ...errors import CompileNotice
+from .compile_helper import share
 
 __all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE", "OPTIONS"]
 
@@ -91,14 +93,16 @@ def kernel(function):
     folder where the package folder is read-only); where no cache folder is writable at all, it is
     compiled anew in each process instead of failing."""
     try:
-        return njit(cache=True, **OPTIONS)(function)
+        dispatcher = njit(cache=True, **OPTIONS)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
         return njit(cache=False, **OPTIONS)(function)
+    share(dispatcher)  # (the first compile on two cores, see compile_helper.py)
+    return dispatcher
 
 
 #: What :class:`~bicycle_mb.errors.CompileNotice` says.
 COMPILE_MESSAGE = ("compiling the numerical kernels into numba's cache (once after installing or updating: "
-                   "about 10-20 s; later runs load them in well under a second) ...")
+                   "about 5-10 s; later runs load them in well under a second) ...")
 _noticed = False
 
 

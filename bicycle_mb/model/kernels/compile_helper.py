@@ -1,0 +1,285 @@
+"""The first compile on two cores: a helper process compiles the stages a run needs late into numba's
+cache while the run compiles the ones it needs first, and then loads the helper's from the cache.
+
+numba compiles a kernel at its first call, in the calling process, one after the other (its compiler
+is Python behind a process-wide lock), so the first run after installing compiles every stage in
+turn on one core.  The stages a run needs first (:func:`~.stages.stage_configure`, the singularity
+check, :func:`~.stages.stage_rates`) and the costliest ones it needs later (the output row, the
+accelerations: :data:`HELPER_STAGES`) share few kernels, so at the first cache miss of a stage this
+process starts a helper (``python -c`` running :func:`helper_main`, once per process) that compiles
+:data:`HELPER_STAGES` for this run's workspace type.
+
+Both processes compile through :class:`SharedCache`, which at a cache miss takes that kernel's lock
+file (``fcntl.flock``) and looks in the cache again before compiling: a kernel the other process is
+compiling is waited for and loaded, one it has not got to is compiled here (and the other then finds
+it in the cache).  So no kernel is compiled by both at once, which also keeps numba's index of a
+kernel's cached versions from being written by two processes at once.  The locks cannot deadlock:
+each process takes them down the call graph (a kernel before the kernels it calls, while compiling
+it), which has no cycles.
+
+Robustness: the helper is an optimization only.  It is not started where it cannot help or work
+(one core, no ``fcntl``, a kernel without an on-disk cache, ``BICYCLE_MB_COMPILE_HELPER=0``, which
+the helper itself runs with); if it fails to start, dies or compiles nothing, this process compiles
+what it needs as numba would; a lock not obtained in :data:`LOCK_TIMEOUT` seconds is given up and the
+kernel compiled regardless.  The helper exits when its list is done, when this process ends (it
+watches its stdin, which only this process holds open) and is killed at this process's exit.  Cache
+files are written by numba as a temporary file moved onto its name, so a killed helper leaves none
+half written.
+
+What it relies on in numba beyond its documented API: a dispatcher's cache object
+(``dispatcher._cache``, a :class:`numba.core.caching.FunctionCache`) with ``load_overload`` and
+``save_overload`` (the tests check it).
+"""
+
+from __future__ import annotations
+
+import atexit
+import importlib
+import os
+import pickle
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from numba.core import event, sigutils, types
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on POSIX: every process compiles alone, as numba does
+    fcntl = None
+
+__all__ = ["HELPER_STAGES", "ENVIRONMENT", "LOCK_TIMEOUT", "SharedCache", "share",
+           "helper_requests", "helper_main"]
+
+#: Set to ``0`` to start no helper (the helper runs with it).
+ENVIRONMENT = "BICYCLE_MB_COMPILE_HELPER"
+#: Seconds a process waits for another's compile of a kernel before compiling it regardless.
+LOCK_TIMEOUT = 120.0
+
+_F2 = types.Array(types.float64, 2, "F")  # Pinocchio's Data matrices (J, M, rotations): column-major
+_C1 = types.Array(types.float64, 1, "C")
+#: What the helper compiles, in this order: (module, kernel, the types of its arguments, the stages'
+#: after the workspace), as :class:`bicycle_mb.model.reduced_ode.ReducedODE` and the stepper pass
+#: them (the tests check it).  The output row first: with the accelerations it calls, the costliest,
+#: and a simulation needs it after the configuration, the singularity check and the rates (some 4 s
+#: of compiling here).  Then what a simulation needs after it, the stage of the accelerations last:
+#: while this process compiles that one (the accelerations themselves in the cache by then), the
+#: helper compiles the others.
+HELPER_STAGES = (
+    ("stages", "stage_outputs", (_F2, _F2, _C1, _C1, _C1, _F2, _C1, _F2, _C1, types.float64, types.boolean,
+                                 types.float64, _C1)),
+    ("outputs", "nordsieck_flat", (_C1, types.int64, types.float64, _C1)),
+    ("stages", "stage_singularity_near", (_C1, types.float64)),
+    ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
+    ("stages", "stage_singularity", (_F2,)),
+)
+
+
+def _enabled() -> bool:
+    """Whether this process may start a helper: POSIX locks, a Python interpreter to run it (not a
+    frozen application), :data:`ENVIRONMENT` not ``0`` and at least two cores to run on."""
+    if (fcntl is None or os.environ.get(ENVIRONMENT, "1") == "0" or not sys.executable
+            or getattr(sys, "frozen", False)):
+        return False
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - no affinity API
+        cores = os.cpu_count() or 1
+    return cores >= 2
+
+
+# -- the locks ------------------------------------------------------------------------------------
+#: This process's kernel locks: kernel -> [pid, file descriptor, depth].
+_held: dict[str, list] = {}
+
+
+def _acquire(key: str, path: str) -> bool:
+    """Take the lock file ``path`` of kernel ``key`` (waiting while another process holds it, at most
+    :data:`LOCK_TIMEOUT` s); True if this process now holds it."""
+    held = _held.get(key)
+    if held is not None and held[0] == os.getpid():
+        held[2] += 1
+        return True
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        return False
+    deadline = time.monotonic() + LOCK_TIMEOUT
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except BlockingIOError:
+            if time.monotonic() > deadline:
+                os.close(fd)
+                return False
+            time.sleep(0.005)
+        except OSError:  # a file system without locks
+            os.close(fd)
+            return False
+    _held[key] = [os.getpid(), fd, 1]
+    return True
+
+
+def _release(key: str) -> None:
+    held = _held.get(key)
+    if held is None or held[0] != os.getpid():
+        return
+    held[2] -= 1
+    if held[2] == 0:
+        del _held[key]
+        os.close(held[1])  # (closing the file releases the lock)
+
+
+def _key(function) -> str:
+    return f"{function.__module__}.{function.__qualname__}"
+
+
+class SharedCache:
+    """numba's on-disk cache of one kernel, shared with other processes that may compile it at the same
+    time (see the module docstring): a miss takes the kernel's lock and looks again; the lock is let go
+    once the compiled kernel is saved (or its compile failed).  The first miss of a stage starts the
+    helper.  Everything else is the wrapped cache's."""
+
+    def __init__(self, cache, function):
+        self._cache = cache
+        self._key = _key(function)
+        self._lock_path = os.path.join(cache.cache_path, f"{self._key}.compile-lock")
+        self._stage = function.__name__.startswith("stage_")
+
+    def __getattr__(self, name):
+        return getattr(self._cache, name)
+
+    def load_overload(self, sig, target_context):
+        cres = self._cache.load_overload(sig, target_context)
+        if cres is not None:
+            return cres
+        if self._stage:
+            _start_helper(sig)
+        if _acquire(self._key, self._lock_path):
+            cres = self._cache.load_overload(sig, target_context)
+            if cres is not None:
+                _release(self._key)
+        return cres
+
+    def save_overload(self, sig, data):
+        try:
+            self._cache.save_overload(sig, data)
+        finally:
+            _release(self._key)
+
+
+class _ReleaseOnFailure(event.Listener):
+    """A failed compile saves nothing: its lock is let go at numba's end-of-compile event, where the
+    dispatcher has no version for the arguments compiled (numba adds it before that event on success;
+    the event's own ``is_failed`` is inverted in numba 0.68)."""
+
+    def on_start(self, ev):
+        pass
+
+    def on_end(self, ev):
+        data = ev.data if isinstance(ev.data, dict) else {}
+        dispatcher, args = data.get("dispatcher"), data.get("args")
+        function = getattr(dispatcher, "py_func", None)
+        if function is not None and args is not None and tuple(args) not in dispatcher.overloads:
+            _release(_key(function))
+
+
+def share(dispatcher) -> None:
+    """Give ``dispatcher`` (a kernel with numba's on-disk cache) a :class:`SharedCache`."""
+    from numba.core.caching import FunctionCache
+
+    if fcntl is not None and isinstance(getattr(dispatcher, "_cache", None), FunctionCache):
+        dispatcher._cache = SharedCache(dispatcher._cache, dispatcher.py_func)
+
+
+if fcntl is not None:
+    event.register("numba:compile", _ReleaseOnFailure())
+
+
+# -- the helper -----------------------------------------------------------------------------------
+_helper: subprocess.Popen | None = None
+_started = False
+
+
+def helper_requests(workspace) -> list[tuple[str, str, tuple]]:
+    """What the helper compiles for a run whose workspace has the numba type ``workspace``: (module,
+    kernel name, argument types) of :data:`HELPER_STAGES`, the workspace first for the stages."""
+    package = __name__.rpartition(".")[0]
+    return [(f"{package}.{m}", name, (workspace, *rest) if name.startswith("stage_") else rest)
+            for m, name, rest in HELPER_STAGES]
+
+
+def _start_helper(sig) -> None:
+    """At the first cache miss of a stage (its arguments ``sig``, the workspace first), start the helper
+    process, once per process, where :func:`_enabled`."""
+    global _started, _helper
+    if _started:
+        return
+    _started = True
+    if not _enabled():
+        return
+    try:
+        workspace = sigutils.normalize_signature(sig)[0][0]
+    except (TypeError, IndexError):
+        return
+    if not (isinstance(workspace, types.Array) and isinstance(workspace.dtype, types.Record)):
+        return
+    root = Path(__file__).resolve().parents[__name__.count(".")]
+    code = (f"import sys; sys.path.insert(0, {str(root)!r}); "
+            f"from {__name__} import helper_main; helper_main()")
+    try:
+        payload = pickle.dumps(helper_requests(workspace))
+        proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
+    except (OSError, ValueError, pickle.PicklingError):
+        return
+    _helper = proc
+    atexit.register(_stop_helper, proc, os.getpid())
+    try:
+        proc.stdin.write(payload)
+        proc.stdin.flush()
+    except OSError:  # it died at once: this process compiles everything
+        _stop_helper(proc, os.getpid())
+        return
+    threading.Thread(target=proc.wait, name="kernel compile helper", daemon=True).start()
+
+
+def _stop_helper(proc: subprocess.Popen, owner: int) -> None:
+    """End the helper (at the exit of the process ``owner`` that started it, not of a forked copy):
+    what it has compiled is in the cache already."""
+    if os.getpid() != owner:
+        return
+    try:
+        proc.stdin.close()
+    except OSError:
+        pass
+    if proc.poll() is None:
+        proc.kill()
+    try:
+        proc.wait(timeout=5.0)
+    except subprocess.TimeoutExpired:  # pragma: no cover - a process that ignores SIGKILL
+        pass
+
+
+def _exit_when_orphaned() -> None:
+    """In the helper: exit as soon as the process that started it closes its end of stdin (it exited)."""
+    try:
+        while os.read(sys.stdin.fileno(), 4096):  # (the file descriptor: a daemon thread blocked in the
+            pass                                  # buffered reader would abort the interpreter's exit)
+    finally:
+        os._exit(0)
+
+
+def helper_main() -> None:
+    """The helper process: compile what :func:`helper_requests` put on stdin (each kernel through its
+    :class:`SharedCache`, so it waits for or loads what the other process compiles), then exit."""
+    requests = pickle.load(sys.stdin.buffer)
+    threading.Thread(target=_exit_when_orphaned, daemon=True).start()
+    for module, name, argtypes in requests:
+        try:
+            getattr(importlib.import_module(module), name).compile(argtypes)
+        except Exception:  # noqa: BLE001 - the other process compiles what this one could not
+            continue

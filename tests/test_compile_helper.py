@@ -1,0 +1,254 @@
+"""The first compile: fewer compiled functions, and the helper process that compiles part of the stages
+on the second core (:mod:`bicycle_mb.model.kernels.compile_helper`).
+
+The helper only changes where a kernel is compiled, never what: each test that runs it compares the
+numbers against those of this process's kernels exactly (the same machine code from the same source
+and types, so bit for bit).  The processes that compile into an empty cache take 5-10 s each.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from bicycle_mb.model import kernels
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, Bicycle
+from bicycle_mb.model.kernels import compile_helper, jit
+from bicycle_mb.model.reduced_ode import ReducedODE
+from bicycle_mb.motion.simulate import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARK = ROOT / "models" / "meijaard2007_benchmark.toml"
+POSIX_LOCKS = pytest.mark.skipif(compile_helper.fcntl is None, reason="the helper needs POSIX file locks")
+TWO_CORES = pytest.mark.skipif(not compile_helper._enabled(), reason="no helper here (one core, or disabled)")
+
+#: A short run in each mode, as a process prints it: every sampled column, as exact decimal strings.
+RUN = """
+import json, sys, warnings
+from bicycle_mb.model.dynamics import Bicycle
+from bicycle_mb.motion.simulate import simulate
+from bicycle_mb.model.kernels import compile_helper
+{setup}
+bike = Bicycle.from_file({model!r})
+out = {{}}
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    for mode in ("constant-energy", "constant-speed"):
+        r = simulate(bike, mode=mode, duration=0.5, speed=4.6, initial={{"lean_rate": 0.5}})
+        out[mode] = {{k: [repr(float(x)) for x in v] for k, v in r.columns.items()}}
+helper = compile_helper._helper
+out["helper_pid"] = None if helper is None else helper.pid
+out["notices"] = sum(type(w.message).__name__ == "CompileNotice" for w in caught)
+print(json.dumps(out))
+"""
+
+
+def _reference_run() -> dict:
+    """The same run in this process (its kernels compiled or loaded as usual)."""
+    bike = Bicycle.from_file(BENCHMARK)
+    out = {}
+    for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
+        r = simulate(bike, mode=mode, duration=0.5, speed=4.6, initial={"lean_rate": 0.5})
+        out[mode] = {k: [repr(float(x)) for x in v] for k, v in r.columns.items()}
+    return out
+
+
+def _run_process(cache: Path, setup: str = "", **env) -> dict:
+    """:data:`RUN` in a new process with the numba cache folder ``cache``."""
+    proc = subprocess.run([sys.executable, "-c", RUN.format(setup=setup, model=str(BENCHMARK))], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(cache), **env})
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (no longer exists, or a zombie about to be reaped)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return True
+    return state in ("Z", "X")
+
+
+def _helper_signatures(ode: ReducedODE) -> list[tuple[object, tuple]]:
+    return [(getattr(__import__(module, fromlist=[name]), name), argtypes)
+            for module, name, argtypes in compile_helper.helper_requests(numba.typeof(ode._ws))]
+
+
+def test_the_helper_compiles_the_signatures_the_runs_use():
+    """What the helper compiles is what the runs call (HELPER_STAGES lists the argument types
+    ReducedODE and the stepper pass; a change there makes the helper's work useless, and this fails)."""
+    _reference_run()
+    for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
+        ode = ReducedODE(Bicycle.from_file(BENCHMARK), mode)
+        ode.constraint_check(ode.y_from_state(ode.bicycle.state(lean=0.1, rear_wheel_rate=-10.0)))
+        for dispatcher, argtypes in _helper_signatures(ode):
+            assert tuple(argtypes) in dispatcher.signatures, f"{dispatcher.__name__}: {argtypes}"
+
+
+@TWO_CORES
+def test_a_first_run_with_the_helper_gives_the_same_numbers_and_leaves_no_process(tmp_path):
+    """Into an empty cache, with the helper: the same sampled numbers as this process's kernels, one
+    CompileNotice, and the helper process gone when the run's process has ended."""
+    out = _run_process(tmp_path / "cache")
+    assert out["helper_pid"] is not None
+    assert out["notices"] == 1
+    reference = _reference_run()
+    for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
+        assert out[mode] == reference[mode]
+    deadline = time.monotonic() + 10.0
+    while not _gone(out["helper_pid"]) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _gone(out["helper_pid"])
+
+
+@POSIX_LOCKS
+def test_what_the_helper_compiled_is_loaded_not_compiled_again(tmp_path):
+    """The helper alone into an empty cache, then a run with no helper: the run compiles none of the
+    kernels the helper compiled (they load from the cache; their numbers are the same)."""
+    cache = tmp_path / "cache"
+    ode = ReducedODE(Bicycle.from_file(BENCHMARK), CONSTANT_ENERGY)
+    requests = compile_helper.helper_requests(numba.typeof(ode._ws))
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); "
+            "from bicycle_mb.model.kernels.compile_helper import helper_main; helper_main()")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), compile_helper.ENVIRONMENT: "0"}
+    # (stdin stays open while it works: the helper exits when it closes, as when its starter has ended)
+    helper = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    helper.stdin.write(pickle.dumps(requests))
+    helper.stdin.flush()
+    try:
+        assert helper.wait(timeout=300) == 0, helper.stderr.read().decode()
+    finally:
+        helper.stdin.close()
+        helper.stderr.close()
+    setup = """
+from numba.core import event
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Listener())
+import atexit
+atexit.register(lambda: print(json.dumps({"compiled": compiled})))
+"""
+    proc = subprocess.run([sys.executable, "-c", RUN.format(setup=setup, model=str(BENCHMARK))], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300,
+                          env={**env, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    out, compiled = json.loads(lines[-2]), json.loads(lines[-1])["compiled"]
+    assert {"stage_configure", "stage_rates"} <= set(compiled)  # (not the helper's: compiled here)
+    assert not {name for _, name, _ in requests} & set(compiled)
+    assert "accelerations" not in compiled  # (compiled by the helper inside stage_outputs)
+    assert out[CONSTANT_ENERGY] == _reference_run()[CONSTANT_ENERGY]
+
+
+@TWO_CORES
+def test_a_helper_that_dies_or_cannot_start_leaves_the_run_working(tmp_path):
+    """A helper killed as soon as it has started (mid-compile, holding a lock), and one that cannot be
+    started: the run compiles what it needs itself, with the same numbers."""
+    killed = """
+import os, signal
+from numba.core import event
+class Killer(event.Listener):
+    def on_start(self, ev):
+        helper = compile_helper._helper
+        if helper is not None and helper.poll() is None and ev.data["dispatcher"].py_func.__name__ == "pitch_solve":
+            import time; time.sleep(1.0)  # (the helper is compiling by now, and holds its locks)
+            os.kill(helper.pid, signal.SIGKILL)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Killer())
+"""
+    reference = _reference_run()
+    out = _run_process(tmp_path / "killed", setup=killed)
+    assert out["helper_pid"] is not None and out[CONSTANT_ENERGY] == reference[CONSTANT_ENERGY]
+    no_python = "import sys; sys.executable = '/nonexistent/python'"
+    out = _run_process(tmp_path / "no_python", setup=no_python)
+    assert out["helper_pid"] is None and out[CONSTANT_SPEED] == reference[CONSTANT_SPEED]
+
+
+@POSIX_LOCKS
+def test_a_lock_held_elsewhere_is_waited_for_then_given_up(tmp_path, monkeypatch):
+    """A kernel's lock held by another process: taking it waits, and after LOCK_TIMEOUT gives up (the
+    kernel is then compiled regardless); once the other process has let go it is taken at once."""
+    path = tmp_path / "kernel.compile-lock"
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import fcntl, sys, time; f = open(sys.argv[1], 'w'); fcntl.flock(f, fcntl.LOCK_EX); "
+        "print('held', flush=True); sys.stdin.read()"), str(path)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+        text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        monkeypatch.setattr(compile_helper, "LOCK_TIMEOUT", 0.3)
+        t0 = time.monotonic()
+        assert compile_helper._acquire("test.kernel", str(path)) is False
+        assert time.monotonic() - t0 >= 0.3
+    finally:
+        holder.stdin.close()
+        holder.wait(timeout=10)
+    assert compile_helper._acquire("test.kernel", str(path)) is True
+    assert compile_helper._acquire("test.kernel", str(path)) is True  # (this process's again: a count)
+    compile_helper._release("test.kernel")
+    compile_helper._release("test.kernel")
+    assert "test.kernel" not in compile_helper._held
+
+
+def test_kernels_without_an_on_disk_cache_are_not_shared(monkeypatch):
+    """Where no cache folder is writable, a kernel keeps numba's no-op cache: no locks, no helper."""
+    import numba.core.caching
+
+    impl = getattr(numba.core.caching, "CacheImpl", None) or numba.core.caching._CacheImpl
+    monkeypatch.setattr(impl, "_locator_classes", [])
+    monkeypatch.delenv("NUMBA_CACHE_LOCATOR_CLASSES", raising=False)
+
+    def add_two(x):
+        return x + 2.0
+
+    compiled = jit.kernel(add_two)
+    assert not isinstance(compiled._cache, compile_helper.SharedCache)
+    assert compiled(1.0) == 3.0
+
+
+@POSIX_LOCKS
+def test_every_kernel_has_the_shared_cache():
+    """numba's dispatcher keeps its cache as ``_cache`` (private: the helper relies on it)."""
+    for name in ("stage_configure", "stage_outputs", "nordsieck_flat", "mass_centre_z", "singularity_of_rows"):
+        cache = getattr(kernels, name)._cache
+        assert isinstance(cache, compile_helper.SharedCache)
+        assert callable(cache.load_overload) and callable(cache.save_overload)
+
+
+def test_kernels_have_no_c_callable_wrapper():
+    """jit.OPTIONS drops numba's C-callable wrapper where this numba has the option (it does): the
+    kernels are compiled with it, and a function compiled with it has no such wrapper in its code."""
+    assert jit.OPTIONS == {"no_cfunc_wrapper": True}
+    for dispatcher in (kernels.stage_configure, kernels.stage_outputs, kernels.nordsieck_flat, kernels.multipliers):
+        assert dispatcher.targetoptions["no_cfunc_wrapper"] is True
+    for options, wrapped in (({}, True), (jit.OPTIONS, False)):
+        function = numba.njit(**options)(lambda x: x + 1.0)
+        function(1.0)
+        cres = function.overloads[function.signatures[0]]
+        assert (cres.fndesc.llvm_cfunc_wrapper_name in cres.library.get_llvm_str()) is wrapped
+
+
+def test_singularity_of_rows_propagates_nan_as_numpy_min_max_do():
+    """The smallest over largest singular value by a loop (no sv.min() / sv.max()): a NaN among the
+    rows gives a NaN ratio, as numpy's min and max propagate it."""
+    dep = np.array([0, 1, 2, 3, 7], dtype=np.int64)
+    A = np.random.default_rng(3).normal(size=(5, 8))
+    A[2, dep[3]] = math.nan
+    _, rcond = kernels.singularity_of_rows(A, dep, np.zeros((5, 5)), np.zeros(5, dtype=np.int64), np.zeros(64))
+    assert math.isnan(rcond)
