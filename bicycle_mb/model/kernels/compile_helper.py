@@ -159,7 +159,11 @@ class SharedCache:
         if self._stage:
             _start_helper(sig)
         if _acquire(self._key, self._lock_path):
-            cres = self._cache.load_overload(sig, target_context)
+            try:
+                cres = self._cache.load_overload(sig, target_context)
+            except BaseException:  # (an interrupt, say: numba will not compile, nor save)
+                _release(self._key)
+                raise
             if cres is not None:
                 _release(self._key)
         return cres
@@ -234,7 +238,7 @@ def _start_helper(sig) -> None:
         payload = pickle.dumps(helper_requests(workspace))
         proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
-    except (OSError, ValueError, pickle.PicklingError):
+    except Exception:  # noqa: BLE001 - no helper (no interpreter, no processes left ...): compile here
         return
     _helper = proc
     atexit.register(_stop_helper, proc, os.getpid())
