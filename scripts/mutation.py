@@ -51,7 +51,7 @@ PACKAGE = ROOT / "bicycle_mb"
 #: The model code that is mutated, relative to the package.
 TARGETS = ("model/contact.py", "model/dynamics.py", "model/reduced_ode.py", "model/tree.py",
            *sorted(str(p.relative_to(PACKAGE)) for p in (PACKAGE / "model" / "kernels").glob("*.py")
-                   if p.name != "jit.py"))  # jit.py: the compilation cache, not the model
+                   if p.name not in ("jit.py", "compile_helper.py")))  # compiling and caching, not the model
 VERIFY_TIMEOUT = 300.0
 SUITE_TIMEOUT = 900.0
 
