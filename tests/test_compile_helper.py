@@ -206,6 +206,40 @@ def test_a_lock_held_elsewhere_is_waited_for_then_given_up(tmp_path, monkeypatch
     assert "test.kernel" not in compile_helper._held
 
 
+STEAL = """
+import fcntl, json, os, threading, time
+from bicycle_mb.model import kernels
+from bicycle_mb.model.kernels import compile_helper
+from numba.core import types
+c1 = types.Array(types.float64, 1, "C")
+wanted = kernels.stage_outputs._cache
+other = open(wanted._lock_path, "w")  # (another open file: another holder, as another process)
+fcntl.flock(other, fcntl.LOCK_EX)
+threading.Timer(2.0, other.close).start()
+compile_helper._pending[:] = [("bicycle_mb.model.kernels.outputs", "nordsieck_flat", (c1, types.int64, types.float64, c1))]
+t0 = time.monotonic()
+got = compile_helper._acquire(wanted._key, wanted._lock_path)
+waited = time.monotonic() - t0
+compile_helper._release(wanted._key)
+print(json.dumps({"got": got, "waited": waited, "stolen": [str(s) for s in kernels.nordsieck_flat.signatures],
+                  "pending": len(compile_helper._pending), "held": len(compile_helper._held)}))
+"""
+
+
+@POSIX_LOCKS
+def test_a_wait_for_a_lock_compiles_what_the_helper_has_not_got_to(tmp_path):
+    """While it waits for a kernel another process holds, a process that holds no lock compiles the
+    helper's requests nobody has taken (here nordsieck_flat, into an empty cache), then takes the lock."""
+    proc = subprocess.run([sys.executable, "-c", STEAL], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["got"] is True and out["waited"] >= 2.0
+    assert out["stolen"] == ["(Array(float64, 1, 'C', False, aligned=True), int64, float64, "
+                             "Array(float64, 1, 'C', False, aligned=True))"]
+    assert out["pending"] == 0 and out["held"] == 0
+
+
 def test_kernels_without_an_on_disk_cache_are_not_shared(monkeypatch):
     """Where no cache folder is writable, a kernel keeps numba's no-op cache: no locks, no helper."""
     import numba.core.caching

@@ -15,7 +15,8 @@ compiling is waited for and loaded, one it has not got to is compiled here (and 
 it in the cache).  So no kernel is compiled by both at once, which also keeps numba's index of a
 kernel's cached versions from being written by two processes at once.  The locks cannot deadlock:
 each process takes them down the call graph (a kernel before the kernels it calls, while compiling
-it), which has no cycles.
+it), which has no cycles.  A wait at a stage (no lock held) is not idle: this process compiles the
+helper's requests from the last one, those the helper has not started (:func:`_steal`).
 
 Robustness: the helper is an optimization only.  It is not started where it cannot help or work
 (one core, no ``fcntl``, a kernel without an on-disk cache, ``BICYCLE_MB_COMPILE_HELPER=0``, which
@@ -95,9 +96,15 @@ def _enabled() -> bool:
 _held: dict[str, list] = {}
 
 
-def _acquire(key: str, path: str) -> bool:
-    """Take the lock file ``path`` of kernel ``key`` (waiting while another process holds it, at most
-    :data:`LOCK_TIMEOUT` s); True if this process now holds it."""
+def _holds_any() -> bool:
+    pid = os.getpid()
+    return any(held[0] == pid for held in _held.values())
+
+
+def _acquire(key: str, path: str, wait: bool = True) -> bool:
+    """Take the lock file ``path`` of kernel ``key``, waiting while another process holds it (at most
+    :data:`LOCK_TIMEOUT` s; with ``wait`` False not at all); True if this process now holds it.  A
+    wait that holds no other lock meanwhile compiles what the helper has not got to (:func:`_steal`)."""
     held = _held.get(key)
     if held is not None and held[0] == os.getpid():
         held[2] += 1
@@ -107,15 +114,17 @@ def _acquire(key: str, path: str) -> bool:
     except OSError:
         return False
     deadline = time.monotonic() + LOCK_TIMEOUT
+    steal = wait and not _holds_any()
     while True:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             break
         except BlockingIOError:
-            if time.monotonic() > deadline:
+            if not wait or time.monotonic() > deadline:
                 os.close(fd)
                 return False
-            time.sleep(0.005)
+            if not (steal and _steal()):
+                time.sleep(0.005)
         except OSError:  # a file system without locks
             os.close(fd)
             return False
@@ -206,6 +215,31 @@ if fcntl is not None:
 # -- the helper -----------------------------------------------------------------------------------
 _helper: subprocess.Popen | None = None
 _started = False
+#: What the helper was given and nobody has taken yet, in the helper's order (its starter's copy).
+_pending: list[tuple[str, str, tuple]] = []
+
+
+def _steal() -> bool:
+    """While this process waits for a kernel another process compiles (holding no lock itself), compile
+    the last of the helper's requests that neither has taken (the helper works from the first), so
+    that the wait is not idle; True if it compiled (or loaded) one.  Skips one whose lock is taken."""
+    while _pending:
+        module, name, argtypes = _pending.pop()
+        try:
+            dispatcher = getattr(importlib.import_module(module), name)
+            cache = dispatcher._cache
+            if tuple(argtypes) in dispatcher.overloads or not isinstance(cache, SharedCache):
+                continue
+            if not _acquire(cache._key, cache._lock_path, wait=False):
+                continue  # (the helper is at it)
+            try:
+                dispatcher.compile(argtypes)
+            finally:
+                _release(cache._key)
+        except Exception:  # noqa: BLE001 - it was only to fill a wait: compiled later where needed
+            continue
+        return True
+    return False
 
 
 def helper_requests(workspace) -> list[tuple[str, str, tuple]]:
@@ -234,8 +268,9 @@ def _start_helper(sig) -> None:
     root = Path(__file__).resolve().parents[__name__.count(".")]
     code = (f"import sys; sys.path.insert(0, {str(root)!r}); "
             f"from {__name__} import helper_main; helper_main()")
+    requests = helper_requests(workspace)
     try:
-        payload = pickle.dumps(helper_requests(workspace))
+        payload = pickle.dumps(requests)
         proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
     except Exception:  # noqa: BLE001 - no helper (no interpreter, no processes left ...): compile here
@@ -249,6 +284,7 @@ def _start_helper(sig) -> None:
         _stop_helper(proc, os.getpid())
         return
     threading.Thread(target=proc.wait, name="kernel compile helper", daemon=True).start()
+    _pending[:] = requests
 
 
 def _stop_helper(proc: subprocess.Popen, owner: int) -> None:
