@@ -33,9 +33,9 @@ and :class:`bicycle_mb.model.reduced_ode.ReducedODE` (null-space form).
 
 The kernels are compiled on first use and cached on disk next to these files (numba's
 ``cache=True``; :mod:`.jit` keeps the cache consistent across the files): the first run after
-installing compiles them (10-20 s on the development machine, announced by a
-:class:`bicycle_mb.errors.CompileNotice`); later processes load the cache (about 0.3 s, mostly numba's
-own start-up).
+installing compiles them (about 5 s on the development machine's two cores, with a helper process
+compiling part of them, :mod:`.compile_helper`; announced by a :class:`bicycle_mb.errors.CompileNotice`);
+later processes load the cache (about 0.3 s, mostly numba's own start-up).
 """
 
 from .nullspace import accelerations, multipliers
@@ -45,7 +45,7 @@ from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
 from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
                       nordsieck_flat, sample_outputs)
 from .rates import dependent_rates
-from .conditioning import singularity, singularity_near, singularity_of_rows
+from .conditioning import singularity_of_rows
 from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_singularity,
                      stage_singularity_near)
 from .workspace import make_workspace
@@ -56,7 +56,7 @@ __all__ = [
     "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "nordsieck_flat",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
-    "mass_centre_z", "sample_outputs", "singularity", "singularity_near", "singularity_of_rows",
+    "mass_centre_z", "sample_outputs", "singularity_of_rows",
     # layouts and codes
     "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
     "MULTIPLIERS_AT",

@@ -14,7 +14,8 @@ then compiled once (it was compiled up to three times).
 
 Compiling them all takes several seconds (README "Performance"); at the first kernel that is not in
 the cache, a :class:`bicycle_mb.errors.CompileNotice` warning says so (once per process), so that a
-first run is not silent (the command line prints it on stderr).
+first run is not silent (the command line prints it on stderr).  On two cores a helper process
+compiles part of them meanwhile (:mod:`.compile_helper`, which every kernel's cache goes through).
 """
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ from pathlib import Path
 from numba import njit
 
 from ...errors import CompileNotice
+from .compile_helper import share
 
-__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE"]
+__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE", "OPTIONS"]
 
 _HERE = Path(__file__).resolve().parent
 #: The files whose content the compiled kernels depend on.
@@ -71,19 +73,36 @@ def refresh_cache() -> bool:
     return True
 
 
+def _known_options() -> dict:
+    """numba's option ``no_cfunc_wrapper`` where this numba has it (an option of numba's own, not in
+    its user documentation): without it every kernel is also given a C-callable wrapper, for passing
+    it as a first-class function value, which these kernels never are (0.3 s of the first run)."""
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:  # pragma: no cover - a numba that moved it: compile with the wrapper
+        return {}
+    return {"no_cfunc_wrapper": True} if hasattr(CPUTargetOptions, "no_cfunc_wrapper") else {}
+
+
+#: The numba options of every kernel (besides ``cache``).
+OPTIONS = _known_options()
+
+
 def kernel(function):
     """Compile ``function`` with numba, cached on disk (next to this file, or in the user's cache
     folder where the package folder is read-only); where no cache folder is writable at all, it is
     compiled anew in each process instead of failing."""
     try:
-        return njit(cache=True)(function)
+        dispatcher = njit(cache=True, **OPTIONS)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False)(function)
+        return njit(cache=False, **OPTIONS)(function)
+    share(dispatcher)  # (the first compile on two cores, see compile_helper.py)
+    return dispatcher
 
 
 #: What :class:`~bicycle_mb.errors.CompileNotice` says.
 COMPILE_MESSAGE = ("compiling the numerical kernels into numba's cache (once after installing or updating: "
-                   "about 10-20 s; later runs load them in well under a second) ...")
+                   "about 5-10 s; later runs load them in well under a second) ...")
 _noticed = False
 
 
