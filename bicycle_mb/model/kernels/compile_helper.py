@@ -283,8 +283,16 @@ def _start_helper(sig) -> None:
     except OSError:  # it died at once: this process compiles everything
         _stop_helper(proc, os.getpid())
         return
-    threading.Thread(target=proc.wait, name="kernel compile helper", daemon=True).start()
+    threading.Thread(target=_reap, args=(proc,), name="kernel compile helper", daemon=True).start()
     _pending[:] = requests
+
+
+def _reap(proc: subprocess.Popen) -> None:
+    """Collect the helper's exit status when it ends (no zombie while this process runs on)."""
+    try:
+        proc.wait()
+    except Exception:  # noqa: BLE001 - e.g. SIGCHLD ignored by the application: nothing to collect
+        pass
 
 
 def _stop_helper(proc: subprocess.Popen, owner: int) -> None:
