@@ -240,23 +240,6 @@ def test_a_wait_for_a_lock_compiles_what_the_helper_has_not_got_to(tmp_path):
     assert out["pending"] == 0 and out["held"] == 0
 
 
-def test_kernels_without_an_on_disk_cache_are_not_shared(monkeypatch):
-    """Where no cache folder is writable, a kernel keeps numba's no-op cache: no locks, no helper."""
-    import numba.core.caching
-
-    impl = getattr(numba.core.caching, "CacheImpl", None) or numba.core.caching._CacheImpl
-    monkeypatch.setattr(impl, "_locator_classes", [])
-    monkeypatch.delenv("NUMBA_CACHE_LOCATOR_CLASSES", raising=False)
-
-    def add_two(x):
-        return x + 2.0
-
-    compiled = jit.kernel(add_two)
-    assert not isinstance(compiled._cache, compile_helper.SharedCache)
-    assert compiled(1.0) == 3.0
-
-
-@POSIX_LOCKS
 def test_every_kernel_has_the_shared_cache():
     """numba's dispatcher keeps its cache as ``_cache`` (private: the helper relies on it)."""
     for name in ("stage_configure", "stage_outputs", "nordsieck_flat", "mass_centre_z", "singularity_of_rows"):

@@ -221,7 +221,8 @@ def test_independent_speed_layout():
 
 def test_kernels_compile_without_a_writable_cache(monkeypatch):
     """Where numba finds no writable cache folder (read-only install, no home), decorating a kernel
-    must not fail: it is compiled in the process instead."""
+    must not fail: it is compiled in the process instead, without the shared cache of the compile
+    helper (tests/test_compile_helper.py)."""
     import numba.core.caching
 
     impl = getattr(numba.core.caching, "CacheImpl", None) or numba.core.caching._CacheImpl
@@ -233,7 +234,8 @@ def test_kernels_compile_without_a_writable_cache(monkeypatch):
 
     compiled = jit.kernel(add_one)
     assert compiled(1.0) == 2.0
-    assert isinstance(compiled._cache, numba.core.caching.NullCache)
+    assert isinstance(compiled._cache, numba.core.caching.NullCache)  # numba's no-op cache kept: no
+    # compile_helper.SharedCache around it (no lock files, no helper process for an uncached kernel)
 
 
 @pytest.mark.parametrize("model", SHIPPED)
