@@ -41,6 +41,7 @@ __all__ = [
     "N_COORDINATES",
     "RATE_NAMES",
     "INDEPENDENT_SPEEDS",
+    "DEPENDENT_COORDINATES",
     "LINEAR_COORDINATES",
     "LOAD_NAMES",
 ]
@@ -88,6 +89,8 @@ INDEX: dict[str, int] = {name: i for i, name in enumerate(COORDINATE_NAMES)}
 #: Coordinates whose rates are the independent speeds of the rolling bicycle (three degrees
 #: of freedom in velocity); all other rates follow from the no-slip constraints.
 INDEPENDENT_SPEEDS: tuple[str, ...] = ("lean", "steer", "rear_wheel")
+#: The other five, whose rates the constraints determine (in configuration-vector order).
+DEPENDENT_COORDINATES: tuple[str, ...] = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
 
 #: The two coordinates of the linearized lateral equations, in the paper's order.
 LINEAR_COORDINATES: tuple[str, ...] = ("lean", "steer")

@@ -39,7 +39,7 @@ from .contact import (
     solve_pitch,
     velocity_product_terms,
 )
-from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from .conventions import COORDINATE_NAMES, DEPENDENT_COORDINATES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from ..errors import ConfigurationError
 from .parameters import BicycleParameters, benchmark_parameters, load_model
 from .tree import BODY_JOINTS, BicycleTree, build_tree
@@ -51,12 +51,9 @@ CONSTANT_ENERGY = "constant-energy"
 CONSTANT_SPEED = "constant-speed"
 MODES = (CONSTANT_ENERGY, CONSTANT_SPEED)
 
-_DEPENDENT = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
-_I_DEP = np.array([INDEX[n] for n in _DEPENDENT])
+_I_DEP = np.array([INDEX[n] for n in DEPENDENT_COORDINATES])
 _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
-_I_PITCH = INDEX["pitch"]
-_I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
-_I_REAR_WHEEL = INDEX["rear_wheel"]
+_I_X, _I_Y = INDEX["x"], INDEX["y"]
 NO_FORCE = np.zeros(3)
 NO_FORCE.flags.writeable = False
 

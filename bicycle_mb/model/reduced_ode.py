@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from . import kernels
 from .contact import PITCH_TOLERANCE
-from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from .conventions import COORDINATE_NAMES, DEPENDENT_COORDINATES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
@@ -26,8 +26,7 @@ from .tree import BODY_JOINTS, BicycleTree
 
 __all__ = ["ReducedODE"]
 
-_DEPENDENT = tuple(n for n in COORDINATE_NAMES if n not in INDEPENDENT_SPEEDS)
-_I_DEP = np.array([INDEX[n] for n in _DEPENDENT])
+_I_DEP = np.array([INDEX[n] for n in DEPENDENT_COORDINATES])
 _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_PITCH = INDEX["pitch"]
 _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
@@ -285,15 +284,11 @@ class ReducedODE:
         rates, ``M`` and ``h`` on Pinocchio's data, the applied loads and the controller's torques
         (kept for :attr:`last_loads`, :attr:`control`, :attr:`applied`).  Returns ``tau``."""
         self.last_t = math.nan
-        # self._configure(y), inline (this runs at every evaluation):
-        ws, model, data, q = self._ws, self._model, self._data, self._q
-        status = self._k_configure(ws, self._checked(y))
-        if status or not abs(self._geo[_FRONT_HEIGHT]) <= PITCH_TOLERANCE:  # (PITCH_OK is 0)
-            raise self._configuration_error(status)
-        _computeJointJacobians(model, data, q)
-        ratio = self._k_rates(ws, self._J)[0]  # dependent rates
+        self._configure(y)
+        ratio = self._k_rates(self._ws, self._J)[0]  # dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
+        model, data, q = self._model, self._data, self._q
         loads = self.loads
         if callable(loads):
             loads = loads(t)
