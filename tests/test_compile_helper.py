@@ -269,3 +269,11 @@ def test_singularity_of_rows_propagates_nan_as_numpy_min_max_do():
     A[2, dep[3]] = math.nan
     _, rcond = kernels.singularity_of_rows(A, dep, np.zeros((5, 5)), np.zeros(5, dtype=np.int64), np.zeros(64))
     assert math.isnan(rcond)
+
+
+@pytest.mark.parametrize("value, enabled", [("0", False), ("false", False), (" OFF ", False), ("no", False),
+                                            ("1", True), ("yes", True)])
+def test_the_environment_switch_reads_the_usual_spellings_of_off(monkeypatch, value, enabled):
+    monkeypatch.setattr(compile_helper.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setenv(compile_helper.ENVIRONMENT, value)
+    assert compile_helper._enabled() is (enabled and compile_helper.fcntl is not None)

@@ -54,8 +54,9 @@ except ImportError:  # pragma: no cover - not on POSIX: every process compiles a
 __all__ = ["HELPER_STAGES", "ENVIRONMENT", "LOCK_TIMEOUT", "SharedCache", "share",
            "helper_requests", "helper_main"]
 
-#: Set to ``0`` to start no helper (the helper runs with it).
+#: Set to ``0`` (or ``false``, ``no``, ``off``) to start no helper (the helper runs with ``0``).
 ENVIRONMENT = "BICYCLE_MB_COMPILE_HELPER"
+_OFF = ("0", "false", "no", "off")
 #: Seconds a process waits for another's compile of a kernel before compiling it regardless.
 LOCK_TIMEOUT = 120.0
 
@@ -80,8 +81,8 @@ HELPER_STAGES = (
 
 def _enabled() -> bool:
     """Whether this process may start a helper: POSIX locks, a Python interpreter to run it (not a
-    frozen application), :data:`ENVIRONMENT` not ``0`` and at least two cores to run on."""
-    if (fcntl is None or os.environ.get(ENVIRONMENT, "1") == "0" or not sys.executable
+    frozen application), :data:`ENVIRONMENT` not off and at least two cores to run on."""
+    if (fcntl is None or os.environ.get(ENVIRONMENT, "1").strip().lower() in _OFF or not sys.executable
             or getattr(sys, "frozen", False)):
         return False
     try:
