@@ -102,26 +102,31 @@ class Stepper:
 
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output (a solver whose
-        step just ended at ``t_new``: for LSODA its history is read in place, see :func:`lsoda_history`)."""
-        first = self._next_k * self.dt
-        if first > t_new * (1 + 1e-14) or first > self.duration * (1 + 1e-14):
-            return  # no sample in this step (the test of the loop below, before reading the history)
+        step just ended at ``t_new``: for LSODA its history is read in place, see :func:`lsoda_history`;
+        a step without a sample time reads nothing)."""
+        tk = self._next_sample(t_new)
+        if tk is None:
+            return
         history = lsoda_history(dense)
         if history is None and not callable(dense):
             dense = dense.dense_output()
         if history is None:
             dense = fast_dense(dense)
-        while True:
-            tk = self._next_k * self.dt
-            if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
-                return
-            tk = min(tk, t_new)
+        while tk is not None:
             if history is None:
                 self._record(tk, np.asarray(dense(tk), dtype=float))
             else:
                 flat, n, t_n, h = history
                 kernels.nordsieck_flat(flat, n, (tk - t_n) / h, self.table.slot(tk, self._pitch))
             self._next_k += 1
+            tk = self._next_sample(t_new)
+
+    def _next_sample(self, t_new: float) -> float | None:
+        """The next sample time if it lies in the step ending at ``t_new`` (and in the run), else None."""
+        tk = self._next_k * self.dt
+        if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
+            return None
+        return min(tk, t_new)
 
     def columns(self) -> tuple[np.ndarray, dict]:
         """``(t, columns)`` after :meth:`run` (with a sink: the thinned table, see
