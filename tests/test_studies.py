@@ -69,6 +69,9 @@ BAD_STUDIES = {
     "unknown_scenario_key": (NONLINEAR.replace('"initial.lean_rate"', '"initial.lean_rat"'), "initial.lean_rat"),
     "scenario_value": (NONLINEAR.replace("duration = 1.5", 'duration = "long"'), "duration = 'long'"),
     "varied_value_out_of_range": (NONLINEAR.replace("[0.2, 0.6]", "[0.2, 1e400]"), "lean_rate = inf"),
+    # TOML integers beyond the double range (float() raises OverflowError): refused, not a traceback.
+    "huge_integer_number": (LINEAR.replace("to = 10.0", "to = 1" + "0" * 400), "speeds.to = 1000"),
+    "huge_integer_in_list": (NONLINEAR.replace("[0.2, 0.6]", "[0.2, 1" + "0" * 400 + "]"), "lean_rate = 1000"),
     "scenario_model": (NONLINEAR + 'model = "x.toml"\n', "scenario.model"),
     "bisect_varied": (NONLINEAR + '[bisect]\nkey = "speed"\nlow = 0\nhigh = 1\ntolerance = 0.1\n', "bisect.key"),
     "bisect_bracket": (NONLINEAR + '[bisect]\nkey = "initial.lean"\nlow = 0.1\nhigh = 0.1\ntolerance = 0.1\n',

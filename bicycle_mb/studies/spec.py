@@ -186,8 +186,10 @@ class _Reader:
             raise self.error(full, value, f"must be {'a whole number' if integer else 'a number'}"
                              + (f" ({what})" if what else ""))
         if not integer:
-            value = float(value)
-        if (not integer and not math.isfinite(value)) or (check is not None and not check(value)):
+            value = _finite_double(value)
+            if value is None:  # (a TOML integer beyond the double range, 10**400, included)
+                raise self.error(full, table[key], f"must be {what}" if what else "must be finite")
+        if check is not None and not check(value):
             raise self.error(full, value, f"must be {what}" if what else "must be finite")
         return value
 
@@ -203,6 +205,15 @@ class _Reader:
 
 
 _MISSING = object()
+
+
+def _finite_double(value: int | float) -> float | None:
+    """A TOML number as a finite double; None for nan, infinities and integers beyond the double range."""
+    try:
+        x = float(value)
+    except OverflowError:
+        return None
+    return x if math.isfinite(x) else None
 
 
 def _is_range(value) -> bool:
@@ -231,7 +242,7 @@ def _grid_values(r: _Reader, key: str, spec) -> np.ndarray:
         if not spec:
             raise r.error(full, spec, "an empty list of values")
         for v in spec:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or _finite_double(v) is None:
                 raise r.error(full, v, "every value must be a finite number")
         return np.array(spec, dtype=float)
     if not _is_range(spec):
