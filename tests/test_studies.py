@@ -404,3 +404,17 @@ def test_default_workers_are_the_cores_this_process_may_use(monkeypatch):
     assert executor.workers == 1
     monkeypatch.delattr(executors.os, "sched_getaffinity", raising=False)
     assert executors.usable_cores() == 64
+
+
+def test_a_study_names_its_model_as_a_scenario_does(tmp_path):
+    """A bare shipped model name in a study file is that model (as in a scenario file and on the
+    command line); a path is read from the study file's folder."""
+    from bicycle_mb.model.shipped import find_model
+
+    path = tmp_path / "named.toml"
+    path.write_text('model = "meijaard2007_benchmark"\n' + LINEAR)
+    study = load_study(path)
+    assert study.model == find_model("meijaard2007_benchmark").resolve()
+    (tmp_path / "nul.toml").write_text('model = "a\\u0000b.toml"\n' + LINEAR)
+    with pytest.raises(StudyError, match="NUL"):
+        load_study(tmp_path / "nul.toml")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["models_folder", "scenarios_folder", "shipped_models", "shipped_scenarios", "find_model", "find_scenario", "shipped_studies", "find_study",
+__all__ = ["models_folder", "scenarios_folder", "shipped_models", "shipped_scenarios", "find_model", "model_in_file", "find_scenario", "shipped_studies", "find_study",
            "MODEL_SUFFIXES"]
 
 _PACKAGE = Path(__file__).resolve().parent.parent
@@ -65,6 +65,18 @@ def find_model(text: str | Path) -> Path:
     model's name (with or without its extension); anything else unchanged, so that reading it
     reports it as not found."""
     return _find(text, shipped_models())
+
+
+def model_in_file(value: str, folder: Path) -> Path:
+    """The ``model`` key of a scenario or study file in ``folder``: an absolute path as it is, a relative
+    one from the file's folder; a bare name that is no file there is a shipped model's name (as
+    :func:`find_model`).  Anything else unchanged, so that reading it reports it as not found."""
+    model = Path(value) if Path(value).is_absolute() else (folder / value).resolve()
+    if not model.exists() and Path(value).parent == Path("."):
+        shipped = find_model(value)
+        if shipped.exists():
+            return shipped.resolve()
+    return model
 
 
 def find_scenario(text: str | Path) -> Path:

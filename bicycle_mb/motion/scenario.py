@@ -77,7 +77,7 @@ from ..errors import ParameterError, ScenarioError
 from ..model.control import PDController
 from ..textfile import read_text
 from ..model.parameters import BicycleParameters, load_model
-from ..model.shipped import find_model
+from ..model.shipped import model_in_file
 from .overrides import Override, apply_overrides, attribute_error, parse_override
 from .scenario_loads import parse_control, parse_forces, parse_series
 from .limits import SettingError, check_run
@@ -341,9 +341,7 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
     model_value = r.string(data, "model")
     if "\0" in model_value:
         raise r.error("model", model_value, "a path cannot hold a NUL character")
-    model = (path.parent / model_value).resolve() if not Path(model_value).is_absolute() else Path(model_value)
-    if not model.exists() and Path(model_value).parent == Path("."):  # a shipped model's name
-        model = find_model(model_value).resolve() if find_model(model_value).exists() else model
+    model = model_in_file(model_value, path.parent)  # (or a shipped model's name)
     if parameters is None:
         if not model.is_file():
             raise r.error("model", model_value, f"model file not found (looked for {model})")

@@ -59,6 +59,7 @@ import numpy as np
 
 from ..errors import ParameterError, ScenarioError, StudyError
 from ..model.parameters import PARAMETER_NAMES, BicycleParameters, load_model
+from ..model.shipped import model_in_file
 from ..motion.scenario import scenario_from_dict
 
 __all__ = ["KINDS", "MAX_CASES", "Bisect", "Study", "load_study", "set_dotted"]
@@ -327,7 +328,9 @@ def load_study(path: str | Path) -> Study:
     model_value = data["model"]
     if not isinstance(model_value, str):
         raise r.error("model", model_value, "must be a string (a parameter file)")
-    model = Path(model_value) if Path(model_value).is_absolute() else (path.parent / model_value).resolve()
+    if "\0" in model_value:
+        raise r.error("model", model_value, "a path cannot hold a NUL character")
+    model = model_in_file(model_value, path.parent)  # (or a shipped model's name)
     try:
         parameters = load_model(model)
     except ParameterError as exc:
