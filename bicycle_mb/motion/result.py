@@ -11,7 +11,6 @@ import enum
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import integrate
 
 from ..model.contact import CONSTRAINT_ROWS
 from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
@@ -264,6 +263,8 @@ class SimulationResult:
         power is smooth; the trapezoidal rule on scipy < 1.12; exactly zero without applied loads)."""
         if "applied_work" in self.columns:
             return self.columns["applied_work"]
+        from scipy import integrate  # (here only: reading results back needs no integrator otherwise)
+
         p, t = self.columns["applied_power"], self.t
         simpson = getattr(integrate, "cumulative_simpson", None)  # scipy >= 1.12
         if len(t) < 3 or simpson is None:
