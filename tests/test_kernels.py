@@ -247,12 +247,58 @@ def test_chain_placement_equals_pinocchio_forward_kinematics(model):
     ws = ode._ws[0]
     rng = np.random.default_rng(21)
     data = bike.model.createData()
-    H, work = np.zeros((4, 4)), np.zeros(64)
+    H = np.zeros((4, 4))
     for _ in range(20):
         q = rng.uniform(-3.0, 3.0, size=N_COORDINATES)
         pin.forwardKinematics(bike.model, data, q)
-        kernels.chain_placement(q, ws["front_chain"], ws["front_placements"], ws["front_kinds"], H, work)
+        kernels.chain_placement(q, ws["front_chain"], ws["front_placements"], ws["front_kinds"], H)
         np.testing.assert_allclose(H, data.oMi[bike.tree.wheel_joint("front")].homogeneous, rtol=0, atol=1e-14)
+
+
+def _full_product_placement(q, chain, placements, kinds):
+    """The chain's placement as full 4x4 products, every term summed in index order (plain Python
+    floats, so no BLAS reordering): what chain_placement's shortened products must equal bitwise."""
+    def product(X, Y):
+        out = [[0.0] * 4 for _ in range(4)]
+        for i in range(4):
+            for j in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += X[i][m] * Y[m][j]
+                out[i][j] = acc
+        return out
+    H = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+    for n, joint in enumerate(chain):
+        v, kind = float(q[joint]), int(kinds[n])
+        G = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+        if kind < 3:
+            G[kind][3] = v
+        else:
+            c, s = math.cos(v), math.sin(v)
+            a, b = (1, 2) if kind == 3 else ((2, 0) if kind == 4 else (0, 1))
+            G[a][a], G[a][b], G[b][a], G[b][b] = c, -s, s, c
+        H = product(product(H, placements[n].tolist()), G)
+    return np.array(H)
+
+
+@pytest.mark.parametrize("model", SHIPPED)
+def test_chain_placement_equals_the_full_products_bitwise(model):
+    """chain_placement leaves out only products with exact zeros of the 4x4 products (rigid
+    placements, one-axis joint motions), so it equals them bit for bit (up to the sign of a zero):
+    the speed-up changes no result.  Every body's chain, random configurations."""
+    bike = Bicycle.from_file(MODELS / model)
+    ws = ReducedODE(bike, CONSTANT_ENERGY)._ws[0]
+    rng = np.random.default_rng(22)
+    H = np.zeros((4, 4))
+    chains = [(ws["front_chain"], ws["front_placements"], ws["front_kinds"])]
+    chains += [(ws["body_chains"][b, :n], ws["body_placements"][b, :n], ws["body_kinds"][b, :n])
+               for b, n in enumerate(ws["body_lengths"])]
+    for _ in range(10):
+        q = rng.uniform(-3.0, 3.0, size=N_COORDINATES)
+        for chain, placements, kinds in chains:
+            kernels.chain_placement(q, chain, placements, kinds, H)
+            expected = _full_product_placement(q, chain, placements, kinds)
+            assert np.array_equal(H, expected), (H - expected)
 
 
 def test_right_hand_side_does_not_depend_on_the_pitch_guess():

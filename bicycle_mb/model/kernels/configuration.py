@@ -41,42 +41,40 @@ JOINT_KINDS = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2,
 
 
 @kernel
-def chain_placement(q, chain, placements, kinds, H, work):
+def chain_placement(q, chain, placements, kinds, H):
     """Placement (4x4, world) of the body at the end of ``chain`` at configuration ``q``: the
     product over the chain's joints, from the root, of the joint's placement in its parent
     (``placements[k]``, Pinocchio's ``model.jointPlacements``) and its motion by ``q`` (a translation
     or a rotation about the joint frame's axis, ``kinds[k]`` of :data:`JOINT_KINDS`).  The same
-    composition as Pinocchio's forward kinematics, for one body."""
+    composition as Pinocchio's forward kinematics, for one body.
+
+    Written for rigid placements (bottom row 0 0 0 1): ``H <- H P`` is a 3x3 rotation product and a
+    translation, and a joint's motion changes one column of ``H`` (a translation) or two (a rotation
+    ``c``, ``s`` about one axis).  Each entry is the sum of the same non-zero products in the same
+    order as the full 4x4 products, so the result is the same to the last bit (the terms left out
+    are exact zeros), at a quarter of the arithmetic."""
     for i in range(4):
         for j in range(4):
             H[i, j] = 1.0 if i == j else 0.0
-    G = work[:16].reshape(4, 4)
-    P = work[16:32].reshape(4, 4)
     for n in range(chain.shape[0]):
+        P = placements[n]
+        for i in range(3):  # H <- H P, row by row
+            h0, h1, h2, h3 = H[i, 0], H[i, 1], H[i, 2], H[i, 3]
+            for j in range(3):
+                H[i, j] = h0 * P[0, j] + h1 * P[1, j] + h2 * P[2, j]
+            H[i, 3] = h0 * P[0, 3] + h1 * P[1, 3] + h2 * P[2, 3] + h3
         v = q[chain[n]]
         kind = kinds[n]
-        for i in range(4):
-            for j in range(4):
-                G[i, j] = 1.0 if i == j else 0.0
-        if kind < 3:
-            G[kind, 3] = v
-        else:
+        if kind < 3:  # H <- H G, G a translation by v along axis ``kind``
+            for i in range(3):
+                H[i, 3] = H[i, kind] * v + H[i, 3]
+        else:  # a rotation by v about axis kind - 3: columns a, b turn
             c, s = math.cos(v), math.sin(v)
             a, b = (1, 2) if kind == 3 else ((2, 0) if kind == 4 else (0, 1))
-            G[a, a], G[a, b], G[b, a], G[b, b] = c, -s, s, c
-        # H <- H * placements[n] * G
-        for i in range(4):
-            for j in range(4):
-                acc = 0.0
-                for m in range(4):
-                    acc += H[i, m] * placements[n, m, j]
-                P[i, j] = acc
-        for i in range(4):
-            for j in range(4):
-                acc = 0.0
-                for m in range(4):
-                    acc += P[i, m] * G[m, j]
-                H[i, j] = acc
+            for i in range(3):
+                ha, hb = H[i, a], H[i, b]
+                H[i, a] = ha * c + hb * s
+                H[i, b] = hb * c - ha * s
 
 
 @kernel

@@ -28,7 +28,7 @@ def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses,
     total = z = az = 0.0
     for b in range(masses.shape[0]):
         chain = chains[b, :lengths[b]]
-        chain_placement(q, chain, placements[b, :lengths[b]], kinds[b, :lengths[b]], H, work)
+        chain_placement(q, chain, placements[b, :lengths[b]], kinds[b, :lengths[b]], H)
         lx, ly, lz = levers[b, 0], levers[b, 1], levers[b, 2]
         px = H[0, 0] * lx + H[0, 1] * ly + H[0, 2] * lz + H[0, 3]
         py = H[1, 0] * lx + H[1, 1] * ly + H[1, 2] * lz + H[1, 3]

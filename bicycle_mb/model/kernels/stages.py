@@ -31,14 +31,14 @@ def stage_configure(ws, y):
         elif w.iq[i] == w.i_y:
             w.y0 = y[i]
     # (Record fields sliced: the same compiled chain_placement as mass_centre_z's, see jit.py.)
-    chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], w.H[:], w.work)
+    chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], w.H[:])
     status, _ = pitch_solve(w.q, w.H, w.i_yaw, w.i_lean, w.i_pitch, w.rR, w.rF, w.geo, 40)
     if status == PITCH_OK:
         w.pitch = w.q[w.i_pitch]
         # The front geometry anew at the solved pitch, so that it is a function of the configuration
         # alone, not of the Newton path from the guess (the rotation by delta rounds differently).
         H = w.H
-        chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], H[:], w.work)
+        chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], H[:])
         if not set_geometry(w.geo, np.int64(GEO_BLOCK), H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
             return PITCH_FLAT
     return status
