@@ -447,3 +447,26 @@ def test_singularity_of_rows_sign_is_the_determinants():
         sv = np.linalg.svd(B, compute_uv=False)
         assert sign == np.sign(np.linalg.det(B))
         assert rcond == pytest.approx(sv[-1] / sv[0], rel=1e-12)
+
+
+def test_every_configuration_status_has_its_message():
+    """Each failure status of the configuration stage maps to its own ConfigurationError message,
+    PITCH_RESIDUAL (converged, front contact still off the ground by more than PITCH_TOLERANCE) to the
+    residual's, with the residual the workspace holds."""
+    from bicycle_mb.model.contact import PITCH_TOLERANCE
+
+    bike = Bicycle.from_file(MODELS / SHIPPED[0])
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    ode._configure(ode.y_from_state(bike.state(lean=0.1)))
+    messages = {status: str(ode._configuration_error(status))
+                for status in (kernels.PITCH_NO_CONVERGENCE, kernels.PITCH_UNPHYSICAL, kernels.PITCH_FLAT,
+                               kernels.PITCH_LEAN, kernels.PITCH_RESIDUAL)}
+    assert len(set(messages.values())) == len(messages)
+    assert "did not converge" in messages[kernels.PITCH_NO_CONVERGENCE]
+    assert "lies on the ground" in messages[kernels.PITCH_LEAN]
+    residual = messages[kernels.PITCH_RESIDUAL]
+    assert "front contact residual" in residual and f"{PITCH_TOLERANCE:g} m" in residual
+    # (The stage's own check: at a solvable state it returns PITCH_OK with the residual in tolerance.)
+    status = kernels.stage_configure(ode._ws, ode.y_from_state(bike.state(lean=0.3, steer=0.2)))
+    assert status == kernels.PITCH_OK
+    assert abs(ode._geo[kernels.GEO_BLOCK + kernels.GEO_HEIGHT]) <= PITCH_TOLERANCE

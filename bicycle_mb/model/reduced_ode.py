@@ -33,6 +33,8 @@ _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"
 _I_REAR_WHEEL = INDEX["rear_wheel"]
 _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
+_empty = np.empty
+_NAN = math.nan
 _STRIDE = (_FLOAT.itemsize,)
 # Pinocchio's calls of every evaluation, bound once (a module attribute lookup each is measurable at
 # 7 us).  The kernels' are bound per instance to their compiled entry points (_bind_kernels).
@@ -179,8 +181,20 @@ class ReducedODE:
         call (:mod:`bicycle_mb.model.kernels.entry`: no per-call type dispatch, 0.2-0.5 us a call).
         That is safe because every call passes the same types: this object's workspace and Pinocchio
         views, ``y`` through :meth:`_checked`, its own float64 buffers, floats and bools as such."""
+        def install(name, fast):
+            setattr(self, name, fast)
+            self._gather()
+
         for name, dispatcher in self._KERNELS.items():
-            setattr(self, name, bind_on_first_call(dispatcher, lambda fast, name=name: setattr(self, name, fast)))
+            setattr(self, name, bind_on_first_call(dispatcher, lambda fast, name=name: install(name, fast)))
+        self._gather()
+
+    def _gather(self) -> None:
+        """What every evaluation reads, gathered in two tuples (one attribute lookup each instead of
+        one per name: each saved is measurable in an evaluation); the kernels as bound now."""
+        self._pipeline = (self._ws, self._model, self._data, self._q, self._qdot, self._J, self._k_configure,
+                          self._k_rates)
+        self._final = (self._k_accelerations, self._ws, self._J, self._M, self._h)
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
@@ -223,20 +237,21 @@ class ReducedODE:
         """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
         and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
-        Raises ConfigurationError where the front wheel cannot touch the ground."""
+        Raises ConfigurationError where the front wheel cannot touch the ground.  (The evaluation,
+        :meth:`_prepare`, does the same inline.)"""
         status = self._k_configure(self._ws, self._checked(y))
-        if status or not abs(self._geo[_FRONT_HEIGHT]) <= PITCH_TOLERANCE:  # (PITCH_OK is 0)
+        if status:  # (PITCH_OK is 0)
             raise self._configuration_error(status)
         _computeJointJacobians(self._model, self._data, self._q)
 
     def _configuration_error(self, status: int) -> ConfigurationError:
-        """The error of a configuration :meth:`_configure` could not solve (``status`` of the pitch
-        solve; PITCH_OK with a front contact residual above tolerance)."""
+        """The error of a configuration :meth:`_configure` could not solve (``status`` of the
+        configuration stage)."""
         q = self._q
         if status == kernels.PITCH_LEAN:
             return ConfigurationError(f"lean = {float(q[_I_LEAN])!r} rad is at or past 90 degrees: the bicycle "
                                       f"lies on the ground")
-        if status:
+        if status != kernels.PITCH_RESIDUAL:
             return ConfigurationError(f"the front wheel cannot touch the ground at {describe_configuration(q)}: "
                                       f"{_PITCH_FAILURES[status]}")
         height = self._geo[_FRONT_HEIGHT]
@@ -267,7 +282,8 @@ class ReducedODE:
         With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
         (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
         :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
-        The state derivative goes to ``ydot`` (a scratch buffer if not given).
+        The state derivative goes to ``ydot`` (a scratch buffer if not given).  (:meth:`__call__`
+        does the same inline.)
         """
         if ydot is None:
             ydot = self._ydot
@@ -275,31 +291,46 @@ class ReducedODE:
         if not self._k_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         if self.with_work:
-            self.power = ydot[-1] = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
-                                     if (tau is not self._no_tau or self._constant_speed) else 0.0)
+            self._work_rate(tau, ydot)
         self.last_t = t
 
+    def _work_rate(self, tau: np.ndarray, ydot: np.ndarray) -> None:
+        """The applied loads' power into the with-work state's derivative (and :attr:`power`)."""
+        self.power = ydot[-1] = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
+                                 if (tau is not self._no_tau or self._constant_speed) else 0.0)
+
     def _prepare(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Everything of :meth:`_reduced` before the accelerations: the configuration, the dependent
-        rates, ``M`` and ``h`` on Pinocchio's data, the applied loads and the controller's torques
-        (kept for :attr:`last_loads`, :attr:`control`, :attr:`applied`).  Returns ``tau``."""
-        self.last_t = math.nan
-        self._configure(y)
-        ratio = self._k_rates(self._ws, self._J)[0]  # dependent rates
+        """Everything of :meth:`_reduced` before the accelerations: the configuration
+        (:meth:`_configure`, inline: every evaluation passes here, and each Python call and attribute
+        lookup it saves is measurable), the dependent rates, ``M`` and ``h`` on Pinocchio's data, the
+        applied loads and the controller's torques (kept for :attr:`last_loads`, :attr:`control`,
+        :attr:`applied`).  Returns ``tau``."""
+        self.last_t = _NAN
+        # (_checked's test, inline; a stride of one float makes it a vector, so len is its shape.)
+        if not (type(y) is np.ndarray and y.dtype is _FLOAT and y.strides == _STRIDE and len(y) == self._n_state):
+            y = self._checked(y)
+        ws, model, data, q, qdot, J, configure, rates = self._pipeline
+        status = configure(ws, y)
+        if status:  # (PITCH_OK is 0)
+            raise self._configuration_error(status)
+        _computeJointJacobians(model, data, q)
+        ratio = rates(ws, J)  # the dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
-        model, data, q = self._model, self._data, self._q
-        loads = self.loads
-        if callable(loads):
-            loads = loads(t)
         _crba(model, data, q)
-        _nonLinearEffects(model, data, q, self._qdot)
-        if loads is NO_LOADS or not loads.any:
+        _nonLinearEffects(model, data, q, qdot)
+        loads = self.loads
+        if loads is NO_LOADS:
             tau, external = self._no_tau, NO_FORCE
         else:
-            if self._constant_speed and loads.drive_torque:
-                raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-            tau, external = self.bicycle.generalized_loads(q, self._qdot, loads)
+            if callable(loads):
+                loads = loads(t)
+            if loads is NO_LOADS or not loads.any:
+                tau, external = self._no_tau, NO_FORCE
+            else:
+                if self._constant_speed and loads.drive_torque:
+                    raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
+                tau, external = self.bicycle.generalized_loads(q, qdot, loads)
         if self.controller is not None:
             tau = self._controlled(t, y, tau)
         self._tau, self._external, self._loads = tau, external, loads
@@ -340,14 +371,20 @@ class ReducedODE:
         return controlled
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Time derivative of ``y`` (see :meth:`_reduced`)."""
+        """Time derivative of ``y`` (see :meth:`_reduced`, inline here)."""
         self.n_evaluations += 1
-        ydot = np.empty(self._n_state)
+        ydot = _empty(self._n_state)
         try:
-            self._reduced(t, y, ydot)
+            tau = self._prepare(t, y)
+            accelerations, ws, J, M, h = self._final
+            if not accelerations(ws, J, M, h, tau, ydot):
+                raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         except ConfigurationError:
             self.failed_t = t
             raise
+        if self.with_work:
+            self._work_rate(tau, ydot)
+        self.last_t = t
         return ydot
 
     def constraint_check(self, y: np.ndarray) -> tuple[float, float, float]:

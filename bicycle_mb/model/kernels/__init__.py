@@ -39,8 +39,8 @@ later processes load the cache (about 0.3 s, mostly numba's own start-up).
 """
 
 from .nullspace import accelerations, multipliers
-from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVERGENCE, PITCH_OK, PITCH_UNPHYSICAL,
-                            chain_placement, load_state, pitch_solve)
+from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVERGENCE, PITCH_OK, PITCH_RESIDUAL,
+                            PITCH_UNPHYSICAL, chain_placement, load_state, pitch_solve)
 from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
 from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
                       nordsieck_flat, sample_outputs)
@@ -60,5 +60,5 @@ __all__ = [
     # layouts and codes
     "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
     "MULTIPLIERS_AT",
-    "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN",
+    "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "PITCH_RESIDUAL",
 ]

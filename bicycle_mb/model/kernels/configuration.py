@@ -13,8 +13,10 @@ import numpy as np
 from .geometry import FLAT_AXLE, GEO_BLOCK, set_geometry
 from .jit import kernel
 
-#: Status codes of :func:`pitch_solve`.
-PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN = 0, 1, 2, 3, 4
+#: Status codes of :func:`pitch_solve`, and PITCH_RESIDUAL of
+#: :func:`bicycle_mb.model.kernels.stages.stage_configure` (converged, but the front contact's height
+#: residual is above :data:`bicycle_mb.model.contact.PITCH_TOLERANCE`).
+PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN, PITCH_RESIDUAL = 0, 1, 2, 3, 4, 5
 
 #: Newton on the pitch stops once its step is below this (rad); as in :mod:`bicycle_mb.model.contact`.
 _NEWTON_STEP_DONE = 1e-9

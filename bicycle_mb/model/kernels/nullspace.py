@@ -67,15 +67,15 @@ def wheel_zeta(geo, k, t, i, zeta, first_row, rows):
 
 @kernel
 def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu, LU, piv, X,
-                  zeta, s, udot, qddot, work, iq, ydot, T, MT, f, R, g):
+                  zeta, s, udot, qddot, work, iq, ydot, T, MT, f, R, g, Ms):
     """Independent accelerations ``u'`` (first ``nu`` independent speeds; the others' rates held)
     from the null-space form ``T^T M T u' = T^T (tau - h - M s)``, with ``T`` the rate map (``T_ind =
     I``, ``T_dep = -X``) and ``s`` the particular acceleration (``A s = -zeta``, ``s_ind = 0``).
     Also fills ``zeta`` (5), ``s``, ``qddot = T u' + s`` (8) and the state derivative ``ydot``: the
     rates of the coordinates ``iq``, then ``u'``.  Uses the upper triangle of ``M``.  Scratch (their
     first ``nu`` columns): ``T`` and ``MT = M T`` (n, >= nu), ``f`` (n), ``R`` (>= nu, >= nu, the
-    reduced mass matrix and its Cholesky factor), ``g`` (>= nu, the reduced force).  Returns False
-    if the reduced mass matrix is singular."""
+    reduced mass matrix and its Cholesky factor), ``g`` (>= nu, the reduced force) and ``Ms`` (n, n, M's
+    upper triangle mirrored).  Returns False if the reduced mass matrix is singular."""
     n = M.shape[0]
     m = dep.shape[0]
     t = work[:24]
@@ -99,17 +99,19 @@ def accelerations(J, M, h, tau, qdot, geo, rear_chain, front_chain, dep, ind, nu
         T[ind[c], c] = 1.0
         for i in range(m):
             T[dep[i], c] = -X[i, c]
+    # (M's upper triangle, mirrored into the full matrix once: straight loops below, the same products.)
+    for j in range(n):
+        for i in range(j + 1):
+            Ms[i, j] = Ms[j, i] = M[i, j]
     for i in range(n):
         acc = tau[i] - h[i]
         for j in range(n):
-            Mij = M[i, j] if i <= j else M[j, i]
-            acc -= Mij * s[j]
+            acc -= Ms[i, j] * s[j]
         f[i] = acc
         for c in range(nu):
             a = 0.0
             for j in range(n):
-                Mij = M[i, j] if i <= j else M[j, i]
-                a += Mij * T[j, c]
+                a += Ms[i, j] * T[j, c]
             MT[i, c] = a
     for a in range(nu):
         acc = 0.0

@@ -8,8 +8,9 @@ import math
 import numpy as np
 
 from .nullspace import accelerations
-from .configuration import PITCH_FLAT, PITCH_OK, chain_placement, load_state, pitch_solve
-from .geometry import GEO_BLOCK, set_geometry
+from ..contact import PITCH_TOLERANCE
+from .configuration import PITCH_FLAT, PITCH_OK, PITCH_RESIDUAL, chain_placement, load_state, pitch_solve
+from .geometry import GEO_BLOCK, GEO_HEIGHT, set_geometry
 from .jit import kernel
 from .nullspace import multipliers
 from .outputs import mass_centre_z, sample_outputs
@@ -22,7 +23,8 @@ def stage_configure(ws, y):
     """The configuration of ``y`` in the workspace: :func:`load_state` (pitch at its warm start, rear
     contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve` from the
     front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes the next
-    warm start.  Returns the status of the pitch solve."""
+    warm start.  Returns the status of the pitch solve, or PITCH_RESIDUAL where it converged to a front
+    contact more than :data:`~bicycle_mb.model.contact.PITCH_TOLERANCE` from the ground."""
     w = ws[0]
     load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
     for i in range(w.iq.shape[0]):
@@ -41,15 +43,18 @@ def stage_configure(ws, y):
         chain_placement(w.q, w.front_chain[:], w.front_placements[:], w.front_kinds[:], H[:])
         if not set_geometry(w.geo, np.int64(GEO_BLOCK), H[0, 3], H[1, 3], H[2, 3], H[0, 1], H[1, 1], H[2, 1], w.rF):
             return PITCH_FLAT
+        if not abs(w.geo[GEO_BLOCK + GEO_HEIGHT]) <= PITCH_TOLERANCE:
+            return PITCH_RESIDUAL
     return status
 
 
 @kernel
 def stage_rates(ws, J):
-    """:func:`dependent_rates` on the workspace.  Returns (pivot ratio, sign of ``det A_d``)."""
+    """:func:`dependent_rates` on the workspace.  Returns its pivot ratio (one float: the evaluation
+    needs no more, and a tuple costs a conversion a call)."""
     w = ws[0]
     return dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X, w.qdot,
-                           w.work)
+                           w.work)[0]
 
 
 @kernel
@@ -58,7 +63,7 @@ def stage_accelerations(ws, J, M, h, tau, ydot):
     w = ws[0]
     return accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
                          w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
-                         w.reduced_force)
+                         w.reduced_force, w.Ms)
 
 
 @kernel
@@ -71,7 +76,7 @@ def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed
     w = ws[0]
     if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
                          w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
-                         w.reduced_force):
+                         w.reduced_force, w.Ms):
         return False
     com_z, acom_z = mass_centre_z(w.q, w.qdot, w.qddot, J, w.body_chains, w.body_lengths, w.body_placements,
                                   w.body_kinds, w.body_masses, w.body_levers, w.work)

@@ -27,7 +27,7 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
                ("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
                ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
                ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,)),
-               ("T", (n, ni)), ("MT", (n, ni)), ("f", (n,)), ("R", (ni, ni)), ("reduced_force", (ni,))]
+               ("T", (n, ni)), ("MT", (n, ni)), ("f", (n,)), ("R", (ni, ni)), ("reduced_force", (ni,)), ("Ms", (n, n))]
     ints2 = [("body_chains", (n_bodies, n)), ("body_kinds", (n_bodies, n))]
     floats2 = [("body_placements", (n_bodies, n, 4, 4)), ("body_masses", (n_bodies,)), ("body_levers", (n_bodies, 3))]
     return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64, shape) for k, shape in ints2]
@@ -47,7 +47,7 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
     mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
     evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
     ``LU``, ``piv``, ``X``, ``zeta`` and scratch (``work``; ``T``, ``MT``, ``f``, ``R``,
-    ``reduced_force`` for :func:`accelerations`).  Read them from Python as ``ws[name][0]`` (views).
+    ``reduced_force``, ``Ms`` for :func:`accelerations`).  Read them from Python as ``ws[name][0]`` (views).
     """
     ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain),
             ("front_kinds", front_kinds)]
