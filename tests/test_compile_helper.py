@@ -212,16 +212,17 @@ from bicycle_mb.model import kernels
 from bicycle_mb.model.kernels import compile_helper
 from numba.core import types
 c1 = types.Array(types.float64, 1, "C")
+c2 = types.Array(types.float64, 2, "C")
 wanted = kernels.stage_outputs._cache
 other = open(wanted._lock_path, "w")  # (another open file: another holder, as another process)
 fcntl.flock(other, fcntl.LOCK_EX)
 threading.Timer(2.0, other.close).start()
-compile_helper._pending[:] = [("bicycle_mb.model.kernels.outputs", "nordsieck_flat", (c1, types.int64, types.float64, c1))]
+compile_helper._pending[:] = [("bicycle_mb.model.kernels.outputs", "nordsieck", (c2, types.float64, c1))]
 t0 = time.monotonic()
 got = compile_helper._acquire(wanted._key, wanted._lock_path)
 waited = time.monotonic() - t0
 compile_helper._release(wanted._key)
-print(json.dumps({"got": got, "waited": waited, "stolen": [str(s) for s in kernels.nordsieck_flat.signatures],
+print(json.dumps({"got": got, "waited": waited, "stolen": [str(s) for s in kernels.nordsieck.signatures],
                   "pending": len(compile_helper._pending), "held": len(compile_helper._held)}))
 """
 
@@ -229,20 +230,21 @@ print(json.dumps({"got": got, "waited": waited, "stolen": [str(s) for s in kerne
 @POSIX_LOCKS
 def test_a_wait_for_a_lock_compiles_what_the_helper_has_not_got_to(tmp_path):
     """While it waits for a kernel another process holds, a process that holds no lock compiles the
-    helper's requests nobody has taken (here nordsieck_flat, into an empty cache), then takes the lock."""
+    helper's requests nobody has taken (here nordsieck, into an empty cache), then takes the lock."""
     proc = subprocess.run([sys.executable, "-c", STEAL], cwd=ROOT, capture_output=True, text=True, timeout=300,
                           env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path)})
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["got"] is True and out["waited"] >= 2.0
-    assert out["stolen"] == ["(Array(float64, 1, 'C', False, aligned=True), int64, float64, "
+    assert out["stolen"] == ["(Array(float64, 2, 'C', False, aligned=True), float64, "
                              "Array(float64, 1, 'C', False, aligned=True))"]
     assert out["pending"] == 0 and out["held"] == 0
 
 
 def test_every_kernel_has_the_shared_cache():
     """numba's dispatcher keeps its cache as ``_cache`` (private: the helper relies on it)."""
-    for name in ("stage_configure", "stage_outputs", "nordsieck_flat", "mass_centre_z", "singularity_of_rows"):
+    for name in ("stage_configure", "stage_outputs", "stage_rows", "lsoda_sample", "mass_centre_z",
+                 "singularity_of_rows"):
         cache = getattr(kernels, name)._cache
         assert isinstance(cache, compile_helper.SharedCache)
         assert callable(cache.load_overload) and callable(cache.save_overload)
@@ -252,7 +254,7 @@ def test_kernels_have_no_c_callable_wrapper():
     """jit.OPTIONS drops numba's C-callable wrapper where this numba has the option (it does): the
     kernels are compiled with it, and a function compiled with it has no such wrapper in its code."""
     assert jit.OPTIONS == {"no_cfunc_wrapper": True}
-    for dispatcher in (kernels.stage_configure, kernels.stage_outputs, kernels.nordsieck_flat, kernels.multipliers):
+    for dispatcher in (kernels.stage_configure, kernels.stage_outputs, kernels.lsoda_sample, kernels.multipliers):
         assert dispatcher.targetoptions["no_cfunc_wrapper"] is True
     for options, wrapped in (({}, True), (jit.OPTIONS, False)):
         function = numba.njit(**options)(lambda x: x + 1.0)

@@ -45,9 +45,31 @@ def test_entry_points_give_the_dispatchers_results_bitwise(bike, mode):
         near = fast.last_constraint_check(t, y)  # from the rows of the evaluation just made
         assert near is not None and near == slow.last_constraint_check(t, y)
         assert fast.constraint_check(y) == slow.constraint_check(y)
-    # The stand-ins were replaced by what they bound (no per-call binding left).
+    # The stand-ins were replaced by what they bound (no per-call binding left); the batch of rows
+    # (load-free states only) is the next test's.
     for name in ReducedODE._KERNELS:
-        assert not getattr(getattr(fast, name), "__name__", "").startswith("bind_"), name
+        if name != "_k_rows":
+            assert not getattr(getattr(fast, name), "__name__", "").startswith("bind_"), name
+
+
+@pytest.mark.parametrize("mode", [CONSTANT_ENERGY, CONSTANT_SPEED])
+def test_the_batch_of_rows_gives_the_dispatchers_rows_bitwise(bike, mode):
+    rng = np.random.default_rng(20261217)
+    rate = -5.0 / bike.parameters.rR
+    fast = ReducedODE(bike, mode, rear_wheel_rate=rate, with_work=True)
+    slow = _through_dispatchers(ReducedODE(bike, mode, rear_wheel_rate=rate, with_work=True))
+    states = [bike.state(lean=rng.uniform(-0.8, 0.8), steer=rng.uniform(-0.8, 0.8), yaw=rng.uniform(-3, 3),
+                         lean_rate=rng.normal(), steer_rate=rng.normal(), rear_wheel_rate=rate * rng.uniform(0.5, 2))
+              for _ in range(12)]
+    y = np.array([fast.y_from_state(state, work=rng.normal()) for state in states])
+    t, pitch = np.linspace(0.0, 1.0, len(y)), np.array([state.coordinate("pitch") for state in states])
+    rows = [np.zeros((len(y), kernels.N_OUTPUTS + 3)) for _ in range(2)]
+    for _ in range(2):  # (the second call through the entry point bound at the first)
+        fast.output_rows(t, y, pitch, rows[0], 2)
+        slow.output_rows(t, y, pitch, rows[1], 2)
+        np.testing.assert_array_equal(rows[0], rows[1])
+    assert not np.any(rows[0][:, :2]) and not np.any(rows[0][:, -1])  # only the columns asked for
+    assert not getattr(fast._k_rows, "__name__", "").startswith("bind_")
 
 
 def test_an_int_drive_torque_is_taken_as_the_float(bike):

@@ -61,8 +61,8 @@ PYTHON_MUTANTS = {
                            f"D = ((-1.0 if {_on('dJ_sign_in_contact')} else 1.0) * (data.dJ @ Q)).T.tolist()"),
     "contact_direction_in_contact": ("model/contact.py", "d = (-az * ax / horizontal,",
                                      f"d = ((az if {_on('contact_direction_in_contact')} else -az) * ax / horizontal,"),
-    "nan_integrated": ("model/reduced_ode.py", "            raise\n        return ydot",
-                       f"            raise\n        return ydot * (float('nan') if {_on('nan_integrated')} else 1.0)"),
+    "nan_integrated": ("model/reduced_ode.py", "        self.last_t = t\n        return ydot",
+                       f"        self.last_t = t\n        return ydot * (float('nan') if {_on('nan_integrated')} else 1.0)"),
     "reference_raises": ("model/dynamics.py", "        check_mode(mode)\n        q, qdot = _at_origin(state.q), state.qdot",
                          f"        check_mode(mode)\n        if {_on('reference_raises')}:\n"
                          "            raise RuntimeError('deliberately broken reference path')\n"

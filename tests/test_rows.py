@@ -8,7 +8,6 @@ in memory."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -203,30 +202,33 @@ def test_a_failing_stream_leaves_no_file(tmp_path):
         stream(np.zeros((1, len(COLUMNS))))
 
 
-def test_lsoda_history_in_place_equals_scipy_dense_output():
-    """Samples are read from LSODA's work array in place: at times across many steps (orders rising
+def test_lsoda_samples_in_place_equal_scipy_dense_output():
+    """Samples are read from LSODA's work arrays in place: at times across many steps (orders rising
     and falling) the interpolant equals scipy's own dense output to 1e-15 relative (the same
     polynomial, evaluated by Horner)."""
     from scipy.integrate import LSODA
 
     from bicycle_mb.model import kernels
-    from bicycle_mb.motion.stepper import lsoda_history
+    from bicycle_mb.motion.stepper import lsoda_work
 
     bike = Bicycle.from_file(None)
     ode = ReducedODE(bike, MODES[0], rear_wheel_rate=-15.0)
     state = bike.state(lean_rate=0.5, rear_wheel_rate=-15.0)
     ode.pitch_guess = state.coordinate("pitch")
     solver = LSODA(ode, 0.0, ode.y_from_state(state), 5.0, rtol=1e-10, atol=1e-12)
-    orders = set()
+    assert lsoda_work(solver) is not None
+    rwork, iwork, n = lsoda_work(solver)
+    assert not kernels.lsoda_sample(rwork, iwork, n, 0.0, 0.0, np.empty(n))  # no step taken yet: nothing to read
+    orders, rescaled = set(), set()
     for _ in range(120):
         solver.step()
-        flat, n, t_n, h = lsoda_history(solver)
-        orders.add(len(flat) // n)
+        orders.add(int(iwork[13]))
+        rescaled.add(bool(iwork[14] < iwork[13]))
         dense = solver.dense_output()
         out = np.empty(n)
         for t in np.linspace(solver.t_old, solver.t, 5):
-            kernels.nordsieck_flat(flat, n, (t - t_n) / h, out)
+            assert kernels.lsoda_sample(rwork, iwork, n, solver.t, t, out)
             ref = dense(t)
             np.testing.assert_allclose(out, ref, rtol=1e-15, atol=1e-15 * np.max(np.abs(ref)))
     assert len(orders) >= 3
-    assert lsoda_history(object()) is None and math.isfinite(t_n)
+    assert lsoda_work(object()) is None

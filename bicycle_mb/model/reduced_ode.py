@@ -16,17 +16,25 @@ import pinocchio as pin
 
 from . import kernels
 from .contact import PITCH_TOLERANCE
-from .conventions import COORDINATE_NAMES, DEPENDENT_COORDINATES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
 from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
 from .control import CONTROL_OUTPUTS, ControllerError, PDController, StateView
 from .kernels.entry import bind_on_first_call
-from .tree import BODY_JOINTS, BicycleTree
+from .tree_workspace import tree_workspace
 
-__all__ = ["ReducedODE"]
+__all__ = ["ReducedODE", "RowFailure"]
 
-_I_DEP = np.array([INDEX[n] for n in DEPENDENT_COORDINATES])
+
+class RowFailure(ConfigurationError):
+    """The ConfigurationError of the first state of :meth:`ReducedODE.output_rows` that cannot be
+    evaluated (its message), with that state's ``index``: the rows before it are written."""
+
+    def __init__(self, index: int, error: ConfigurationError):
+        super().__init__(str(error))
+        self.index = index
+
 _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_PITCH = INDEX["pitch"]
 _I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
@@ -39,43 +47,6 @@ _STRIDE = (_FLOAT.itemsize,)
 # Pinocchio's calls of every evaluation, bound once (a module attribute lookup each is measurable at
 # 7 us).  The kernels' are bound per instance to their compiled entry points (_bind_kernels).
 _computeJointJacobians, _crba, _nonLinearEffects = pin.computeJointJacobians, pin.crba, pin.nonLinearEffects
-
-
-def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:
-    """Pinocchio indices of the joints supporting ``joint``'s body, from the root down."""
-    return [j for j in tree.model.supports[tree.joint_ids[joint]] if j > 0]
-
-
-def _chain(tree: BicycleTree, joint: str) -> np.ndarray:
-    """Coordinate indices of the joints supporting ``joint``'s body, from the root down."""
-    return np.array([tree.model.joints[j].idx_v for j in _chain_joints(tree, joint)], dtype=np.int64)
-
-
-def _chain_placements(tree: BicycleTree, joint: str) -> np.ndarray:
-    """Each supporting joint's placement in its parent (4x4), from the root down."""
-    return np.array([tree.model.jointPlacements[j].homogeneous for j in _chain_joints(tree, joint)])
-
-
-def _chain_kinds(tree: BicycleTree, joint: str) -> np.ndarray:
-    """Each supporting joint's kind (:data:`bicycle_mb.model.kernels.JOINT_KINDS`), from the root down."""
-    try:
-        return np.array([kernels.JOINT_KINDS[tree.model.joints[j].shortname()] for j in _chain_joints(tree, joint)],
-                        dtype=np.int64)
-    except KeyError as exc:
-        raise ValueError(f"the kernels handle one-degree-of-freedom prismatic and revolute joints, not {exc}") from None
-
-
-def _bodies(tree: BicycleTree) -> list[tuple]:
-    """Per body (joint with mass): its chain, joint placements and kinds, mass and mass centre in
-    the joint's frame, for :func:`bicycle_mb.model.kernels.mass_centre_z`."""
-    model = tree.model
-    out = []
-    for name in BODY_JOINTS.values():
-        j = tree.joint_ids[name]
-        inertia = model.inertias[j]
-        out.append((_chain(tree, name), _chain_placements(tree, name), _chain_kinds(tree, name), float(inertia.mass),
-                    np.array(inertia.lever)))
-    return out
 
 
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
@@ -140,13 +111,7 @@ class ReducedODE:
                                   oMi[self._front_joint].rotation, oMi[self._front_joint].translation)
         self._model, self._data = self.bicycle.model, data
         # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
-        ws = kernels.make_workspace(
-            iq=self._iq, dep=_I_DEP, ind=_I_IND, rear_chain=_chain(tree, "rear_wheel"),
-            front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
-            front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree),
-            rear_mask=tree.support_mask("rear_wheel"), front_mask=tree.support_mask("front_wheel"),
-            i_x=_I_X, i_y=_I_Y, i_yaw=_I_YAW, i_lean=_I_LEAN,
-            i_pitch=_I_PITCH, i_rear_wheel=_I_REAR_WHEEL, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
+        ws = tree_workspace(tree, iq=self._iq, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
         self._geo, self._A = ws["geo"][0], ws["A"][0]
@@ -174,7 +139,7 @@ class ReducedODE:
     _KERNELS = {"_k_configure": kernels.stage_configure, "_k_rates": kernels.stage_rates,
                 "_k_accelerations": kernels.stage_accelerations, "_k_power": kernels.stage_power,
                 "_k_outputs": kernels.stage_outputs, "_k_singularity": kernels.stage_singularity,
-                "_k_singularity_near": kernels.stage_singularity_near}
+                "_k_singularity_near": kernels.stage_singularity_near, "_k_rows": kernels.stage_rows}
 
     def _bind_kernels(self) -> None:
         """Each kernel of :attr:`_KERNELS` called through its compiled entry point, bound at its first
@@ -444,6 +409,49 @@ class ReducedODE:
                                float(self._external[2]), self._constant_speed, float(self._loads.drive_torque), out):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         self.last_t = t
+
+    def output_rows(self, t: np.ndarray, y: np.ndarray, pitch: np.ndarray, rows: np.ndarray,
+                    first_column: int = 0) -> None:
+        """:meth:`output_row` of each state ``y[i]`` at time ``t[i]``, its pitch iteration started
+        from ``pitch[i]``, into ``rows[i, first_column:first_column + N_OUTPUTS]``, for states without
+        applied loads: this object's :attr:`loads` must apply none at those times and there must be no
+        :attr:`controller` (ValueError otherwise).  One compiled pass for the whole batch
+        (:func:`bicycle_mb.model.kernels.stage_rows`): the same row to round-off (the tests check it),
+        several times faster than one :meth:`output_row` each.  A state the pass cannot evaluate is
+        evaluated by :meth:`output_row`, whose ConfigurationError says why (raised as a
+        :class:`RowFailure`, with the state's index; if it evaluates it after all, the pass goes on
+        after it).  ``y`` (m, states), ``rows`` (m, columns) and ``t``,
+        ``pitch`` (m) are C-contiguous float64 arrays.  Afterwards the buffers hold no evaluation
+        (:attr:`last_t` is nan) and the pitch warm start is the last row's."""
+        loads = self.loads
+        if self.controller is not None or callable(loads) or (loads is not NO_LOADS and loads.any):
+            raise ValueError("output_rows evaluates states without applied loads or a controller; use output_row")
+        m = len(t)
+        for name, a, ndim in (("t", t, 1), ("y", y, 2), ("pitch", pitch, 1), ("rows", rows, 2)):
+            if not (type(a) is np.ndarray and a.dtype == _FLOAT and a.ndim == ndim and a.flags.c_contiguous
+                    and len(a) == m):
+                raise ValueError(f"output_rows: {name} must be a C-contiguous float64 array of {ndim} "
+                                 f"dimension(s) and length {m}")
+        if y.shape[1] != self._n_state or not 0 <= first_column <= rows.shape[1] - kernels.N_OUTPUTS:
+            raise ValueError(f"output_rows: y must have {self._n_state} columns and rows room for "
+                             f"{kernels.N_OUTPUTS} columns from column {first_column}")
+        if not rows.flags.writeable:
+            raise ValueError("output_rows: rows must be writeable")
+        self._tau, self._external, self._loads = self._no_tau, NO_FORCE, NO_LOADS
+        k = 0
+        try:
+            while k < m:
+                k += self._k_rows(self._ws, y[k:], pitch[k:], rows[k:], int(first_column), self._constant_speed,
+                                  float(SINGULAR_RCOND))
+                if k < m:  # this state failed in the pass: evaluated alone, it raises the reason
+                    self.pitch_guess = pitch[k]
+                    try:
+                        self.output_row(float(t[k]), y[k], rows[k, first_column:first_column + kernels.N_OUTPUTS])
+                    except ConfigurationError as exc:
+                        raise RowFailure(k, exc) from None
+                    k += 1
+        finally:
+            self.last_t = math.nan
 
     @property
     def q(self) -> np.ndarray:

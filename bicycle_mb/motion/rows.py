@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import ConfigurationError
 from ..model.control import ControllerError
 from ..model.kernels import N_OUTPUTS
-from ..model.reduced_ode import ReducedODE
+from ..model.reduced_ode import ReducedODE, RowFailure
 from .limits import TIME_MATCH
 from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS
 
@@ -140,15 +140,15 @@ class RowTable:
 
     def slot(self, t: float, pitch: float) -> np.ndarray:
         """:meth:`record` for a state not known yet: returns the vector to fill with it."""
-        same = self._np + self._n > 0 and abs(self._t_last - t) <= TIME_MATCH * max(1.0, t)
-        if same:
-            if self._np:
-                self._np -= 1
+        k = self._np
+        if abs(self._t_last - t) <= TIME_MATCH * max(1.0, t):  # (false while there is no sample: nan)
+            if k:
+                k -= 1
             else:  # the last row was evaluated already (and, with a sink, not handed over yet)
                 self._n -= 1
-        elif self._np == PENDING_ROWS:
+        elif k == PENDING_ROWS:
             self.flush()
-        k = self._np
+            k = 0
         self._pt[k] = t
         self._pitch[k] = pitch
         self._np = k + 1
@@ -167,6 +167,7 @@ class RowTable:
         self._np = 0
         # Loads that are the same at every row (no schedule, no controller): their columns once.
         fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads, (0.0, 0.0))
+        batch = fixed is not None and not ode.loads.any
         try:
             k = 0
             while k < m:
@@ -179,20 +180,33 @@ class RowTable:
                 block[:, -1] = ys[:, -1] if ode.with_work else math.nan
                 if fixed is not None:
                     block[:, 1 + N_OUTPUTS:-1] = fixed
+                if batch:  # one compiled pass
+                    try:
+                        ode.output_rows(ts, ys, self._pitch[k: k + j], block, 1)
+                    except RowFailure as exc:
+                        self._fail(exc.index, float(ts[exc.index]), exc)
+                    self._n += j
+                    k += j
+                    continue
                 for i, t in enumerate(ts.tolist()):
                     ode.pitch_guess = self._pitch[k + i]
                     try:
                         ode.output_row(t, ys[i], outs[i])
                     except (ConfigurationError, ControllerError) as exc:
-                        self._n += i
-                        self._t_last = float(self._rows[self._n - 1, 0]) if self._n else math.nan
-                        raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
+                        self._fail(i, t, exc)
                     if fixed is None:
                         block[i, 1 + N_OUTPUTS:-1] = self._load_columns(ode.last_loads, ode.control)
                 self._n += j
                 k += j
         finally:
             ode.pitch_guess = guess
+
+    def _fail(self, i: int, t: float, exc: Exception):
+        """Stop a flush at the block's ``i``-th state (time ``t``), which raised ``exc``: the rows
+        before it kept, SampleFailure raised."""
+        self._n += i
+        self._t_last = float(self._rows[self._n - 1, 0]) if self._n else math.nan
+        raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
 
     @staticmethod
     def _load_columns(loads, control) -> tuple:

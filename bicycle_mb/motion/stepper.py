@@ -4,8 +4,8 @@ sampling of the output states through each step's dense output (their rows are e
 :class:`bicycle_mb.motion.rows.RowTable`).  See :mod:`bicycle_mb.motion.simulate`
 for the events and statuses; this module carries them out.
 
-Relies on private attributes of scipy: LSODA's Nordsieck history in its Fortran work arrays, read
-by :func:`lsoda_history` for sampling, and the dense output's (``yh``, ``h``, ``t`` of
+Relies on private attributes of scipy: LSODA's Nordsieck history in its work arrays, found by
+:func:`lsoda_work` and read in place by :func:`bicycle_mb.model.kernels.lsoda_sample` for sampling, and the dense output's (``yh``, ``h``, ``t`` of
 ``LsodaDenseOutput``), read by :func:`fast_dense`; both fall back to scipy's own evaluation where
 those are missing (a test checks they agree).
 """
@@ -21,11 +21,12 @@ from ..errors import ConfigurationError
 from ..model import kernels
 from ..model.reduced_ode import ReducedODE
 from ..model.control import ControllerError
+from ..model.kernels.entry import bind_on_first_call
 from .limits import MAX_SAMPLES
 from .result import COLUMNS, COMPLETED, FAILED, FELL, INTERRUPTED, SINGULAR
 from .rows import RowTable, SampleFailure
 
-__all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense"]
+__all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense", "lsoda_work"]
 
 #: A run stops (status singular) when the reciprocal condition number of the constraints' dependent-rate
 #: block falls below this at a step's end, or its determinant changes sign over a step (the motion
@@ -67,6 +68,14 @@ class Stepper:
         # accepted step's end.
         self._pitch = self._pitch_accepted = float(pitch0)
         self._det_sign, self._rcond = math.nan, math.nan
+        # The LSODA work arrays of the current solver (_lsoda_work) and the compiled sampler, called
+        # through its entry point once bound (kernels.entry: its argument types are fixed here,
+        # lsoda_work checks them).
+        self._work_of, self._work = None, None
+        self._lsoda_sample = bind_on_first_call(kernels.lsoda_sample, self._bind_sample)
+
+    def _bind_sample(self, fast) -> None:
+        self._lsoda_sample = fast
 
     # samples ------------------------------------------------------------------------------------
     def step_end(self, y: np.ndarray) -> tuple[float, float, float]:
@@ -102,27 +111,45 @@ class Stepper:
 
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output (a solver whose
-        step just ended at ``t_new``: for LSODA its history is read in place, see :func:`lsoda_history`;
-        a step without a sample time reads nothing)."""
+        step just ended at ``t_new``: for LSODA read in place from its work arrays, see
+        :func:`lsoda_work`; a step without a sample time reads nothing)."""
         tk = self._next_sample(t_new)
         if tk is None:
             return
-        history = lsoda_history(dense)
-        if history is None and not callable(dense):
-            dense = dense.dense_output()
-        if history is None:
-            dense = fast_dense(dense)
-        while tk is not None:
-            if history is None:
+        work = self._lsoda_work(dense)
+        if work is None:
+            dense = fast_dense(dense if callable(dense) else dense.dense_output())
+            while tk is not None:
                 self._record(tk, np.asarray(dense(tk), dtype=float))
-            else:
-                flat, n, t_n, h = history
-                kernels.nordsieck_flat(flat, n, (tk - t_n) / h, self.table.slot(tk, self._pitch))
-            self._next_k += 1
-            tk = self._next_sample(t_new)
+                self._next_k += 1
+                tk = self._next_sample(t_new)
+            return
+        rwork, iwork, n = work
+        t_n, sample, slot, pitch = float(dense.t), self._lsoda_sample, self.table.slot, self._pitch
+        # (_next_sample's rule, inline: every sample passes here.)
+        k, dt, limit = self._next_k, self.dt, min(t_new, self.duration) * (1 + 1e-14)
+        while True:
+            out = slot(tk, pitch)
+            if not sample(rwork, iwork, n, t_n, tk, out):  # (no step in the arrays: scipy's own interpolant)
+                out[:] = dense.dense_output()(tk)
+            k += 1
+            tk = k * dt
+            if tk > limit:
+                break
+            tk = min(tk, t_new)
+        self._next_k = k
+
+    def _lsoda_work(self, solver):
+        """:func:`lsoda_work` of ``solver``, remembered for the solver the last call had (a solver's
+        work arrays are the same all its life)."""
+        if solver is not self._work_of:
+            self._work_of, self._work = solver, lsoda_work(solver)
+        return self._work
 
     def _next_sample(self, t_new: float) -> float | None:
-        """The next sample time if it lies in the step ending at ``t_new`` (and in the run), else None."""
+        """The next sample time if it lies in the step ending at ``t_new`` (and in the run), else None.
+        (``tk <= min(t_new, duration) (1 + 1e-14)``, the same test as :meth:`_sample_until`'s loop: the
+        scaling by a positive factor is monotonic.)"""
         tk = self._next_k * self.dt
         if tk > t_new * (1 + 1e-14) or tk > self.duration * (1 + 1e-14):
             return None
@@ -275,25 +302,22 @@ class Stepper:
                       f"t = {t_fall:.6g} s")
 
 
-def lsoda_history(solver):
-    """``(history, n, t, h)`` of the step an LSODA solver just took, read in place from its work
-    array: the Nordsieck history up to the order of that step, column after column (see
-    :func:`bicycle_mb.model.kernels.nordsieck_flat`), with the step's end ``t`` and the scale ``h``, the
-    same interpolant as scipy's ``LSODA._dense_output_impl`` (a test checks both agree) without
-    building its object and copying the history.  None for any other solver, or where the work
-    arrays are not where scipy 1.x keeps them."""
+def lsoda_work(solver):
+    """``(rwork, iwork, n)``: the work arrays of an LSODA solver (scipy's ``LSODA``, whose private
+    ``_lsoda_solver._integrator`` holds them), which :func:`bicycle_mb.model.kernels.lsoda_sample`
+    interpolates a step from in place (the same polynomial as ``LSODA.dense_output``, a test checks
+    they agree), and the state's length.  None for any other solver, or where the arrays are not
+    where scipy 1.x keeps them or not of the types the compiled sampler was bound to (contiguous
+    float64 and int32 vectors)."""
+    if type(solver).__name__ != "LSODA":
+        return None
     integrator = getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
     rwork, iwork = getattr(integrator, "rwork", None), getattr(integrator, "iwork", None)
-    if type(solver).__name__ != "LSODA" or not isinstance(rwork, np.ndarray) or not isinstance(iwork, np.ndarray):
-        return None
-    n, order, h = solver.n, int(iwork[13]), float(rwork[11])
-    if not h or rwork.dtype != np.float64 or len(rwork) < 20 + (order + 1) * n:
-        return None
-    flat = rwork[20:20 + (order + 1) * n]
-    if iwork[14] < order:  # the last column was not rescaled to the next step size (as scipy does)
-        flat = flat.copy()
-        flat[order * n:] *= (h / rwork[10]) ** order
-    return flat, n, float(solver.t), h
+    for array, dtype in ((rwork, np.float64), (iwork, np.int32)):
+        if not (type(array) is np.ndarray and array.dtype == dtype and array.ndim == 1 and array.flags.c_contiguous
+                and len(array) >= 20):
+            return None
+    return rwork, iwork, int(solver.n)
 
 
 def fast_dense(dense):

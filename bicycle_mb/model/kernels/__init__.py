@@ -20,11 +20,16 @@ Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs
     stage_accelerations accelerations                 -> zeta, s, u'       (nullspace.py)
 
 and an output row takes ``stage_outputs`` instead of ``stage_accelerations`` (the accelerations, then
-multipliers, energies, mass centre, residuals, in one call; outputs.py); the step-end check is ``stage_singularity`` (conditioning.py).  The ``stage_*``
-functions (stages.py) are the entry points from Python; each takes the workspace of
-:func:`make_workspace` (workspace.py).  The files, by stage: ``geometry`` (the ``geo`` buffer's
-layout), ``configuration``, ``rates``, ``nullspace`` (accelerations and multipliers), ``outputs``, ``conditioning`` (the singularity check), with
-``linalg`` (LU, Jacobi SVD) beneath them and ``jit`` (compilation and its cache) beneath all.
+multipliers, energies, mass centre, residuals, in one call; outputs.py); the step-end check is
+``stage_singularity`` (conditioning.py).  A batch of output rows without applied loads takes one call
+of ``stage_rows``: the same stages on the tree's kinematics and dynamics computed in compiled code
+(``tree_dynamics``: forward kinematics, Jacobian, mass matrix, nonlinear effects; tested against
+Pinocchio's), so that no Python runs between the rows.  The ``stage_*`` functions (stages.py) are the
+entry points from Python; each takes the workspace of :func:`make_workspace` (workspace.py).  The
+files, by stage: ``geometry`` (the ``geo`` buffer's layout), ``configuration``, ``rates``,
+``nullspace`` (accelerations and multipliers), ``outputs``, ``conditioning`` (the singularity check),
+``tree_dynamics``, with ``linalg`` (LU, Jacobi SVD) beneath them and ``jit`` (compilation and its
+cache) beneath all.
 
 Conventions: paper axes (x forward, y right, z down), the rear contact at the origin (the motion does
 not depend on x and y); coordinate indices those of :mod:`bicycle_mb.model.conventions`, held in the
@@ -43,17 +48,17 @@ from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVER
                             PITCH_UNPHYSICAL, chain_placement, load_state, pitch_solve)
 from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
 from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
-                      nordsieck_flat, sample_outputs)
+                      lsoda_sample, sample_outputs)
 from .rates import dependent_rates
 from .conditioning import singularity_of_rows
-from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_singularity,
-                     stage_singularity_near)
+from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_rows,
+                     stage_singularity, stage_singularity_near)
 from .workspace import make_workspace
 
 __all__ = [
     # the workspace and the entry points from Python
-    "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs",
-    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "nordsieck_flat",
+    "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs", "stage_rows",
+    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "lsoda_sample",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity_of_rows",

@@ -62,6 +62,8 @@ LOCK_TIMEOUT = 120.0
 
 _F2 = types.Array(types.float64, 2, "F")  # Pinocchio's Data matrices (J, M, rotations): column-major
 _C1 = types.Array(types.float64, 1, "C")
+_C2 = types.Array(types.float64, 2, "C")  # (the rows' batches)
+_I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: What the helper compiles, in this order: (module, kernel, the types of its arguments, the stages'
 #: after the workspace), as :class:`bicycle_mb.model.reduced_ode.ReducedODE` and the stepper pass
 #: them (the tests check it).  The output row first: with the accelerations it calls, the costliest,
@@ -70,9 +72,10 @@ _C1 = types.Array(types.float64, 1, "C")
 #: while this process compiles that one (the accelerations themselves in the cache by then), the
 #: helper compiles the others.
 HELPER_STAGES = (
+    ("stages", "stage_rows", (_C2, _C1, _C2, types.int64, types.boolean, types.float64)),
     ("stages", "stage_outputs", (_F2, _F2, _C1, _C1, _C1, _F2, _C1, _F2, _C1, types.float64, types.boolean,
                                  types.float64, _C1)),
-    ("outputs", "nordsieck_flat", (_C1, types.int64, types.float64, _C1)),
+    ("outputs", "lsoda_sample", (_C1, _I1, types.int64, types.float64, types.float64, _C1)),
     ("stages", "stage_singularity_near", (_C1, types.float64)),
     ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
     ("stages", "stage_singularity", (_F2,)),

@@ -142,12 +142,23 @@ def nordsieck(yh, x, out):
 
 
 @kernel
-def nordsieck_flat(history, n, x, out):
-    """:func:`nordsieck` on a history stored column after column (Fortran order: ``history[j * n + i]``
-    is ``yh[i, j]``, as LSODA keeps it in its work array), into ``out[:n]``."""
-    k = history.shape[0] // n
+def lsoda_sample(rwork, iwork, n, t_n, t, out):
+    """The state at ``t`` from the step an LSODA solver just took, into ``out[:n]``, read in place
+    from its work arrays (ODEPACK's layout, as scipy keeps them): the Nordsieck history of that step's
+    order ``iwork[13]`` column after column from ``rwork[20]`` (``rwork[20 + j * n + i]`` is
+    ``yh[i, j]``), the step ``h = rwork[11]`` ending at ``t_n``; where the last column was not yet
+    rescaled to the next step size (``iwork[14]`` below the order), it is, by ``(h / rwork[10])^order``.
+    The polynomial of scipy's ``LSODA`` dense output, by Horner (:func:`nordsieck`).  Returns False
+    (and writes nothing) where the arrays hold no such step (``h`` zero, or too short a work array)."""
+    order = iwork[13]
+    h = rwork[11]
+    if h == 0.0 or order < 0 or rwork.shape[0] < 20 + (order + 1) * n:
+        return False
+    x = (t - t_n) / h
+    scale = (h / rwork[10]) ** order if iwork[14] < order else 1.0
     for i in range(n):
-        acc = history[(k - 1) * n + i]
-        for j in range(k - 2, -1, -1):
-            acc = acc * x + history[j * n + i]
+        acc = rwork[20 + order * n + i] * scale
+        for j in range(order - 1, -1, -1):
+            acc = acc * x + rwork[20 + j * n + i]
         out[i] = acc
+    return True

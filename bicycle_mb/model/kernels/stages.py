@@ -13,19 +13,20 @@ from .configuration import PITCH_FLAT, PITCH_OK, PITCH_RESIDUAL, chain_placement
 from .geometry import GEO_BLOCK, GEO_HEIGHT, set_geometry
 from .jit import kernel
 from .nullspace import multipliers
-from .outputs import mass_centre_z, sample_outputs
+from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
 from .rates import constraint_rows, dependent_rates
 from .conditioning import singularity_of_rows
+from .tree_dynamics import (tree_inertias, tree_kinematics, tree_mass_centre_z, tree_mass_matrix,
+                            tree_nonlinear_effects)
 
 
 @kernel
-def stage_configure(ws, y):
-    """The configuration of ``y`` in the workspace: :func:`load_state` (pitch at its warm start, rear
-    contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve` from the
-    front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes the next
-    warm start.  Returns the status of the pitch solve, or PITCH_RESIDUAL where it converged to a front
+def configure(w, y):
+    """The configuration of ``y`` in the workspace record ``w``: :func:`load_state` (pitch at its warm
+    start, rear contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve`
+    from the front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes
+    the next warm start.  Returns the status of the pitch solve, or PITCH_RESIDUAL where it converged to a front
     contact more than :data:`~bicycle_mb.model.contact.PITCH_TOLERANCE` from the ground."""
-    w = ws[0]
     load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
     for i in range(w.iq.shape[0]):
         if w.iq[i] == w.i_x:
@@ -46,6 +47,12 @@ def stage_configure(ws, y):
         if not abs(w.geo[GEO_BLOCK + GEO_HEIGHT]) <= PITCH_TOLERANCE:
             return PITCH_RESIDUAL
     return status
+
+
+@kernel
+def stage_configure(ws, y):
+    """:func:`configure` on the workspace."""
+    return configure(ws[0], y)
 
 
 @kernel
@@ -127,3 +134,49 @@ def stage_power(ws, M, h, tau, constant_speed):
                             w.work[:n], w.work[24:24 + 2 * m])
         power += drive * w.qdot[w.i_rear_wheel]
     return power
+
+
+@kernel
+def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcond):
+    """The output rows of the states ``Y[i]`` without applied loads (and without a controller), in one
+    compiled pass: row ``i`` into ``rows[i, first_column:first_column + N_OUTPUTS]``, its pitch
+    iteration started from ``pitches[i]``.  Each row is :func:`stage_outputs`' (the same
+    :func:`configure`, :func:`dependent_rates`, :func:`accelerations` and :func:`sample_outputs`) on
+    the tree's Jacobian, mass matrix and nonlinear effects from :mod:`.tree_dynamics` instead of
+    Pinocchio's, the mass centre from the same module's bodies, and with the holonomic residual
+    measured on that module's forward kinematics (not on the contact geometry of :func:`configure`).
+
+    Returns how many rows it wrote: ``len(Y)``, or the index of the first state it cannot evaluate
+    (the pitch solve failed, the rates' pivot ratio is not above ``singular_rcond``, or the reduced
+    mass matrix is singular), which the caller evaluates on its own to say why."""
+    w = ws[0]
+    J, M = w.JT.T, w.Mt.T  # (the layout of Pinocchio's J and M, whose compiled helpers these reuse)
+    for i in range(Y.shape[0]):
+        w.pitch = pitches[i]
+        if configure(w, Y[i]) != PITCH_OK:
+            return i
+        tree_kinematics(w.q, w.tree_parents, w.tree_kinds, w.tree_idx, w.tree_placements, w.oM, w.JT)
+        ratio = dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X,
+                                w.qdot, w.work)[0]
+        if not ratio > singular_rcond:
+            return i
+        tree_inertias(w.tree_parents, w.oM, w.tree_masses, w.tree_levers, w.tree_inertias, w.body, w.composite)
+        tree_mass_matrix(w.tree_parents, w.tree_idx, w.JT, w.composite, w.Mt)
+        tree_nonlinear_effects(w.tree_parents, w.tree_idx, w.JT, w.qdot, w.body, w.gravity, w.motion, w.ht)
+        if not accelerations(J, M, w.ht, w.tau0, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu,
+                             w.LU, w.piv, w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, w.ydot_row, w.T, w.MT,
+                             w.f, w.R, w.reduced_force, w.Ms):
+            return i
+        com_z, acom_z = tree_mass_centre_z(w.tree_parents, w.tree_idx, w.JT, w.qddot, w.body, w.gravity, w.motion)
+        for a in range(3):  # the wheels' placements, as sample_outputs takes Pinocchio's
+            w.pr[a] = w.oM[w.tree_rear, a, 3]
+            w.pf[a] = w.oM[w.tree_front, a, 3]
+            for b in range(3):
+                w.RrT[b, a] = w.oM[w.tree_rear, a, b]
+                w.RfT[b, a] = w.oM[w.tree_front, a, b]
+        sample_outputs(M, w.ht, w.tau0, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch,
+                       w.i_rear_wheel, constant_speed, 0.0, w.RrT.T, w.pr, w.RfT.T, w.pf, w.rR, w.rF, w.mass, w.g,
+                       w.x0, w.y0, com_z, acom_z, 0.0, w.geo, w.row, w.work[:40])
+        for k in range(N_OUTPUTS):
+            rows[i, first_column + k] = w.row[k]
+    return Y.shape[0]

@@ -12,6 +12,8 @@ import functools
 import numpy as np
 
 from .geometry import GEO_SIZE
+from .outputs import N_OUTPUTS
+from .tree_dynamics import INERTIA_SIZE
 
 
 @functools.cache
@@ -28,6 +30,14 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
                ("s", (n,)), ("u", (ni,)), ("udot", (ni,)), ("geo", (GEO_SIZE,)), ("A", (m, n)), ("LU", (m, m)),
                ("Ad", (m, m)), ("X", (m, ni)), ("zeta", (m,)), ("work", (64,)),
                ("T", (n, ni)), ("MT", (n, ni)), ("f", (n,)), ("R", (ni, ni)), ("reduced_force", (ni,)), ("Ms", (n, n))]
+    # The tree of tree_dynamics (one joint per coordinate) and its buffers, for stage_rows.
+    ints += [("tree_parents", n), ("tree_kinds", n), ("tree_idx", n)]
+    scalars_i += ["tree_rear", "tree_front"]
+    buffers += [("tree_placements", (n, 4, 4)), ("tree_masses", (n,)), ("tree_levers", (n, 3)),
+                ("tree_inertias", (n, 3, 3)), ("gravity", (3,)), ("oM", (n, 4, 4)), ("JT", (n, 6)),
+                ("body", (n, INERTIA_SIZE)), ("composite", (n, INERTIA_SIZE)), ("Mt", (n, n)), ("ht", (n,)),
+                ("motion", (n, 18)), ("RrT", (3, 3)), ("pr", (3,)), ("RfT", (3, 3)), ("pf", (3,)),
+                ("row", (N_OUTPUTS,)), ("ydot_row", (n + ni + 1,)), ("tau0", (n,))]
     ints2 = [("body_chains", (n_bodies, n)), ("body_kinds", (n_bodies, n))]
     floats2 = [("body_placements", (n_bodies, n, 4, 4)), ("body_masses", (n_bodies,)), ("body_levers", (n_bodies, 3))]
     return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64, shape) for k, shape in ints2]
@@ -36,7 +46,7 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
 
 
 def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, front_kinds, rear_mask, front_mask,
-                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g) -> np.ndarray:
+                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g, tree) -> np.ndarray:
     """A one-element structured array: the workspace of one :class:`bicycle_mb.model.reduced_ode.ReducedODE`.
 
     Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
@@ -47,7 +57,11 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
     mass, g), the pitch warm start ``pitch``, the rear contact ``x0``, ``y0`` of the state being
     evaluated, and the buffers ``q``, ``qdot``, ``qddot``, ``s``, ``u``, ``udot``, ``geo``, ``A``,
     ``LU``, ``piv``, ``X``, ``zeta`` and scratch (``work``; ``T``, ``MT``, ``f``, ``R``,
-    ``reduced_force``, ``Ms`` for :func:`accelerations`).  Read them from Python as ``ws[name][0]`` (views).
+    ``reduced_force``, ``Ms`` for :func:`accelerations`).  ``tree`` (a dict) is the whole tree for
+    :mod:`.tree_dynamics`, one joint per coordinate in Pinocchio's order: ``parents`` (-1 for the
+    world), ``kinds``, ``idx``, ``placements``, ``masses``, ``levers``, ``inertias``, ``gravity`` and the
+    wheels' joints ``rear``, ``front``; with its buffers (``tree_dynamics`` names them).  Read them from
+    Python as ``ws[name][0]`` (views).
     """
     ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain),
             ("front_kinds", front_kinds)]
@@ -69,4 +83,8 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
         ws["body_placements"][0][b, :len(chain)] = placements
         ws["body_masses"][0][b] = body_mass
         ws["body_levers"][0][b] = lever
+    for name in ("parents", "kinds", "idx", "placements", "masses", "levers", "inertias"):
+        ws[f"tree_{name}"][0] = tree[name]
+    ws["gravity"][0] = tree["gravity"]
+    ws["tree_rear"], ws["tree_front"] = tree["rear"], tree["front"]
     return ws
