@@ -81,20 +81,39 @@ def _gone(pid: int) -> bool:
     return state in ("Z", "X")
 
 
-def _helper_signatures(ode: ReducedODE) -> list[tuple[object, tuple]]:
-    return [(getattr(__import__(module, fromlist=[name]), name), argtypes)
-            for module, name, argtypes in compile_helper.helper_requests(numba.typeof(ode._ws))]
+SIGNATURES = """
+import json, sys
+import numba
+from bicycle_mb.model.dynamics import Bicycle
+from bicycle_mb.model.reduced_ode import ReducedODE
+from bicycle_mb.motion.simulate import simulate
+from bicycle_mb.model.kernels import compile_helper
+bike = Bicycle.from_file({model!r})
+missing = []
+for mode in ("constant-energy", "constant-speed"):
+    simulate(bike, mode=mode, duration=0.5, speed=4.6, initial={{"lean_rate": 0.5}})
+    ode = ReducedODE(bike, mode)
+    ode.constraint_check(ode.y_from_state(bike.state(lean=0.1, rear_wheel_rate=-10.0)))
+    for module, name, argtypes in compile_helper.helper_requests(numba.typeof(ode._ws)):
+        dispatcher = getattr(__import__(module, fromlist=[name]), name)
+        if tuple(argtypes) not in dispatcher.signatures:
+            missing.append(f"{{name}}: {{argtypes}} not in {{dispatcher.signatures}}")
+print(json.dumps(missing))
+"""
 
 
-def test_the_helper_compiles_the_signatures_the_runs_use():
+def test_the_helper_compiles_the_signatures_the_runs_use(tmp_path):
     """What the helper compiles is what the runs call (HELPER_STAGES lists the argument types
-    ReducedODE and the stepper pass; a change there makes the helper's work useless, and this fails)."""
-    _reference_run()
-    for mode in (CONSTANT_ENERGY, CONSTANT_SPEED):
-        ode = ReducedODE(Bicycle.from_file(BENCHMARK), mode)
-        ode.constraint_check(ode.y_from_state(ode.bicycle.state(lean=0.1, rear_wheel_rate=-10.0)))
-        for dispatcher, argtypes in _helper_signatures(ode):
-            assert tuple(argtypes) in dispatcher.signatures, f"{dispatcher.__name__}: {argtypes}"
+    ReducedODE, the stepper and the stages pass, the kernels they call inside included; a change there
+    makes the helper's work useless, and this fails).  In a process that compiles everything itself
+    (an empty cache, no helper), so that the kernels compiled inside others list their signatures too
+    (loaded from the cache they would not)."""
+    proc = subprocess.run([sys.executable, "-c", SIGNATURES.format(model=str(BENCHMARK))], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path),
+                               compile_helper.ENVIRONMENT: "0"})
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
 
 
 @TWO_CORES

@@ -166,7 +166,8 @@ class Stepper:
         schedule, so at ``b`` the value just before it).  A failing evaluation raises
         ConfigurationError and leaves its time in ``ode.failed_t``."""
         ode, loads = self.ode, self.loads
-        self.table.flush()  # the samples so far with the loads of their segment
+        if a > 0.0:  # the samples so far with the loads of their segment (at the start: the first sample's)
+            self.table.flush()
         if callable(loads) and len(self.bounds) > 1:
             b_in = math.nextafter(b, -math.inf)
             ode.loads = lambda t: loads(min(max(t, a), b_in))

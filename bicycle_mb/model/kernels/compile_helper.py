@@ -65,19 +65,26 @@ _C1 = types.Array(types.float64, 1, "C")
 _C2 = types.Array(types.float64, 2, "C")  # (the rows' batches)
 _I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: What the helper compiles, in this order: (module, kernel, the types of its arguments, the stages'
-#: after the workspace), as :class:`bicycle_mb.model.reduced_ode.ReducedODE` and the stepper pass
-#: them (the tests check it).  The output row first: with the accelerations it calls, the costliest,
-#: and a simulation needs it after the configuration, the singularity check and the rates (some 4 s
-#: of compiling here).  Then what a simulation needs after it, the stage of the accelerations last:
-#: while this process compiles that one (the accelerations themselves in the cache by then), the
-#: helper compiles the others.
+#: after the workspace; ``"w.name"`` is the type of the workspace record's field ``name``, as a stage
+#: passes it, ``"w.name[:]"`` that field sliced), as :class:`bicycle_mb.model.reduced_ode.ReducedODE`,
+#: the stepper and the stages pass them (the tests check it).  A simulation needs the configuration,
+#: the singularity check and the rates first (this process compiles them, some 4 s here), then the
+#: accelerations (2 s, the helper's first), then at its first batch of rows the rows' stage: its own
+#: costliest parts (the tree's dynamics, the row's outputs) come next, so that they are in the cache
+#: when it is; the rest last, for this process to take over while it waits (it works from the end).
 HELPER_STAGES = (
+    ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
+    ("tree_dynamics", "tree_terms", ("w.qdot", "w.tree_parents", "w.tree_idx", "w.oM", "w.JT", "w.tree_masses",
+                                     "w.tree_levers", "w.tree_inertias", "w.gravity", "w.body", "w.composite",
+                                     "w.Mt", "w.motion", "w.ht[:]")),
+    ("outputs", "sample_outputs", (_F2, _C1, _C1, "w.q", "w.qdot", "w.qddot", "w.dep", "w.LU", "w.piv", "w.A",
+                                   types.int64, types.int64, types.int64, types.int64, types.boolean, types.float64,
+                                   _F2, _C1, _F2, _C1, *(types.float64,) * 9, "w.geo", _C1, _C1)),
     ("stages", "stage_rows", (_C2, _C1, _C2, types.int64, types.boolean, types.float64)),
-    ("stages", "stage_outputs", (_F2, _F2, _C1, _C1, _C1, _F2, _C1, _F2, _C1, types.float64, types.boolean,
-                                 types.float64, _C1)),
+    ("tree_dynamics", "tree_kinematics", ("w.q", "w.tree_parents", "w.tree_kinds", "w.tree_idx",
+                                          "w.tree_placements", "w.oM", "w.JT")),
     ("outputs", "lsoda_sample", (_C1, _I1, types.int64, types.float64, types.float64, _C1)),
     ("stages", "stage_singularity_near", (_C1, types.float64)),
-    ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
     ("stages", "stage_singularity", (_F2,)),
 )
 
@@ -246,12 +253,26 @@ def _steal() -> bool:
     return False
 
 
+def _argument_type(workspace, given):
+    """A type of :data:`HELPER_STAGES`: as given, or for ``"w.name"`` the type of the workspace
+    record's field ``name`` (a nested array, as a kernel passes ``w.name``), for ``"w.name[:]"``
+    that field sliced (an array)."""
+    if not isinstance(given, str):
+        return given
+    name = given.removeprefix("w.").removesuffix("[:]")
+    field = workspace.dtype.typeof(name)
+    return types.Array(field.dtype, field.ndim, "C") if given.endswith("[:]") else field
+
+
 def helper_requests(workspace) -> list[tuple[str, str, tuple]]:
     """What the helper compiles for a run whose workspace has the numba type ``workspace``: (module,
     kernel name, argument types) of :data:`HELPER_STAGES`, the workspace first for the stages."""
     package = __name__.rpartition(".")[0]
-    return [(f"{package}.{m}", name, (workspace, *rest) if name.startswith("stage_") else rest)
-            for m, name, rest in HELPER_STAGES]
+    out = []
+    for m, name, rest in HELPER_STAGES:
+        argtypes = tuple(_argument_type(workspace, t) for t in rest)
+        out.append((f"{package}.{m}", name, (workspace, *argtypes) if name.startswith("stage_") else argtypes))
+    return out
 
 
 def _start_helper(sig) -> None:

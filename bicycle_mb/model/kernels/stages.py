@@ -16,8 +16,7 @@ from .nullspace import multipliers
 from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
 from .rates import constraint_rows, dependent_rates
 from .conditioning import singularity_of_rows
-from .tree_dynamics import (tree_inertias, tree_kinematics, tree_mass_centre_z, tree_mass_matrix,
-                            tree_nonlinear_effects)
+from .tree_dynamics import tree_kinematics, tree_mass_centre_z, tree_terms
 
 
 @kernel
@@ -150,33 +149,36 @@ def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcon
     (the pitch solve failed, the rates' pivot ratio is not above ``singular_rcond``, or the reduced
     mass matrix is singular), which the caller evaluates on its own to say why."""
     w = ws[0]
-    J, M = w.JT.T, w.Mt.T  # (the layout of Pinocchio's J and M, whose compiled helpers these reuse)
+    # Arguments of the types Pinocchio's J, M, h and wheel placements and the evaluation's tau and
+    # ydot have (J, M and rotations column-major; record fields sliced are arrays, not nested ones):
+    # the helpers compiled for stage_outputs and stage_accelerations serve here as they are.
+    J, M, h, tau, ydot = w.JT.T, w.Mt.T, w.ht[:], w.tau0[:], w.ydot_row[:]
+    Rr, pr, Rf, pf, out = w.RrT.T, w.pr[:], w.RfT.T, w.pf[:], w.row[:]
     for i in range(Y.shape[0]):
         w.pitch = pitches[i]
         if configure(w, Y[i]) != PITCH_OK:
             return i
         tree_kinematics(w.q, w.tree_parents, w.tree_kinds, w.tree_idx, w.tree_placements, w.oM, w.JT)
-        ratio = dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X,
-                                w.qdot, w.work)[0]
+        ratio = dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X, w.qdot,
+                                w.work)[0]
         if not ratio > singular_rcond:
             return i
-        tree_inertias(w.tree_parents, w.oM, w.tree_masses, w.tree_levers, w.tree_inertias, w.body, w.composite)
-        tree_mass_matrix(w.tree_parents, w.tree_idx, w.JT, w.composite, w.Mt)
-        tree_nonlinear_effects(w.tree_parents, w.tree_idx, w.JT, w.qdot, w.body, w.gravity, w.motion, w.ht)
-        if not accelerations(J, M, w.ht, w.tau0, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu,
-                             w.LU, w.piv, w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, w.ydot_row, w.T, w.MT,
-                             w.f, w.R, w.reduced_force, w.Ms):
+        tree_terms(w.qdot, w.tree_parents, w.tree_idx, w.oM, w.JT, w.tree_masses, w.tree_levers, w.tree_inertias,
+                   w.gravity, w.body, w.composite, w.Mt, w.motion, h)
+        if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU,
+                             w.piv, w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
+                             w.reduced_force, w.Ms):
             return i
         com_z, acom_z = tree_mass_centre_z(w.tree_parents, w.tree_idx, w.JT, w.qddot, w.body, w.gravity, w.motion)
         for a in range(3):  # the wheels' placements, as sample_outputs takes Pinocchio's
-            w.pr[a] = w.oM[w.tree_rear, a, 3]
-            w.pf[a] = w.oM[w.tree_front, a, 3]
+            pr[a] = w.oM[w.tree_rear, a, 3]
+            pf[a] = w.oM[w.tree_front, a, 3]
             for b in range(3):
                 w.RrT[b, a] = w.oM[w.tree_rear, a, b]
                 w.RfT[b, a] = w.oM[w.tree_front, a, b]
-        sample_outputs(M, w.ht, w.tau0, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch,
-                       w.i_rear_wheel, constant_speed, 0.0, w.RrT.T, w.pr, w.RfT.T, w.pf, w.rR, w.rF, w.mass, w.g,
-                       w.x0, w.y0, com_z, acom_z, 0.0, w.geo, w.row, w.work[:40])
+        sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch,
+                       w.i_rear_wheel, constant_speed, 0.0, Rr, pr, Rf, pf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z,
+                       acom_z, 0.0, w.geo, out, w.work[:40])
         for k in range(N_OUTPUTS):
-            rows[i, first_column + k] = w.row[k]
+            rows[i, first_column + k] = out[k]
     return Y.shape[0]
