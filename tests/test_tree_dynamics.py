@@ -57,9 +57,11 @@ def test_tree_kinematics_and_dynamics_equal_pinocchios():
             q, v = rng.uniform(-3.0, 3.0, model.nq), rng.uniform(-5.0, 5.0, model.nv)
             tree_dynamics.tree_kinematics(q, w["tree_parents"], w["tree_kinds"], w["tree_idx"], w["tree_placements"],
                                           w["oM"], w["JT"])
-            tree_dynamics.tree_terms(v, w["tree_parents"], w["tree_idx"], w["oM"], w["JT"], w["tree_masses"],
-                                     w["tree_levers"], w["tree_inertias"], w["gravity"], w["body"], w["composite"],
-                                     w["Mt"], w["motion"], w["ht"])
+            tree_dynamics.tree_inertias(w["tree_parents"], w["oM"], w["tree_masses"], w["tree_levers"],
+                                        w["tree_inertias"], w["body"], w["composite"])
+            tree_dynamics.tree_mass_matrix(w["tree_parents"], w["tree_idx"], w["JT"], w["composite"], w["Mt"])
+            tree_dynamics.tree_nonlinear_effects(w["tree_parents"], w["tree_idx"], w["JT"], v, w["body"],
+                                                 w["gravity"], w["motion"], w["ht"])
             pin.computeJointJacobians(model, data, q)
             for t in range(model.njoints - 1):
                 np.testing.assert_allclose(w["oM"][t], data.oMi[t + 1].homogeneous, rtol=0, atol=1e-14)

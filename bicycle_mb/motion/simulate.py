@@ -66,8 +66,6 @@ import math
 import time
 from typing import Callable, Mapping
 
-from scipy import integrate
-
 from ..errors import ConfigurationError
 from ..model.control import ControllerError
 from ..model.dynamics import MODES, Bicycle, Loads
@@ -100,15 +98,29 @@ __all__ = [
     "run_scenario",
 ]
 
-#: The ``solve_ivp`` method names and their solver classes.
-METHODS: dict[str, type] = {
-    "RK23": integrate.RK23,
-    "RK45": integrate.RK45,
-    "DOP853": integrate.DOP853,
-    "Radau": integrate.Radau,
-    "BDF": integrate.BDF,
-    "LSODA": integrate.LSODA,
-}
+class _Methods(dict):
+    """The ``solve_ivp`` method names and their solver classes, each looked up at its first use:
+    ``scipy.integrate``'s (whose import costs a third of a run's start-up), but for LSODA, the
+    default, :func:`bicycle_mb.motion.lsoda.solver_class` (scipy's solver without that import).  Read
+    through ``[name]`` (``get``, ``values`` and ``items`` see the names of those not looked up yet)."""
+
+    def __getitem__(self, name: str) -> type:
+        value = super().__getitem__(name)
+        if isinstance(value, str):
+            if name == "LSODA":
+                from .lsoda import solver_class
+
+                value = solver_class()
+            else:
+                from scipy import integrate
+
+                value = getattr(integrate, value)
+            super().__setitem__(name, value)
+        return value
+
+
+#: The ``solve_ivp`` method names and their solver classes (see :class:`_Methods`).
+METHODS: dict[str, type] = _Methods({name: name for name in ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")})
 
 #: Defaults of the run settings.  The state is O(1) in SI units, so atol 1e-12 is ~100x below rtol.
 DEFAULTS: dict[str, object] = {

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ConfigurationError
 from ..model import kernels
@@ -295,6 +294,8 @@ class Stepper:
 
     def _fell(self, t_old, t_new, dense) -> tuple[str, str]:
         il, limit = self.i_lean, self.fall_lean
+        from scipy.optimize import brentq  # (here only: a run that does not fall needs no root finder)
+
         g = lambda s: abs(float(dense(s)[il])) - limit  # noqa: E731
         t_fall = t_new if g(t_old) >= 0 else brentq(g, t_old, t_new, xtol=1e-13, rtol=4 * np.finfo(float).eps)
         self._sample_until(t_fall, dense)
@@ -304,15 +305,17 @@ class Stepper:
 
 
 def lsoda_work(solver):
-    """``(rwork, iwork, n)``: the work arrays of an LSODA solver (scipy's ``LSODA``, whose private
-    ``_lsoda_solver._integrator`` holds them), which :func:`bicycle_mb.model.kernels.lsoda_sample`
-    interpolates a step from in place (the same polynomial as ``LSODA.dense_output``, a test checks
-    they agree), and the state's length.  None for any other solver, or where the arrays are not
+    """``(rwork, iwork, n)``: the work arrays of an LSODA solver (:class:`bicycle_mb.motion.lsoda.LSODA`,
+    or scipy's ``LSODA``, whose private ``_lsoda_solver._integrator`` holds them), which
+    :func:`bicycle_mb.model.kernels.lsoda_sample` interpolates a step from in place (the same
+    polynomial as ``LSODA.dense_output``, a test checks they agree), and the state's length.  None for any other solver, or where the arrays are not
     where scipy 1.x keeps them or not of the types the compiled sampler was bound to (contiguous
     float64 and int32 vectors)."""
     if type(solver).__name__ != "LSODA":
         return None
-    integrator = getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
+    # (bicycle_mb.motion.lsoda's LSODA holds them itself; scipy's in its integrator)
+    integrator = solver if hasattr(solver, "rwork") else getattr(getattr(solver, "_lsoda_solver", None),
+                                                                 "_integrator", None)
     rwork, iwork = getattr(integrator, "rwork", None), getattr(integrator, "iwork", None)
     for array, dtype in ((rwork, np.float64), (iwork, np.int32)):
         if not (type(array) is np.ndarray and array.dtype == dtype and array.ndim == 1 and array.flags.c_contiguous

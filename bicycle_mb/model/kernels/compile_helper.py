@@ -74,9 +74,11 @@ _I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: when it is; the rest last, for this process to take over while it waits (it works from the end).
 HELPER_STAGES = (
     ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
-    ("tree_dynamics", "tree_terms", ("w.qdot", "w.tree_parents", "w.tree_idx", "w.oM", "w.JT", "w.tree_masses",
-                                     "w.tree_levers", "w.tree_inertias", "w.gravity", "w.body", "w.composite",
-                                     "w.Mt", "w.motion", "w.ht[:]")),
+    ("tree_dynamics", "tree_nonlinear_effects", ("w.tree_parents", "w.tree_idx", "w.JT", "w.qdot", "w.body",
+                                                 "w.gravity", "w.motion", "w.ht[:]")),
+    ("tree_dynamics", "tree_inertias", ("w.tree_parents", "w.oM", "w.tree_masses", "w.tree_levers",
+                                        "w.tree_inertias", "w.body", "w.composite")),
+    ("tree_dynamics", "tree_mass_matrix", ("w.tree_parents", "w.tree_idx", "w.JT", "w.composite", "w.Mt")),
     ("outputs", "sample_outputs", (_F2, _C1, _C1, "w.q", "w.qdot", "w.qddot", "w.dep", "w.LU", "w.piv", "w.A",
                                    types.int64, types.int64, types.int64, types.int64, types.boolean, types.float64,
                                    _F2, _C1, _F2, _C1, *(types.float64,) * 9, "w.geo", _C1, _C1)),

@@ -30,7 +30,7 @@ from numba import njit
 from ...errors import CompileNotice
 from .compile_helper import share
 
-__all__ = ["kernel", "inline", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE", "OPTIONS"]
+__all__ = ["kernel", "refresh_cache", "SOURCES", "CACHE_FOLDER", "COMPILE_MESSAGE", "OPTIONS"]
 
 _HERE = Path(__file__).resolve().parent
 #: The files whose content the compiled kernels depend on.
@@ -98,13 +98,6 @@ def kernel(function):
         return njit(cache=False, **OPTIONS)(function)
     share(dispatcher)  # (the first compile on two cores, see compile_helper.py)
     return dispatcher
-
-
-def inline(function):
-    """A helper the kernels that call it compile into themselves (numba's ``inline="always"``): no
-    compiled function, cache entry or call of its own (each compiled function costs a fraction of a
-    second of the first run).  Not cached: called from Python it compiles anew in each process."""
-    return njit(inline="always", **OPTIONS)(function)
 
 
 #: What :class:`~bicycle_mb.errors.CompileNotice` says.

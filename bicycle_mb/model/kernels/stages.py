@@ -16,7 +16,8 @@ from .nullspace import multipliers
 from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
 from .rates import constraint_rows, dependent_rates
 from .conditioning import singularity_of_rows
-from .tree_dynamics import tree_kinematics, tree_mass_centre_z, tree_terms
+from .tree_dynamics import (tree_inertias, tree_kinematics, tree_mass_centre_z, tree_mass_matrix,
+                            tree_nonlinear_effects)
 
 
 @kernel
@@ -163,8 +164,9 @@ def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcon
                                 w.work)[0]
         if not ratio > singular_rcond:
             return i
-        tree_terms(w.qdot, w.tree_parents, w.tree_idx, w.oM, w.JT, w.tree_masses, w.tree_levers, w.tree_inertias,
-                   w.gravity, w.body, w.composite, w.Mt, w.motion, h)
+        tree_inertias(w.tree_parents, w.oM, w.tree_masses, w.tree_levers, w.tree_inertias, w.body, w.composite)
+        tree_mass_matrix(w.tree_parents, w.tree_idx, w.JT, w.composite, w.Mt)
+        tree_nonlinear_effects(w.tree_parents, w.tree_idx, w.JT, w.qdot, w.body, w.gravity, w.motion, h)
         if not accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU,
                              w.piv, w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
                              w.reduced_force, w.Ms):

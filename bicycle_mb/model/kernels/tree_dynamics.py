@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import inline, kernel
+from .jit import kernel
 
 #: Layout of one spatial inertia in the workspace's inertia rows: mass, first moment (3), the
 #: rotational inertia about the origin's upper triangle (xx, xy, xz, yy, yz, zz).
@@ -74,7 +74,7 @@ def tree_kinematics(q, parents, kinds, idx, placements, oM, JT):
             col[3], col[4], col[5] = ax, ay, az
 
 
-@inline
+@kernel
 def tree_inertias(parents, oM, masses, levers, inertias, body, composite):
     """Each joint's body inertia in the world (:data:`INERTIA_SIZE` numbers, module docstring) into
     ``body[t]``, and the composite inertia of the subtree it carries into ``composite[t]``, from the
@@ -122,7 +122,7 @@ def tree_inertias(parents, oM, masses, levers, inertias, body, composite):
                 composite[p, k] += composite[t, k]
 
 
-@inline
+@kernel
 def momentum(Y, vx, vy, vz, wx, wy, wz):
     """The momentum ``(m v - h x w, I_O w + h x v)`` of the spatial inertia ``Y`` (its
     :data:`INERTIA_SIZE` numbers) moving with the motion ``(v, w)``."""
@@ -137,7 +137,7 @@ def momentum(Y, vx, vy, vz, wx, wy, wz):
     return fx, fy, fz, nx, ny, nz
 
 
-@inline
+@kernel
 def tree_mass_matrix(parents, idx, JT, composite, Mt):
     """The joint-space mass matrix into ``Mt`` (whole, symmetric), by composite rigid bodies:
     ``M[idx[k], idx[t]] = S_k . (Y_t S_t)`` for every joint ``k`` supporting ``t`` (``Y_t`` the composite
@@ -159,7 +159,7 @@ def tree_mass_matrix(parents, idx, JT, composite, Mt):
             k = parents[k]
 
 
-@inline
+@kernel
 def tree_nonlinear_effects(parents, idx, JT, qdot, body, gravity, motion, h):
     """The nonlinear effects ``h(q, q')`` (Coriolis, centrifugal and gravity forces: ``M q'' + h =
     tau``) into ``h``, by recursive Newton-Euler with ``q'' = 0``: outward, each body's velocity ``V_t =
@@ -210,17 +210,6 @@ def tree_nonlinear_effects(parents, idx, JT, qdot, body, gravity, motion, h):
         if p >= 0:
             for k in range(6):
                 motion[p, 12 + k] += F[k]
-
-
-@kernel
-def tree_terms(qdot, parents, idx, oM, JT, masses, levers, inertias, gravity, body, composite, Mt, motion, h):
-    """After :func:`tree_kinematics` (placements ``oM``, Jacobian ``JT`` transposed), at the rates
-    ``qdot``: :func:`tree_inertias` (``body``, ``composite``), :func:`tree_mass_matrix` (``Mt``) and
-    :func:`tree_nonlinear_effects` (``h``, with ``motion``), in one compiled function (each compiled
-    function costs a fraction of a second of the first run)."""
-    tree_inertias(parents, oM, masses, levers, inertias, body, composite)
-    tree_mass_matrix(parents, idx, JT, composite, Mt)
-    tree_nonlinear_effects(parents, idx, JT, qdot, body, gravity, motion, h)
 
 
 @kernel
