@@ -103,6 +103,40 @@ def test_a_load_free_runs_rows_are_the_single_rows_at_their_states(mode):
             assert row[name] == pytest.approx(ref[i], rel=0, abs=1e-12 * scale[name]), (row["t"], name)
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_a_pd_controlled_runs_rows_are_the_single_rows_at_their_states(mode):
+    """With a PD law (and no other load) the rows still come from the compiled pass, the law's steer
+    torque applied in it: each row equals ReducedODE.outputs with the same controller at the row's
+    state (1e-12 of the column's scale, as above), and its load columns are the law on the row's own
+    state (a formula independent of the kernels: 1e-13 N m, the round-off of four products of gains
+    below 50 and angles, rates below 10)."""
+    bike = Bicycle.from_file(None)
+    rate = -3.0 / bike.parameters.rR
+    law = PDController(lean=40.0, lean_rate=8.0, steer=-5.0, steer_rate=-1.0, reference_lean=0.01, saturation=2.0)
+    run = simulate(bike, mode=mode, duration=1.5, speed=3.0, initial={"lean_rate": 0.5}, controller=law,
+                   sample_interval=0.01)
+    assert run.status == "completed" and len(run.t) == 151
+    ode = ReducedODE(bike, mode, rear_wheel_rate=rate, controller=law)
+    lead = COLUMNS[1:1 + kernels.N_OUTPUTS]
+    scale = {n: max(1.0, float(np.max(np.abs(run[n])))) for n in lead}
+    saturated = 0
+    for k in range(len(run.t)):
+        row = {n: float(run[n][k]) for n in COLUMNS}
+        ode.pitch_guess = row["pitch"]
+        y = np.array([row[n] for n in ode.coordinates] + [row[f"{n}_rate"] for n in ode.speeds])
+        ref = ode.outputs(row["t"], y)
+        for i, name in enumerate(lead):
+            assert row[name] == pytest.approx(ref[i], rel=0, abs=1e-12 * scale[name]), (row["t"], name)
+        torque = (40.0 * (row["lean"] - 0.01) + 8.0 * row["lean_rate"] - 5.0 * row["steer"] - 1.0 * row["steer_rate"])
+        saturated += abs(torque) > 2.0
+        torque = min(max(torque, -2.0), 2.0)
+        assert row["steer_torque"] == pytest.approx(torque, rel=0, abs=1e-13)
+        assert row["control_steer_torque"] == row["steer_torque"]
+        assert row["lean_torque"] == row["control_lean_torque"] == 0.0
+        assert row["applied_force_x"] == row["applied_force_y"] == row["applied_force_z"] == 0.0
+    assert 0 < saturated < len(run.t)  # (both branches of the saturation exercised)
+
+
 def _states(bike, ode, n, rng):
     rate = ode.rear_wheel_rate
     states = [bike.state(lean=rng.uniform(-0.6, 0.6), steer=rng.uniform(-0.6, 0.6), lean_rate=rng.normal(),
@@ -151,8 +185,8 @@ def test_output_rows_takes_load_free_states_and_its_own_kind_of_arrays():
             ode.output_rows(**args)
     for other in (ReducedODE(bike, CONSTANT_ENERGY, loads=Loads(lean_torque=1.0)),
                   ReducedODE(bike, CONSTANT_ENERGY, loads=lambda s: Loads()),
-                  ReducedODE(bike, CONSTANT_ENERGY, controller=PDController(lean=1.0))):
+                  ReducedODE(bike, CONSTANT_ENERGY, controller=lambda t, state: {"steer_torque": 0.0})):
         y2, pitch2 = _states(bike, other, 4, np.random.default_rng(5))
-        with pytest.raises(ValueError, match="without applied loads or a controller"):
+        with pytest.raises(ValueError, match="without applied loads, with no controller or a PDController"):
             other.output_rows(t, y2, pitch2, rows)
     assert not np.any(rows)

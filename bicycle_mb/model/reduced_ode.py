@@ -43,6 +43,7 @@ _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
 _empty = np.empty
 _NAN = math.nan
+_NO_GAINS = np.zeros(0)  # (output_rows without a controller)
 _STRIDE = (_FLOAT.itemsize,)
 # Pinocchio's calls of every evaluation, bound once (a module attribute lookup each is measurable at
 # 7 us).  The kernels' are bound per instance to their compiled entry points (_bind_kernels).
@@ -411,21 +412,24 @@ class ReducedODE:
         self.last_t = t
 
     def output_rows(self, t: np.ndarray, y: np.ndarray, pitch: np.ndarray, rows: np.ndarray,
-                    first_column: int = 0) -> None:
+                    first_column: int = 0) -> np.ndarray:
         """:meth:`output_row` of each state ``y[i]`` at time ``t[i]``, its pitch iteration started
         from ``pitch[i]``, into ``rows[i, first_column:first_column + N_OUTPUTS]``, for states without
-        applied loads: this object's :attr:`loads` must apply none at those times and there must be no
-        :attr:`controller` (ValueError otherwise).  One compiled pass for the whole batch
-        (:func:`bicycle_mb.model.kernels.stage_rows`): the same row to round-off (the tests check it),
-        several times faster than one :meth:`output_row` each.  A state the pass cannot evaluate is
-        evaluated by :meth:`output_row`, whose ConfigurationError says why (raised as a
+        applied loads: this object's :attr:`loads` must apply none and its :attr:`controller` be None
+        or a :class:`~bicycle_mb.model.control.PDController` (ValueError otherwise).  Returns the
+        controller's steer torque at each state (N m; zeros without one).  One compiled pass for the
+        whole batch (:func:`bicycle_mb.model.kernels.stage_rows`): the same row to round-off (the tests
+        check it), several times faster than one :meth:`output_row` each.  A state the pass cannot
+        evaluate is evaluated by :meth:`output_row`, whose ConfigurationError says why (raised as a
         :class:`RowFailure`, with the state's index; if it evaluates it after all, the pass goes on
-        after it).  ``y`` (m, states), ``rows`` (m, columns) and ``t``,
-        ``pitch`` (m) are C-contiguous float64 arrays.  Afterwards the buffers hold no evaluation
-        (:attr:`last_t` is nan) and the pitch warm start is the last row's."""
-        loads = self.loads
-        if self.controller is not None or callable(loads) or (loads is not NO_LOADS and loads.any):
-            raise ValueError("output_rows evaluates states without applied loads or a controller; use output_row")
+        after it).  ``y`` (m, states), ``rows`` (m, columns) and ``t``, ``pitch`` (m) are C-contiguous
+        float64 arrays.  Afterwards the buffers hold no evaluation (:attr:`last_t` is nan) and the
+        pitch warm start is the last row's."""
+        loads, controller = self.loads, self.controller
+        if callable(loads) or (loads is not NO_LOADS and loads.any) or not (
+                controller is None or type(controller) is PDController):
+            raise ValueError("output_rows evaluates states without applied loads, with no controller or a "
+                             "PDController; use output_row")
         m = len(t)
         for name, a, ndim in (("t", t, 1), ("y", y, 2), ("pitch", pitch, 1), ("rows", rows, 2)):
             if not (type(a) is np.ndarray and a.dtype == _FLOAT and a.ndim == ndim and a.flags.c_contiguous
@@ -437,21 +441,27 @@ class ReducedODE:
                              f"{kernels.N_OUTPUTS} columns from column {first_column}")
         if not rows.flags.writeable:
             raise ValueError("output_rows: rows must be writeable")
+        pd = (np.array([controller.lean, controller.lean_rate, controller.steer, controller.steer_rate,
+                        controller.reference_lean, controller.saturation], dtype=float)
+              if controller is not None else _NO_GAINS)
+        steer = np.zeros(m)
         self._tau, self._external, self._loads = self._no_tau, NO_FORCE, NO_LOADS
         k = 0
         try:
             while k < m:
                 k += self._k_rows(self._ws, y[k:], pitch[k:], rows[k:], int(first_column), self._constant_speed,
-                                  float(SINGULAR_RCOND))
+                                  float(SINGULAR_RCOND), pd, steer[k:])
                 if k < m:  # this state failed in the pass: evaluated alone, it raises the reason
                     self.pitch_guess = pitch[k]
                     try:
                         self.output_row(float(t[k]), y[k], rows[k, first_column:first_column + kernels.N_OUTPUTS])
                     except ConfigurationError as exc:
                         raise RowFailure(k, exc) from None
+                    steer[k] = self._control[1]
                     k += 1
         finally:
             self.last_t = math.nan
+        return steer
 
     @property
     def q(self) -> np.ndarray:

@@ -27,7 +27,7 @@ def tree_workspace(tree: BicycleTree, *, iq: np.ndarray, nu: int, rR: float, rF:
         front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree),
         rear_mask=tree.support_mask("rear_wheel"), front_mask=tree.support_mask("front_wheel"),
         i_x=INDEX["x"], i_y=INDEX["y"], i_yaw=INDEX["yaw"], i_lean=INDEX["lean"], i_pitch=INDEX["pitch"],
-        i_rear_wheel=INDEX["rear_wheel"], nu=nu, rR=rR, rF=rF, mass=mass, g=g, tree=_tree(tree))
+        i_rear_wheel=INDEX["rear_wheel"], i_steer=INDEX["steer"], nu=nu, rR=rR, rF=rF, mass=mass, g=g, tree=_tree(tree))
 
 
 def _chain_joints(tree: BicycleTree, joint: str) -> list[int]:

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigurationError
-from ..model.control import ControllerError
+from ..model.control import ControllerError, PDController
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE, RowFailure
 from .limits import TIME_MATCH
@@ -44,6 +44,8 @@ ROW_WIDTH = 1 + N_OUTPUTS + len(LOAD_COLUMNS)
 _LEAD = len(COLUMNS) - len(LOAD_COLUMNS)
 _COL = {name: i for i, name in enumerate(COLUMNS[:_LEAD])} | {name: 1 + N_OUTPUTS + i
                                                              for i, name in enumerate(LOAD_COLUMNS)}
+#: The load columns but the work, by name: their place in a row's block after the outputs.
+_LOAD = {name: i for i, name in enumerate(LOAD_COLUMNS[:-1])}
 
 
 class SampleFailure(Exception):
@@ -167,7 +169,10 @@ class RowTable:
         self._np = 0
         # Loads that are the same at every row (no schedule, no controller): their columns once.
         fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads, (0.0, 0.0))
-        batch = fixed is not None and not ode.loads.any
+        # One compiled pass for the batch where no load applies (ReducedODE.output_rows): a PD law's
+        # steer torque is its only load then.
+        batch = (not callable(ode.loads) and not ode.loads.any
+                 and (ode.controller is None or type(ode.controller) is PDController))
         try:
             k = 0
             while k < m:
@@ -182,9 +187,13 @@ class RowTable:
                     block[:, 1 + N_OUTPUTS:-1] = fixed
                 if batch:  # one compiled pass
                     try:
-                        ode.output_rows(ts, ys, self._pitch[k: k + j], block, 1)
+                        steer = ode.output_rows(ts, ys, self._pitch[k: k + j], block, 1)
                     except RowFailure as exc:
                         self._fail(exc.index, float(ts[exc.index]), exc)
+                    if fixed is None:  # the PD law's torque: the steer torque and the controller's
+                        loads = block[:, 1 + N_OUTPUTS:-1]
+                        loads[:] = 0.0
+                        loads[:, _LOAD["steer_torque"]] = loads[:, _LOAD["control_steer_torque"]] = steer
                     self._n += j
                     k += j
                     continue

@@ -137,10 +137,14 @@ def stage_power(ws, M, h, tau, constant_speed):
 
 
 @kernel
-def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcond):
+def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcond, pd, steer_torques):
     """The output rows of the states ``Y[i]`` without applied loads (and without a controller), in one
     compiled pass: row ``i`` into ``rows[i, first_column:first_column + N_OUTPUTS]``, its pitch
-    iteration started from ``pitches[i]``.  Each row is :func:`stage_outputs`' (the same
+    iteration started from ``pitches[i]``.  With ``pd`` (the gains of a
+    :class:`bicycle_mb.model.control.PDController`: lean, lean rate, steer, steer rate, reference
+    lean, saturation; empty for none) its steer torque, evaluated on the row's state as
+    :meth:`bicycle_mb.model.reduced_ode.ReducedODE` does, is applied and kept in ``steer_torques[i]``.
+    Each row is :func:`stage_outputs`' (the same
     :func:`configure`, :func:`dependent_rates`, :func:`accelerations` and :func:`sample_outputs`) on
     the tree's Jacobian, mass matrix and nonlinear effects from :mod:`.tree_dynamics` instead of
     Pinocchio's, the mass centre from the same module's bodies, and with the holonomic residual
@@ -155,6 +159,8 @@ def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcon
     # the helpers compiled for stage_outputs and stage_accelerations serve here as they are.
     J, M, h, tau, ydot = w.JT.T, w.Mt.T, w.ht[:], w.tau0[:], w.ydot_row[:]
     Rr, pr, Rf, pf, out = w.RrT.T, w.pr[:], w.RfT.T, w.pf[:], w.row[:]
+    for k in range(tau.shape[0]):
+        tau[k] = 0.0
     for i in range(Y.shape[0]):
         w.pitch = pitches[i]
         if configure(w, Y[i]) != PITCH_OK:
@@ -164,6 +170,13 @@ def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcon
                                 w.work)[0]
         if not ratio > singular_rcond:
             return i
+        if pd.shape[0]:  # the PD law's steer torque on this state (ReducedODE._controlled's formula)
+            q, qdot = w.q, w.qdot
+            steer = (pd[0] * (q[w.i_lean] - pd[4]) + pd[1] * qdot[w.i_lean] + pd[2] * q[w.i_steer]
+                     + pd[3] * qdot[w.i_steer])
+            steer = min(max(steer, -pd[5]), pd[5])
+            tau[w.i_steer] = steer
+            steer_torques[i] = steer
         tree_inertias(w.tree_parents, w.oM, w.tree_masses, w.tree_levers, w.tree_inertias, w.body, w.composite)
         tree_mass_matrix(w.tree_parents, w.tree_idx, w.JT, w.composite, w.Mt)
         tree_nonlinear_effects(w.tree_parents, w.tree_idx, w.JT, w.qdot, w.body, w.gravity, w.motion, h)

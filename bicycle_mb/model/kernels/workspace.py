@@ -23,7 +23,7 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
     slow path on every call (2.3 us, measured)."""
     ints = [("iq", nq), ("dep", m), ("ind", ni), ("rear_chain", n_rear), ("front_chain", n_front),
             ("front_kinds", n_front), ("piv", m), ("piv2", m), ("body_lengths", n_bodies)]
-    scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu"]
+    scalars_i = ["i_x", "i_y", "i_yaw", "i_lean", "i_pitch", "i_rear_wheel", "nu", "i_steer"]
     scalars_f = ["rR", "rF", "mass", "g", "pitch", "x0", "y0"]
     buffers = [("front_placements", (n_front, 4, 4)), ("H", (4, 4)),
                ("rear_mask", (n,)), ("front_mask", (n,)), ("q", (n,)), ("qdot", (n,)), ("qddot", (n,)),
@@ -46,7 +46,8 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
 
 
 def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, front_kinds, rear_mask, front_mask,
-                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g, tree) -> np.ndarray:
+                   bodies, i_x, i_y, i_yaw, i_lean, i_pitch, i_rear_wheel, nu, rR, rF, mass, g, tree,
+                   i_steer) -> np.ndarray:
     """A one-element structured array: the workspace of one :class:`bicycle_mb.model.reduced_ode.ReducedODE`.
 
     Fields: the index arrays (``iq`` the integrated coordinates in state order, ``dep``/``ind`` the
@@ -66,7 +67,7 @@ def make_workspace(*, iq, dep, ind, rear_chain, front_chain, front_placements, f
     ints = [("iq", iq), ("dep", dep), ("ind", ind), ("rear_chain", rear_chain), ("front_chain", front_chain),
             ("front_kinds", front_kinds)]
     scalars_i = [("i_x", i_x), ("i_y", i_y), ("i_yaw", i_yaw), ("i_lean", i_lean), ("i_pitch", i_pitch),
-                 ("i_rear_wheel", i_rear_wheel), ("nu", nu)]
+                 ("i_rear_wheel", i_rear_wheel), ("nu", nu), ("i_steer", i_steer)]
     scalars_f = [("rR", rR), ("rF", rF), ("mass", mass), ("g", g), ("pitch", 0.0), ("x0", 0.0), ("y0", 0.0)]
     ws = np.zeros(1, dtype=_workspace_dtype(len(rear_mask), len(dep), len(ind), len(iq), len(rear_chain),
                                             len(front_chain), len(bodies)))
