@@ -91,9 +91,15 @@ def test_a_load_free_runs_rows_are_the_single_rows_at_their_states(mode):
     run = simulate(bike, mode=mode, duration=2.0, speed=4.6, initial={"lean_rate": 0.5, "steer": 0.2},
                    sample_interval=0.01)
     assert run.status == "completed" and len(run.t) == 201
-    ode = ReducedODE(bike, mode, rear_wheel_rate=rate)
+    _rows_equal_single_rows(run, ReducedODE(bike, mode, rear_wheel_rate=rate))
+
+
+def _rows_equal_single_rows(run, ode) -> list[dict]:
+    """Assert each row of ``run`` equals ``ode.outputs`` at the row's own state, to 1e-12 of the
+    column's scale (at least 1); returns the rows, by column name."""
     lead = COLUMNS[1:1 + kernels.N_OUTPUTS]
     scale = {n: max(1.0, float(np.max(np.abs(run[n])))) for n in lead}
+    rows = []
     for k in range(len(run.t)):
         row = {n: float(run[n][k]) for n in COLUMNS}
         ode.pitch_guess = row["pitch"]
@@ -101,6 +107,8 @@ def test_a_load_free_runs_rows_are_the_single_rows_at_their_states(mode):
         ref = ode.outputs(row["t"], y)
         for i, name in enumerate(lead):
             assert row[name] == pytest.approx(ref[i], rel=0, abs=1e-12 * scale[name]), (row["t"], name)
+        rows.append(row)
+    return rows
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -116,17 +124,8 @@ def test_a_pd_controlled_runs_rows_are_the_single_rows_at_their_states(mode):
     run = simulate(bike, mode=mode, duration=1.5, speed=3.0, initial={"lean_rate": 0.5}, controller=law,
                    sample_interval=0.01)
     assert run.status == "completed" and len(run.t) == 151
-    ode = ReducedODE(bike, mode, rear_wheel_rate=rate, controller=law)
-    lead = COLUMNS[1:1 + kernels.N_OUTPUTS]
-    scale = {n: max(1.0, float(np.max(np.abs(run[n])))) for n in lead}
     saturated = 0
-    for k in range(len(run.t)):
-        row = {n: float(run[n][k]) for n in COLUMNS}
-        ode.pitch_guess = row["pitch"]
-        y = np.array([row[n] for n in ode.coordinates] + [row[f"{n}_rate"] for n in ode.speeds])
-        ref = ode.outputs(row["t"], y)
-        for i, name in enumerate(lead):
-            assert row[name] == pytest.approx(ref[i], rel=0, abs=1e-12 * scale[name]), (row["t"], name)
+    for row in _rows_equal_single_rows(run, ReducedODE(bike, mode, rear_wheel_rate=rate, controller=law)):
         torque = (40.0 * (row["lean"] - 0.01) + 8.0 * row["lean_rate"] - 5.0 * row["steer"] - 1.0 * row["steer_rate"])
         saturated += abs(torque) > 2.0
         torque = min(max(torque, -2.0), 2.0)
