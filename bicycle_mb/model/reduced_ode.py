@@ -36,9 +36,7 @@ class RowFailure(ConfigurationError):
         self.index = index
 
 _I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
-_I_PITCH = INDEX["pitch"]
-_I_X, _I_Y, _I_YAW, _I_LEAN = INDEX["x"], INDEX["y"], INDEX["yaw"], INDEX["lean"]
-_I_REAR_WHEEL = INDEX["rear_wheel"]
+_I_LEAN = INDEX["lean"]
 _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
 _empty = np.empty
@@ -411,6 +409,15 @@ class ReducedODE:
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         self.last_t = t
 
+    @property
+    def rows_in_one_pass(self) -> bool:
+        """Whether :meth:`output_rows` takes this system's states: its :attr:`loads` (fixed, not a
+        schedule) apply none and its :attr:`controller` is None or a
+        :class:`~bicycle_mb.model.control.PDController`."""
+        loads, controller = self.loads, self.controller
+        return (not callable(loads) and (loads is NO_LOADS or not loads.any)
+                and (controller is None or type(controller) is PDController))
+
     def output_rows(self, t: np.ndarray, y: np.ndarray, pitch: np.ndarray, rows: np.ndarray,
                     first_column: int = 0) -> np.ndarray:
         """:meth:`output_row` of each state ``y[i]`` at time ``t[i]``, its pitch iteration started
@@ -425,11 +432,10 @@ class ReducedODE:
         after it).  ``y`` (m, states), ``rows`` (m, columns) and ``t``, ``pitch`` (m) are C-contiguous
         float64 arrays.  Afterwards the buffers hold no evaluation (:attr:`last_t` is nan) and the
         pitch warm start is the last row's."""
-        loads, controller = self.loads, self.controller
-        if callable(loads) or (loads is not NO_LOADS and loads.any) or not (
-                controller is None or type(controller) is PDController):
+        if not self.rows_in_one_pass:
             raise ValueError("output_rows evaluates states without applied loads, with no controller or a "
                              "PDController; use output_row")
+        controller = self.controller
         m = len(t)
         for name, a, ndim in (("t", t, 1), ("y", y, 2), ("pitch", pitch, 1), ("rows", rows, 2)):
             if not (type(a) is np.ndarray and a.dtype == _FLOAT and a.ndim == ndim and a.flags.c_contiguous

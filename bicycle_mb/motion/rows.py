@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigurationError
-from ..model.control import ControllerError, PDController
+from ..model.control import ControllerError
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE, RowFailure
 from .limits import TIME_MATCH
@@ -171,8 +171,7 @@ class RowTable:
         fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads, (0.0, 0.0))
         # One compiled pass for the batch where no load applies (ReducedODE.output_rows): a PD law's
         # steer torque is its only load then.
-        batch = (not callable(ode.loads) and not ode.loads.any
-                 and (ode.controller is None or type(ode.controller) is PDController))
+        batch = ode.rows_in_one_pass
         try:
             k = 0
             while k < m:

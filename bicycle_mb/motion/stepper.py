@@ -5,8 +5,8 @@ sampling of the output states through each step's dense output (their rows are e
 for the events and statuses; this module carries them out.
 
 Relies on private attributes of scipy: LSODA's Nordsieck history in its work arrays, found by
-:func:`lsoda_work` and read in place by :func:`bicycle_mb.model.kernels.lsoda_sample` for sampling, and the dense output's (``yh``, ``h``, ``t`` of
-``LsodaDenseOutput``), read by :func:`fast_dense`; both fall back to scipy's own evaluation where
+:func:`lsoda_work` and read in place by :func:`bicycle_mb.model.kernels.lsoda_sample` for sampling,
+and the dense output's (``yh``, ``h``, ``t`` of ``LsodaDenseOutput``), read by :func:`fast_dense`; both fall back to scipy's own evaluation where
 those are missing (a test checks they agree).
 """
 
@@ -308,9 +308,9 @@ def lsoda_work(solver):
     """``(rwork, iwork, n)``: the work arrays of an LSODA solver (:class:`bicycle_mb.motion.lsoda.LSODA`,
     or scipy's ``LSODA``, whose private ``_lsoda_solver._integrator`` holds them), which
     :func:`bicycle_mb.model.kernels.lsoda_sample` interpolates a step from in place (the same
-    polynomial as ``LSODA.dense_output``, a test checks they agree), and the state's length.  None for any other solver, or where the arrays are not
-    where scipy 1.x keeps them or not of the types the compiled sampler was bound to (contiguous
-    float64 and int32 vectors)."""
+    polynomial as ``LSODA.dense_output``, a test checks they agree), and the state's length.  None
+    for any other solver, or where the arrays are not where scipy 1.x keeps them or not of the types
+    the compiled sampler was bound to (contiguous float64 and int32 vectors)."""
     if type(solver).__name__ != "LSODA":
         return None
     # (bicycle_mb.motion.lsoda's LSODA holds them itself; scipy's in its integrator)

@@ -25,8 +25,8 @@ def configure(w, y):
     """The configuration of ``y`` in the workspace record ``w``: :func:`load_state` (pitch at its warm
     start, rear contact at the origin, its x and y kept in ``x0``, ``y0``), then :func:`pitch_solve`
     from the front wheel placement at the guess by :func:`chain_placement`; the solved pitch becomes
-    the next warm start.  Returns the status of the pitch solve, or PITCH_RESIDUAL where it converged to a front
-    contact more than :data:`~bicycle_mb.model.contact.PITCH_TOLERANCE` from the ground."""
+    the next warm start.  Returns the status of the pitch solve, or PITCH_RESIDUAL where it converged
+    to a front contact more than :data:`~bicycle_mb.model.contact.PITCH_TOLERANCE` from the ground."""
     load_state(y, w.iq, w.i_x, w.i_y, w.i_pitch, w.pitch, w.q, w.nu, w.u)
     for i in range(w.iq.shape[0]):
         if w.iq[i] == w.i_x:
@@ -138,17 +138,16 @@ def stage_power(ws, M, h, tau, constant_speed):
 
 @kernel
 def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcond, pd, steer_torques):
-    """The output rows of the states ``Y[i]`` without applied loads (and without a controller), in one
-    compiled pass: row ``i`` into ``rows[i, first_column:first_column + N_OUTPUTS]``, its pitch
-    iteration started from ``pitches[i]``.  With ``pd`` (the gains of a
-    :class:`bicycle_mb.model.control.PDController`: lean, lean rate, steer, steer rate, reference
-    lean, saturation; empty for none) its steer torque, evaluated on the row's state as
-    :meth:`bicycle_mb.model.reduced_ode.ReducedODE` does, is applied and kept in ``steer_torques[i]``.
-    Each row is :func:`stage_outputs`' (the same
-    :func:`configure`, :func:`dependent_rates`, :func:`accelerations` and :func:`sample_outputs`) on
-    the tree's Jacobian, mass matrix and nonlinear effects from :mod:`.tree_dynamics` instead of
-    Pinocchio's, the mass centre from the same module's bodies, and with the holonomic residual
-    measured on that module's forward kinematics (not on the contact geometry of :func:`configure`).
+    """The output rows of the states ``Y[i]`` without applied loads, in one compiled pass: row ``i``
+    into ``rows[i, first_column:first_column + N_OUTPUTS]``, its pitch iteration started from
+    ``pitches[i]``.  With ``pd`` (the gains of a :class:`bicycle_mb.model.control.PDController`:
+    lean, lean rate, steer, steer rate, reference lean, saturation; empty for none) its steer torque,
+    evaluated on the row's state as :meth:`bicycle_mb.model.reduced_ode.ReducedODE` does, is applied
+    and kept in ``steer_torques[i]``.  Each row is :func:`stage_outputs`' (the same :func:`configure`,
+    :func:`dependent_rates`, :func:`accelerations` and :func:`sample_outputs`) on the tree's
+    Jacobian, mass matrix and nonlinear effects from :mod:`.tree_dynamics` instead of Pinocchio's, the
+    mass centre from the same module's bodies, and with the holonomic residual measured on that
+    module's forward kinematics (not on the contact geometry of :func:`configure`).
 
     Returns how many rows it wrote: ``len(Y)``, or the index of the first state it cannot evaluate
     (the pitch solve failed, the rates' pivot ratio is not above ``singular_rcond``, or the reduced
