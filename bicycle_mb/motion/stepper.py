@@ -6,8 +6,8 @@ for the events and statuses; this module carries them out.
 
 Relies on private attributes of scipy: LSODA's Nordsieck history in its work arrays, found by
 :func:`lsoda_work` and read in place by :func:`bicycle_mb.model.kernels.lsoda_sample` for sampling,
-and the dense output's (``yh``, ``h``, ``t`` of ``LsodaDenseOutput``), read by :func:`fast_dense`; both fall back to scipy's own evaluation where
-those are missing (a test checks they agree).
+and the dense output's (``yh``, ``h``, ``t`` of ``LsodaDenseOutput``), read by :func:`fast_dense`;
+both fall back to scipy's own evaluation where those are missing (a test checks they agree).
 """
 
 from __future__ import annotations
