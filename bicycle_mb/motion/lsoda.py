@@ -3,13 +3,14 @@ the same calls to it as ``scipy.integrate.LSODA``, for a simulation's start-up.
 
 Importing ``scipy.integrate`` takes a sixth of a ``bicycle-mb simulate`` process here (0.15 s after
 numba, which imports scipy.linalg itself: the package imports scipy.special, scipy.optimize and
-scipy.sparse, none of which a run needs).  :class:`LSODA` loads only the solver's extension module,
+scipy.sparse, none of which a run needs). :class:`LSODA` loads only the solver's extension module,
 ``scipy.integrate._odepack`` (10 ms), and drives it exactly as scipy's ``LSODA`` solver class
 (``scipy/integrate/_ivp/lsoda.py`` with ``_ode.lsoda``) does: the same work arrays and settings, one
-``itask = 5`` call per step (one step, never past the end), so every step, state and evaluation is scipy's to the last bit (a test
-steps both side by side).  It is scipy's private interface, of scipy 1.15 and later (the C
-translation of ODEPACK with its state arrays): :func:`solver_class` returns scipy's own ``LSODA``
-where that module or its ``lsoda`` cannot be used as here, and the tests check this one is in use.
+``itask = 5`` call per step (one step, never past the end), so every step, state and evaluation is
+scipy's to the last bit (a test steps both side by side). It is scipy's private interface, of scipy
+1.15 and later (the C translation of ODEPACK with its state arrays): :func:`solver_class` returns
+scipy's own ``LSODA`` where that module or its ``lsoda`` cannot be used as here, and the tests check
+this one is in use.
 
 The interface is the part of ``scipy.integrate.OdeSolver`` the stepper uses: ``step()``, ``status``,
 ``t``, ``y``, ``t_old``, ``n``, ``nfev``, ``dense_output()``, plus the work arrays ``rwork`` and
