@@ -1,7 +1,6 @@
-"""``python -m bicycle_mb``: the ``bicycle-mb`` command line."""
+"""``python -m bicycle_mb``: the ``bicycle-mb`` command line, as a process
+(:func:`bicycle_mb.cli.process_exit.run`: its exit status, without the interpreter's teardown)."""
 
-import sys
+from .cli.process_exit import run
 
-from .cli import main
-
-sys.exit(main())
+run()

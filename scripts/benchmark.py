@@ -30,6 +30,12 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
 * ``interpreter``: a bare ``python -c pass`` process, timed in alternation with the simulate processes;
 * ``light_commands``: whole processes of ``analytic``, ``eig`` and ``--help`` (s).
 
+Every timed process runs with Python's bytecode cache allowed, as a user's installation has it
+(:func:`process_environment`: ``PYTHONDONTWRITEBYTECODE`` is removed from its environment; one
+untimed process of each kind first writes the package's ``.pyc`` files where they are missing).
+With the variable set and no ``.pyc`` files, as in a development sandbox, each process compiles the
+package's modules from source: about 45 ms more on the development host.
+
 Ratios measured in the same run (``ratios``; they hold on a loaded machine where the absolute
 times do not): ``transient_rows_over_bare`` and ``rhs_over_pinocchio_calls`` (each mode, the ratio
 of the medians of the alternated timings) and ``simulate_process_over_interpreter``.
@@ -224,12 +230,21 @@ def time_turn_family(bike: Bicycle, repeat: int) -> tuple[list[float], int]:
     return out, n
 
 
+def process_environment(**extra: str) -> dict[str, str]:
+    """The environment of a timed process: this one's, with Python's bytecode cache allowed
+    (``PYTHONDONTWRITEBYTECODE`` removed, module docstring), plus ``extra``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
+    return env
+
+
 def time_simulate_process(repeat: int, empty_cache: bool = False, interpreter: list | None = None) -> list[float]:
     """A whole ``bicycle-mb simulate`` process on the transient scenario with plots off.  The shipped
     scenario is copied with its model path made absolute and ``[output] plots = false``.  With
     ``empty_cache`` each process gets a new empty numba cache folder (``NUMBA_CACHE_DIR``), so it
-    compiles the kernels first.  With ``interpreter`` (a list), a bare ``python -c pass`` process is
-    timed after each one and appended to it."""
+    compiles the kernels first; without it, one untimed process runs first (the kernels and the
+    package's bytecode in their caches).  With ``interpreter`` (a list), a bare ``python -c pass``
+    process is timed after each one and appended to it."""
     data = tomllib.loads(SCENARIO.read_text())
     model = (SCENARIO.parent / data["model"]).resolve()
     lines = [f"model = {json.dumps(model.as_posix())}"]
@@ -245,16 +260,19 @@ def time_simulate_process(repeat: int, empty_cache: bool = False, interpreter: l
     with tempfile.TemporaryDirectory() as tmp:
         scenario = Path(tmp) / SCENARIO.name
         scenario.write_text("\n".join(lines) + "\n")
-        for i in range(repeat):
-            env = dict(os.environ)
+        for i in range(-1 if not empty_cache else 0, repeat):
+            env = process_environment()
             if empty_cache:
                 env["NUMBA_CACHE_DIR"] = str(Path(tmp) / f"numba-cache-{i}")
             t0 = time.perf_counter()
             proc = subprocess.run([sys.executable, "-m", "bicycle_mb", "simulate", str(scenario), "--out",
                                    str(Path(tmp) / f"out{i}"), "--json"], capture_output=True, text=True, env=env)
-            out.append(time.perf_counter() - t0)
+            if i >= 0:
+                out.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 raise SystemExit(f"simulate process failed: {proc.stderr}")
+            if i < 0:  # the untimed first process
+                continue
             if interpreter is not None:
                 t0 = time.perf_counter()
                 subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
@@ -270,10 +288,12 @@ def time_light_commands(repeat: int) -> dict[str, list[float]]:
     out = {}
     for name, argv in LIGHT_COMMANDS.items():
         out[name] = []
-        for _ in range(repeat):
+        for i in range(repeat + 1):  # the first one untimed
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "bicycle_mb", *argv], check=True, capture_output=True)
-            out[name].append(time.perf_counter() - t0)
+            subprocess.run([sys.executable, "-m", "bicycle_mb", *argv], check=True, capture_output=True,
+                           env=process_environment())
+            if i:
+                out[name].append(time.perf_counter() - t0)
     return out
 
 
@@ -487,7 +507,7 @@ def time_verify_process(repeat: int) -> list[float]:
     for i in range(repeat + 1):
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "bicycle_mb", "verify", "--json"], capture_output=True,
-                              text=True, cwd=ROOT)
+                              text=True, cwd=ROOT, env=process_environment())
         if i:
             out.append(time.perf_counter() - t0)
         if proc.returncode != 0:
