@@ -112,6 +112,9 @@ class ReducedODE:
         # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
         ws = tree_workspace(tree, iq=self._iq, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
+        # The hot stages read J, M and h at their addresses (kernels.pointers: one argument less each
+        # per call); this object holds the views, and so their Data, as long as the workspace.
+        kernels.bind_pinocchio_arrays(ws, self._J, self._M, self._h)
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
         self._geo, self._A = ws["geo"][0], ws["A"][0]
         self._pitch_cell = ws["pitch"]  # (1,) view: the pitch warm start
@@ -154,11 +157,10 @@ class ReducedODE:
         self._gather()
 
     def _gather(self) -> None:
-        """What every evaluation reads, gathered in two tuples (one attribute lookup each instead of
+        """What every evaluation reads, gathered in one tuple (one attribute lookup instead of
         one per name: each saved is measurable in an evaluation); the kernels as bound now."""
-        self._pipeline = (self._ws, self._model, self._data, self._q, self._qdot, self._J, self._k_configure,
-                          self._k_rates)
-        self._final = (self._k_accelerations, self._ws, self._J, self._M, self._h)
+        self._pipeline = (self._ws, self._model, self._data, self._q, self._qdot, self._k_configure, self._k_rates,
+                          self._k_accelerations)
 
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
@@ -240,61 +242,48 @@ class ReducedODE:
             f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
             f"degrees or more from straight ahead?)")
 
-    def _reduced(self, t: float, y: np.ndarray, ydot: np.ndarray | None = None) -> None:
-        """The reduced (null-space) form of the constrained equations at ``(t, y)``, into the buffers.
-
-        With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
-        (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
-        :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
-        The state derivative goes to ``ydot`` (a scratch buffer if not given).  (:meth:`__call__`
-        does the same inline.)
-        """
-        if ydot is None:
-            ydot = self._ydot
-        tau = self._prepare(t, y)
-        if not self._k_accelerations(self._ws, self._J, self._M, self._h, tau, ydot):
-            raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
-        if self.with_work:
-            self._work_rate(tau, ydot)
-        self.last_t = t
-
     def _work_rate(self, tau: np.ndarray, ydot: np.ndarray) -> None:
         """The applied loads' power into the with-work state's derivative (and :attr:`power`)."""
         self.power = ydot[-1] = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
                                  if (tau is not self._no_tau or self._constant_speed) else 0.0)
 
     def _prepare(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Everything of :meth:`_reduced` before the accelerations: the configuration
-        (:meth:`_configure`, inline: every evaluation passes here, and each Python call and attribute
-        lookup it saves is measurable), the dependent rates, ``M`` and ``h`` on Pinocchio's data, the
-        applied loads and the controller's torques (kept for :attr:`last_loads`, :attr:`control`,
-        :attr:`applied`).  Returns ``tau``."""
+        """Everything of an evaluation before the accelerations (:meth:`__call__` does the same
+        inline, :meth:`outputs` calls this): the configuration (:meth:`_configure`, inline), the
+        dependent rates, ``M`` and ``h`` on Pinocchio's data, the applied loads and the controller's
+        torques (:meth:`_applied_tau`).  Returns ``tau``."""
         self.last_t = _NAN
         # (_checked's test, inline; a stride of one float makes it a vector, so len is its shape.)
         if not (type(y) is np.ndarray and y.dtype is _FLOAT and y.strides == _STRIDE and len(y) == self._n_state):
             y = self._checked(y)
-        ws, model, data, q, qdot, J, configure, rates = self._pipeline
+        ws, model, data, q, qdot, configure, rates, _ = self._pipeline
         status = configure(ws, y)
         if status:  # (PITCH_OK is 0)
             raise self._configuration_error(status)
         _computeJointJacobians(model, data, q)
-        ratio = rates(ws, J)  # the dependent rates
+        ratio = rates(ws)  # the dependent rates
         if not ratio > SINGULAR_RCOND:
             raise self._singular(ratio)
         _crba(model, data, q)
         _nonLinearEffects(model, data, q, qdot)
+        if self.loads is NO_LOADS and self.controller is None:
+            tau = self._no_tau
+            self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
+            return tau
+        return self._applied_tau(t, y)
+
+    def _applied_tau(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The generalized forces of the applied loads and of the controller at the configured state,
+        kept with the loads for :attr:`last_loads`, :attr:`control` and :attr:`applied`."""
         loads = self.loads
-        if loads is NO_LOADS:
+        if callable(loads):
+            loads = loads(t)
+        if loads is NO_LOADS or not loads.any:
             tau, external = self._no_tau, NO_FORCE
         else:
-            if callable(loads):
-                loads = loads(t)
-            if loads is NO_LOADS or not loads.any:
-                tau, external = self._no_tau, NO_FORCE
-            else:
-                if self._constant_speed and loads.drive_torque:
-                    raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-                tau, external = self.bicycle.generalized_loads(q, qdot, loads)
+            if self._constant_speed and loads.drive_torque:
+                raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
+            tau, external = self.bicycle.generalized_loads(self._q, self._qdot, loads)
         if self.controller is not None:
             tau = self._controlled(t, y, tau)
         self._tau, self._external, self._loads = tau, external, loads
@@ -335,13 +324,36 @@ class ReducedODE:
         return controlled
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Time derivative of ``y`` (see :meth:`_reduced`, inline here)."""
+        """Time derivative of ``y``: the reduced (null-space) form of the constrained equations.
+
+        With ``A_d q'_d + A_i u = 0`` solved as ``q' = T u`` and the particular acceleration ``s``
+        (``A s = -zeta``, ``s_i = 0``): ``T^T M T u' = T^T (tau - h - M s)``.  Same equations as
+        :meth:`Bicycle.evaluate`'s KKT system (a test checks they agree), without the multipliers.
+        (:meth:`_prepare`, then the accelerations' stage, inline: every evaluation passes here, and
+        each Python call and attribute lookup saved is measurable.)
+        """
         self.n_evaluations += 1
         ydot = _empty(self._n_state)
+        self.last_t = _NAN
+        if not (type(y) is np.ndarray and y.dtype is _FLOAT and y.strides == _STRIDE and len(y) == self._n_state):
+            y = self._checked(y)
+        ws, model, data, q, qdot, configure, rates, accelerations = self._pipeline
         try:
-            tau = self._prepare(t, y)
-            accelerations, ws, J, M, h = self._final
-            if not accelerations(ws, J, M, h, tau, ydot):
+            status = configure(ws, y)
+            if status:  # (PITCH_OK is 0)
+                raise self._configuration_error(status)
+            _computeJointJacobians(model, data, q)
+            ratio = rates(ws)  # the dependent rates
+            if not ratio > SINGULAR_RCOND:
+                raise self._singular(ratio)
+            _crba(model, data, q)
+            _nonLinearEffects(model, data, q, qdot)
+            if self.loads is NO_LOADS and self.controller is None:
+                tau = self._no_tau
+                self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
+            else:
+                tau = self._applied_tau(t, y)
+            if not accelerations(ws, tau, ydot):
                 raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
         except ConfigurationError:
             self.failed_t = t

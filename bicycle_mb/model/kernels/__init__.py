@@ -25,7 +25,9 @@ multipliers, energies, mass centre, residuals, in one call; outputs.py); the ste
 of ``stage_rows``: the same stages on the tree's kinematics and dynamics computed in compiled code
 (``tree_dynamics``: forward kinematics, Jacobian, mass matrix, nonlinear effects; tested against
 Pinocchio's), so that no Python runs between the rows.  The ``stage_*`` functions (stages.py) are the
-entry points from Python; each takes the workspace of :func:`make_workspace` (workspace.py).  The
+entry points from Python; each takes the workspace of :func:`make_workspace` (workspace.py);
+``stage_rates`` and ``stage_accelerations`` read Pinocchio's J, M and h at the addresses
+:func:`bind_pinocchio_arrays` stores in it (``pointers``: one array argument less per call).  The
 files, by stage: ``geometry`` (the ``geo`` buffer's layout), ``configuration``, ``rates``,
 ``nullspace`` (accelerations and multipliers), ``outputs``, ``conditioning`` (the singularity check),
 ``tree_dynamics``, with ``linalg`` (LU, Jacobi SVD) beneath them and ``jit`` (compilation and its
@@ -54,10 +56,11 @@ from .conditioning import singularity_of_rows
 from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_rows,
                      stage_singularity, stage_singularity_near)
 from .workspace import make_workspace
+from .pointers import bind_pinocchio_arrays
 
 __all__ = [
     # the workspace and the entry points from Python
-    "make_workspace", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs", "stage_rows",
+    "make_workspace", "bind_pinocchio_arrays", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs", "stage_rows",
     "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "lsoda_sample",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",

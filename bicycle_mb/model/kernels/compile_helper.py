@@ -73,7 +73,7 @@ _I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: costliest parts (the tree's dynamics, the row's outputs) come next, so that they are in the cache
 #: when it is; the rest last, for this process to take over while it waits (it works from the end).
 HELPER_STAGES = (
-    ("stages", "stage_accelerations", (_F2, _F2, _C1, _C1, _C1)),
+    ("stages", "stage_accelerations", (_C1, _C1)),
     ("tree_dynamics", "tree_nonlinear_effects", ("w.tree_parents", "w.tree_idx", "w.JT", "w.qdot", "w.body",
                                                  "w.gravity", "w.motion", "w.ht[:]")),
     ("tree_dynamics", "tree_inertias", ("w.tree_parents", "w.oM", "w.tree_masses", "w.tree_levers",

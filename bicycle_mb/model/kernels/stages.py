@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import carray, farray
 
 from .nullspace import accelerations
 from ..contact import PITCH_TOLERANCE
@@ -14,6 +15,7 @@ from .geometry import GEO_BLOCK, GEO_HEIGHT, set_geometry
 from .jit import kernel
 from .nullspace import multipliers
 from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
+from .pointers import float64_pointer
 from .rates import constraint_rows, dependent_rates
 from .conditioning import singularity_of_rows
 from .tree_dynamics import (tree_inertias, tree_kinematics, tree_mass_centre_z, tree_mass_matrix,
@@ -56,18 +58,29 @@ def stage_configure(ws, y):
 
 
 @kernel
-def stage_rates(ws, J):
-    """:func:`dependent_rates` on the workspace.  Returns its pivot ratio (one float: the evaluation
-    needs no more, and a tuple costs a conversion a call)."""
+def stage_rates(ws):
+    """:func:`dependent_rates` on the workspace, on Pinocchio's Jacobian at the workspace's address
+    (:mod:`.pointers`).  Returns its pivot ratio (one float: the evaluation needs no more, and a tuple
+    costs a conversion a call); NaN if the address was never set."""
     w = ws[0]
+    if w.J_address == 0:
+        return math.nan
+    J = farray(float64_pointer(w.J_address), (6, w.q.shape[0]))
     return dependent_rates(J, w.geo, w.rear_mask, w.front_mask, w.dep, w.ind, w.u, w.A, w.LU, w.piv, w.X, w.qdot,
                            w.work)[0]
 
 
 @kernel
-def stage_accelerations(ws, J, M, h, tau, ydot):
-    """:func:`accelerations` on the workspace; the state derivative into ``ydot``."""
+def stage_accelerations(ws, tau, ydot):
+    """:func:`accelerations` on the workspace, on Pinocchio's J, M and h at the workspace's addresses
+    (:mod:`.pointers`); the state derivative into ``ydot``.  False if the addresses were never set."""
     w = ws[0]
+    if w.J_address == 0 or w.M_address == 0 or w.h_address == 0:
+        return False
+    n = w.q.shape[0]
+    J = farray(float64_pointer(w.J_address), (6, n))
+    M = farray(float64_pointer(w.M_address), (n, n))
+    h = carray(float64_pointer(w.h_address), (n,))
     return accelerations(J, M, h, tau, w.qdot, w.geo, w.rear_chain, w.front_chain, w.dep, w.ind, w.nu, w.LU, w.piv,
                          w.X, w.zeta, w.s, w.udot, w.qddot, w.work, w.iq, ydot, w.T, w.MT, w.f, w.R,
                          w.reduced_force, w.Ms)

@@ -33,6 +33,8 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
     # The tree of tree_dynamics (one joint per coordinate) and its buffers, for stage_rows.
     ints += [("tree_parents", n), ("tree_kinds", n), ("tree_idx", n)]
     scalars_i += ["tree_rear", "tree_front"]
+    # The addresses of Pinocchio's J, M and nle (pointers.bind_pinocchio_arrays; zero until set).
+    scalars_i += ["J_address", "M_address", "h_address"]
     buffers += [("tree_placements", (n, 4, 4)), ("tree_masses", (n,)), ("tree_levers", (n, 3)),
                 ("tree_inertias", (n, 3, 3)), ("gravity", (3,)), ("oM", (n, 4, 4)), ("JT", (n, 6)),
                 ("body", (n, INERTIA_SIZE)), ("composite", (n, INERTIA_SIZE)), ("Mt", (n, n)), ("ht", (n,)),
