@@ -35,10 +35,10 @@ TWO_CORES = pytest.mark.skipif(not compile_helper._enabled(), reason="no helper 
 #: A short run in each mode, as a process prints it: every sampled column, as exact decimal strings.
 RUN = """
 import json, sys, warnings
+{setup}
 from bicycle_mb.model.dynamics import Bicycle
 from bicycle_mb.motion.simulate import simulate
 from bicycle_mb.model.kernels import compile_helper
-{setup}
 bike = Bicycle.from_file({model!r})
 out = {{}}
 with warnings.catch_warnings(record=True) as caught:
@@ -198,6 +198,59 @@ event.register("numba:compile", Killer())
     no_python = "import sys; sys.executable = '/nonexistent/python'"
     out = _run_process(tmp_path / "no_python", setup=no_python)
     assert out["helper_pid"] is None and out[CONSTANT_SPEED] == reference[CONSTANT_SPEED]
+
+
+EARLY = """
+import json, sys, time
+from bicycle_mb.model.kernels import compile_helper
+helper = compile_helper._helper
+print(json.dumps({"pid": None if helper is None else helper.pid}))
+"""
+
+
+@TWO_CORES
+def test_the_helper_starts_at_import_only_where_the_first_stage_is_not_cached(tmp_path):
+    """With an empty cache the helper is started when the kernels are imported (before any compile),
+    and a process that then compiles nothing leaves no helper behind; with the first stage cached,
+    none is started."""
+    proc = subprocess.run([sys.executable, "-c", EARLY], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "empty")})
+    assert proc.returncode == 0, proc.stderr
+    pid = json.loads(proc.stdout.strip().splitlines()[-1])["pid"]
+    assert pid is not None
+    deadline = time.monotonic() + 10.0
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _gone(pid)
+    # This process's cache holds the first stage once an evaluation has run (the process below uses
+    # the same cache: the same environment).
+    ode = ReducedODE(Bicycle.from_file(BENCHMARK), CONSTANT_ENERGY)
+    ode(0.0, ode.y_from_state(ode.bicycle.state(lean=0.1, rear_wheel_rate=-10.0)))
+    proc = subprocess.run([sys.executable, "-c", EARLY], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["pid"] is None
+
+
+def test_own_first_is_compiled_here_after_the_first_stage_outside_any_other_compile(monkeypatch):
+    """What the run's process takes from the helper's list right after its first stage
+    (OWN_FIRST): those requests, in the list's order, taken off the list, once; nothing while this
+    process is inside another kernel's compile (it holds a lock), until it is not."""
+    requests = [("m", name, ()) for name in ("stage_accelerations", *compile_helper.OWN_FIRST, "stage_rows")]
+    compiled = []
+    monkeypatch.setattr(compile_helper, "_pending", list(requests))
+    monkeypatch.setattr(compile_helper, "_own_first", list(compile_helper.OWN_FIRST))
+    monkeypatch.setattr(compile_helper, "_compile_request", lambda *r: compiled.append(r[1]) or True)
+    monkeypatch.setattr(compile_helper, "_holds_any", lambda: True)
+    compile_helper._compile_own_first()
+    assert compiled == [] and compile_helper._own_first == list(compile_helper.OWN_FIRST)
+    monkeypatch.setattr(compile_helper, "_holds_any", lambda: False)
+    compile_helper._compile_own_first()
+    assert compiled == list(compile_helper.OWN_FIRST)
+    assert compile_helper._pending == [requests[0], requests[-1]] and compile_helper._own_first == []
+    compile_helper._compile_own_first()
+    assert compiled == list(compile_helper.OWN_FIRST)
+    assert set(compile_helper.OWN_FIRST) <= {name for _, name, _ in compile_helper.HELPER_STAGES}
 
 
 @POSIX_LOCKS

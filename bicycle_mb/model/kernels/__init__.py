@@ -70,3 +70,8 @@ __all__ = [
     "MULTIPLIERS_AT",
     "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "PITCH_RESIDUAL",
 ]
+
+# The first run after installing: the compile helper starts now if the first stage is not cached.
+from . import compile_helper as _compile_helper
+
+_compile_helper.start_early(stage_configure)

@@ -5,9 +5,13 @@ numba compiles a kernel at its first call, in the calling process, one after the
 is Python behind a process-wide lock), so the first run after installing compiles every stage in
 turn on one core.  The stages a run needs first (:func:`~.stages.stage_configure`, the singularity
 check, :func:`~.stages.stage_rates`) and the costliest ones it needs later (the output row, the
-accelerations: :data:`HELPER_STAGES`) share few kernels, so at the first cache miss of a stage this
-process starts a helper (``python -c`` running :func:`helper_main`, once per process) that compiles
-:data:`HELPER_STAGES` for this run's workspace type.
+accelerations: :data:`HELPER_STAGES`) share few kernels, so a helper process (``python -c`` running
+:func:`helper_main`, once per process) compiles :data:`HELPER_STAGES` for this run's workspace type,
+which it is given at this process's first cache miss of a stage.  Where the first stage is not in
+the cache at all, the helper is started when the kernels are imported (:func:`start_early`), so that
+its own start-up (0.6 s) is over by then; otherwise at that miss.  Right after its first stage, this
+process compiles :data:`OWN_FIRST` of the helper's list itself, which balances the two processes'
+work (see there).
 
 Both processes compile through :class:`SharedCache`, which at a cache miss takes that kernel's lock
 file (``fcntl.flock``) and looks in the cache again before compiling: a kernel the other process is
@@ -51,7 +55,7 @@ try:
 except ImportError:  # pragma: no cover - not on POSIX: every process compiles alone, as numba does
     fcntl = None
 
-__all__ = ["HELPER_STAGES", "ENVIRONMENT", "LOCK_TIMEOUT", "SharedCache", "share",
+__all__ = ["HELPER_STAGES", "ENVIRONMENT", "LOCK_TIMEOUT", "SharedCache", "share", "start_early",
            "helper_requests", "helper_main"]
 
 #: Set to ``0`` (or ``false``, ``no``, ``off``) to start no helper (the helper runs with ``0``).
@@ -70,8 +74,9 @@ _I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: the stepper and the stages pass them (the tests check it).  A simulation needs the configuration,
 #: the singularity check and the rates first (this process compiles them, some 4 s here), then the
 #: accelerations (2 s, the helper's first), then at its first batch of rows the rows' stage: its own
-#: costliest parts (the tree's dynamics, the row's outputs) come next, so that they are in the cache
-#: when it is; the rest last, for this process to take over while it waits (it works from the end).
+#: costliest parts (the tree's dynamics, the row's outputs: :data:`OWN_FIRST`, which this process
+#: takes) come next, so that they are in the cache when it is; the rest last, for this process to
+#: take over while it waits (it works from the end).
 HELPER_STAGES = (
     ("stages", "stage_accelerations", (_C1, _C1)),
     ("tree_dynamics", "tree_nonlinear_effects", ("w.tree_parents", "w.tree_idx", "w.JT", "w.qdot", "w.body",
@@ -89,6 +94,14 @@ HELPER_STAGES = (
     ("stages", "stage_singularity_near", (_C1, types.float64)),
     ("stages", "stage_singularity", (_F2,)),
 )
+
+#: Of :data:`HELPER_STAGES`, what the run's process compiles itself right after its first stage,
+#: before the singularity check.  The rows' stage, which the helper compiles last and for about 2 s,
+#: needs every one of its callees first; with all of them on the helper, the run's process was idle
+#: for its last second while the helper compiled it.  Taking the row's outputs and the tree's
+#: kinematics (1.3 s together) from the helper lets the rows' stage start that much earlier, and both
+#: processes finish together (a run with an empty cache: 6.9-7.0 s -> 6.1-6.2 s here, measured).
+OWN_FIRST = ("sample_outputs", "tree_kinematics")
 
 
 def _enabled() -> bool:
@@ -195,6 +208,8 @@ class SharedCache:
             self._cache.save_overload(sig, data)
         finally:
             _release(self._key)
+        if self._stage and _own_first:
+            _compile_own_first()
 
 
 class _ReleaseOnFailure(event.Listener):
@@ -230,6 +245,40 @@ _helper: subprocess.Popen | None = None
 _started = False
 #: What the helper was given and nobody has taken yet, in the helper's order (its starter's copy).
 _pending: list[tuple[str, str, tuple]] = []
+#: The names of :data:`OWN_FIRST` not compiled yet, once a helper runs.
+_own_first: list[str] = []
+
+
+def _compile_request(module: str, name: str, argtypes: tuple) -> bool:
+    """Compile (or load) one of the helper's requests here, unless it is compiled already or its lock
+    is taken (the helper is at it); True if it did.  A failure only means it is compiled later, where
+    it is needed."""
+    try:
+        dispatcher = getattr(importlib.import_module(module), name)
+        cache = dispatcher._cache
+        if tuple(argtypes) in dispatcher.overloads or not isinstance(cache, SharedCache):
+            return False
+        if not _acquire(cache._key, cache._lock_path, wait=False):
+            return False
+        try:
+            dispatcher.compile(argtypes)
+        finally:
+            _release(cache._key)
+    except Exception:  # noqa: BLE001 - it was only to get ahead: compiled later where needed
+        return False
+    return True
+
+
+def _compile_own_first() -> None:
+    """Right after this process has compiled its first stage (the configuration), it compiles
+    :data:`OWN_FIRST` of the helper's requests before the next stage it needs (see there)."""
+    if _holds_any():  # (inside another kernel's compile: later)
+        return
+    wanted = set(_own_first)
+    _own_first.clear()
+    for request in [r for r in _pending if r[1] in wanted]:
+        _pending.remove(request)
+        _compile_request(*request)
 
 
 def _steal() -> bool:
@@ -237,21 +286,8 @@ def _steal() -> bool:
     the last of the helper's requests that neither has taken (the helper works from the first), so
     that the wait is not idle; True if it compiled (or loaded) one.  Skips one whose lock is taken."""
     while _pending:
-        module, name, argtypes = _pending.pop()
-        try:
-            dispatcher = getattr(importlib.import_module(module), name)
-            cache = dispatcher._cache
-            if tuple(argtypes) in dispatcher.overloads or not isinstance(cache, SharedCache):
-                continue
-            if not _acquire(cache._key, cache._lock_path, wait=False):
-                continue  # (the helper is at it)
-            try:
-                dispatcher.compile(argtypes)
-            finally:
-                _release(cache._key)
-        except Exception:  # noqa: BLE001 - it was only to fill a wait: compiled later where needed
-            continue
-        return True
+        if _compile_request(*_pending.pop()):
+            return True
     return False
 
 
@@ -277,41 +313,69 @@ def helper_requests(workspace) -> list[tuple[str, str, tuple]]:
     return out
 
 
+def _spawn() -> subprocess.Popen | None:
+    """Start the helper process (once per process, where :func:`_enabled`); it gets ready to compile
+    (its imports and numba's start-up, about 0.6 s) and waits for its requests on stdin."""
+    global _helper
+    if _helper is not None or not _enabled():
+        return _helper
+    root = Path(__file__).resolve().parents[__name__.count(".")]
+    code = (f"import sys; sys.path.insert(0, {str(root)!r}); "
+            f"from {__name__} import helper_main; helper_main()")
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
+    except Exception:  # noqa: BLE001 - no helper (no interpreter, no processes left ...): compile here
+        return None
+    _helper = proc
+    atexit.register(_stop_helper, proc, os.getpid())
+    threading.Thread(target=_reap, args=(proc,), name="kernel compile helper", daemon=True).start()
+    return proc
+
+
+def start_early(dispatcher) -> None:
+    """Start the helper now if the stage ``dispatcher`` (the first one a run calls) has nothing in the
+    cache at all (no index file: the first run after installing, or after the kernels' sources
+    changed), so that it is ready by the run's first cache miss instead of 0.6 s after it.  A process
+    that then compiles nothing only has the helper waiting, until it exits.  Nothing if the cache
+    holds the stage, or where :func:`_enabled` says no."""
+    if _helper is not None or not _enabled():
+        return
+    cache = getattr(dispatcher, "_cache", None)
+    inner = getattr(cache, "_cache", cache)
+    try:
+        index = inner._cache_file._index_path
+    except AttributeError:  # another numba: start at the first miss
+        return
+    if not os.path.exists(index):
+        _spawn()
+
+
 def _start_helper(sig) -> None:
-    """At the first cache miss of a stage (its arguments ``sig``, the workspace first), start the helper
-    process, once per process, where :func:`_enabled`."""
-    global _started, _helper
+    """At the first cache miss of a stage (its arguments ``sig``, the workspace first), give the helper
+    its requests, starting it first if :func:`start_early` did not (once per process)."""
+    global _started
     if _started:
         return
     _started = True
-    if not _enabled():
-        return
     try:
         workspace = sigutils.normalize_signature(sig)[0][0]
     except (TypeError, IndexError):
         return
     if not (isinstance(workspace, types.Array) and isinstance(workspace.dtype, types.Record)):
         return
-    root = Path(__file__).resolve().parents[__name__.count(".")]
-    code = (f"import sys; sys.path.insert(0, {str(root)!r}); "
-            f"from {__name__} import helper_main; helper_main()")
+    proc = _spawn()
+    if proc is None:
+        return
     requests = helper_requests(workspace)
     try:
-        payload = pickle.dumps(requests)
-        proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
-    except Exception:  # noqa: BLE001 - no helper (no interpreter, no processes left ...): compile here
-        return
-    _helper = proc
-    atexit.register(_stop_helper, proc, os.getpid())
-    try:
-        proc.stdin.write(payload)
+        proc.stdin.write(pickle.dumps(requests))
         proc.stdin.flush()
-    except OSError:  # it died at once: this process compiles everything
+    except (OSError, pickle.PicklingError):  # it died: this process compiles everything
         _stop_helper(proc, os.getpid())
         return
-    threading.Thread(target=_reap, args=(proc,), name="kernel compile helper", daemon=True).start()
     _pending[:] = requests
+    _own_first[:] = OWN_FIRST
 
 
 def _reap(proc: subprocess.Popen) -> None:
@@ -351,7 +415,13 @@ def _exit_when_orphaned() -> None:
 def helper_main() -> None:
     """The helper process: compile what :func:`helper_requests` put on stdin (each kernel through its
     :class:`SharedCache`, so it waits for or loads what the other process compiles), then exit."""
-    requests = pickle.load(sys.stdin.buffer)
+    from numba.core.registry import cpu_target
+
+    cpu_target.target_context.refresh()  # numba's start-up, while the requests may not be there yet
+    try:
+        requests = pickle.load(sys.stdin.buffer)
+    except (EOFError, pickle.UnpicklingError):  # started early, and the run compiled nothing
+        return
     threading.Thread(target=_exit_when_orphaned, daemon=True).start()
     for module, name, argtypes in requests:
         try:
