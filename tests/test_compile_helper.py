@@ -351,3 +351,14 @@ def test_the_environment_switch_reads_the_usual_spellings_of_off(monkeypatch, va
     monkeypatch.setattr(compile_helper.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     monkeypatch.setenv(compile_helper.ENVIRONMENT, value)
     assert compile_helper._enabled() is (enabled and compile_helper.fcntl is not None)
+
+
+def test_a_forked_copy_does_not_use_the_helper_of_the_process_it_was_forked_from(monkeypatch):
+    """The helper belongs to the process that started it: in a forked copy (another pid) there is
+    none of its own, so that the copy never writes requests into the other's helper."""
+    started = object()
+    monkeypatch.setattr(compile_helper, "_helper", started)
+    monkeypatch.setattr(compile_helper, "_helper_owner", os.getpid())
+    assert compile_helper._own_helper() is started
+    monkeypatch.setattr(compile_helper, "_helper_owner", os.getpid() + 1)
+    assert compile_helper._own_helper() is None

@@ -242,6 +242,7 @@ if fcntl is not None:
 
 # -- the helper -----------------------------------------------------------------------------------
 _helper: subprocess.Popen | None = None
+_helper_owner = 0  # (the pid that started it: a forked copy of this process does not share it)
 _started = False
 #: What the helper was given and nobody has taken yet, in the helper's order (its starter's copy).
 _pending: list[tuple[str, str, tuple]] = []
@@ -313,12 +314,17 @@ def helper_requests(workspace) -> list[tuple[str, str, tuple]]:
     return out
 
 
+def _own_helper() -> subprocess.Popen | None:
+    """The helper this process started (not one a process it was forked from started)."""
+    return _helper if _helper is not None and _helper_owner == os.getpid() else None
+
+
 def _spawn() -> subprocess.Popen | None:
     """Start the helper process (once per process, where :func:`_enabled`); it gets ready to compile
     (its imports and numba's start-up, about 0.6 s) and waits for its requests on stdin."""
-    global _helper
-    if _helper is not None or not _enabled():
-        return _helper
+    global _helper, _helper_owner
+    if _own_helper() is not None or not _enabled():
+        return _own_helper()
     root = Path(__file__).resolve().parents[__name__.count(".")]
     code = (f"import sys; sys.path.insert(0, {str(root)!r}); "
             f"from {__name__} import helper_main; helper_main()")
@@ -327,7 +333,7 @@ def _spawn() -> subprocess.Popen | None:
                                 stderr=subprocess.DEVNULL, env={**os.environ, ENVIRONMENT: "0"})
     except Exception:  # noqa: BLE001 - no helper (no interpreter, no processes left ...): compile here
         return None
-    _helper = proc
+    _helper, _helper_owner = proc, os.getpid()
     atexit.register(_stop_helper, proc, os.getpid())
     threading.Thread(target=_reap, args=(proc,), name="kernel compile helper", daemon=True).start()
     return proc
@@ -339,7 +345,7 @@ def start_early(dispatcher) -> None:
     changed), so that it is ready by the run's first cache miss instead of 0.6 s after it.  A process
     that then compiles nothing only has the helper waiting, until it exits.  Nothing if the cache
     holds the stage, or where :func:`_enabled` says no."""
-    if _helper is not None or not _enabled():
+    if _own_helper() is not None or not _enabled():
         return
     cache = getattr(dispatcher, "_cache", None)
     inner = getattr(cache, "_cache", cache)
