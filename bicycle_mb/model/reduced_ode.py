@@ -140,7 +140,7 @@ class ReducedODE:
     #: The kernels an evaluation, an output row and a step-end check call, by attribute.
     _KERNELS = {"_k_configure": kernels.stage_configure, "_k_rates": kernels.stage_rates,
                 "_k_accelerations": kernels.stage_accelerations, "_k_power": kernels.stage_power,
-                "_k_outputs": kernels.stage_outputs, "_k_singularity": kernels.stage_singularity,
+                "_k_outputs": kernels.stage_outputs,
                 "_k_singularity_near": kernels.stage_singularity_near, "_k_rows": kernels.stage_rows}
 
     def _bind_kernels(self) -> None:
@@ -370,7 +370,10 @@ class ReducedODE:
         :attr:`pitch_guess` and leaves it at the solution."""
         self.last_t = math.nan  # the buffers will no longer hold a complete evaluation
         self._configure(y)
-        sign, rcond = self._k_singularity(self._ws, self._J)
+        # The constraint rows by the rates' stage (its rates are not used), then their singularity
+        # as at the end of an evaluation: with an infinite tolerance, unconditionally.
+        self._k_rates(self._ws)
+        sign, rcond = self._k_singularity_near(self._ws, self._checked(y), math.inf)
         return self.pitch_guess, sign, rcond
 
     def last_constraint_check(self, t: float, y: np.ndarray, tol: float = 1e-8) -> tuple[float, float, float] | None:

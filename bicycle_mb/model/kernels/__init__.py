@@ -21,7 +21,8 @@ Each evaluation at ``(lean, steer, yaw, ...)`` and independent speeds ``u`` runs
 
 and an output row takes ``stage_outputs`` instead of ``stage_accelerations`` (the accelerations, then
 multipliers, energies, mass centre, residuals, in one call; outputs.py); the step-end check is
-``stage_singularity`` (conditioning.py).  A batch of output rows without applied loads takes one call
+``stage_singularity_near`` (conditioning.py), on the rows of the last evaluation or of
+``stage_rates``.  A batch of output rows without applied loads takes one call
 of ``stage_rows``: the same stages on the tree's kinematics and dynamics computed in compiled code
 (``tree_dynamics``: forward kinematics, Jacobian, mass matrix, nonlinear effects; tested against
 Pinocchio's), so that no Python runs between the rows.  The ``stage_*`` functions (stages.py) are the
@@ -54,14 +55,14 @@ from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_A
 from .rates import dependent_rates
 from .conditioning import singularity_of_rows
 from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_power, stage_rates, stage_rows,
-                     stage_singularity, stage_singularity_near)
+                     stage_singularity_near)
 from .workspace import make_workspace
 from .pointers import bind_pinocchio_arrays
 
 __all__ = [
     # the workspace and the entry points from Python
     "make_workspace", "bind_pinocchio_arrays", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs", "stage_rows",
-    "stage_singularity", "stage_singularity_near", "stage_power", "nordsieck", "lsoda_sample",
+    "stage_singularity_near", "stage_power", "nordsieck", "lsoda_sample",
     # the building blocks (also called by the tests)
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity_of_rows",

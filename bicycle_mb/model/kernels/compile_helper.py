@@ -3,8 +3,8 @@ cache while the run compiles the ones it needs first, and then loads the helper'
 
 numba compiles a kernel at its first call, in the calling process, one after the other (its compiler
 is Python behind a process-wide lock), so the first run after installing compiles every stage in
-turn on one core.  The stages a run needs first (:func:`~.stages.stage_configure`, the singularity
-check, :func:`~.stages.stage_rates`) and the costliest ones it needs later (the output row, the
+turn on one core.  The stages a run needs first (:func:`~.stages.stage_configure`,
+:func:`~.stages.stage_rates`, the singularity check) and the costliest ones it needs later (the output row, the
 accelerations: :data:`HELPER_STAGES`) share few kernels, so a helper process (``python -c`` running
 :func:`helper_main`, once per process) compiles :data:`HELPER_STAGES` for this run's workspace type,
 which it is given at this process's first cache miss of a stage.  Where the first stage is not in
@@ -72,7 +72,7 @@ _I1 = types.Array(types.int32, 1, "C")  # (LSODA's integer work array)
 #: after the workspace; ``"w.name"`` is the type of the workspace record's field ``name``, as a stage
 #: passes it, ``"w.name[:]"`` that field sliced), as :class:`bicycle_mb.model.reduced_ode.ReducedODE`,
 #: the stepper and the stages pass them (the tests check it).  A simulation needs the configuration,
-#: the singularity check and the rates first (this process compiles them, some 4 s here), then the
+#: the rates and the singularity check first (this process compiles them, some 4 s here), then the
 #: accelerations (2 s, the helper's first), then at its first batch of rows the rows' stage: its own
 #: costliest parts (the tree's dynamics, the row's outputs: :data:`OWN_FIRST`, which this process
 #: takes) come next, so that they are in the cache when it is; the rest last, for this process to
@@ -92,11 +92,10 @@ HELPER_STAGES = (
                                           "w.tree_placements", "w.oM", "w.JT")),
     ("outputs", "lsoda_sample", (_C1, _I1, types.int64, types.float64, types.float64, _C1)),
     ("stages", "stage_singularity_near", (_C1, types.float64)),
-    ("stages", "stage_singularity", (_F2,)),
 )
 
 #: Of :data:`HELPER_STAGES`, what the run's process compiles itself right after its first stage,
-#: before the singularity check.  The rows' stage, which the helper compiles last and for about 2 s,
+#: before the rates.  The rows' stage, which the helper compiles last and for about 2 s,
 #: needs every one of its callees first; with all of them on the helper, the run's process was idle
 #: for its last second while the helper compiled it.  Taking the row's outputs and the tree's
 #: kinematics (1.3 s together) from the helper lets the rows' stage start that much earlier, and both

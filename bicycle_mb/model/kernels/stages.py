@@ -16,7 +16,7 @@ from .jit import kernel
 from .nullspace import multipliers
 from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
 from .pointers import float64_pointer
-from .rates import constraint_rows, dependent_rates
+from .rates import dependent_rates
 from .conditioning import singularity_of_rows
 from .tree_dynamics import (tree_inertias, tree_kinematics, tree_mass_centre_z, tree_mass_matrix,
                             tree_nonlinear_effects)
@@ -107,20 +107,12 @@ def stage_outputs(ws, J, M, h, tau, ydot, Rr, pr, Rf, pf, drag_z, constant_speed
 
 
 @kernel
-def stage_singularity(ws, J):
-    """:func:`singularity_of_rows` of the constraint rows (:func:`constraint_rows`, into ``A``) at the
-    workspace's configuration (after :func:`stage_configure` and the Jacobian).  (Here rather than in
-    a function of conditioning.py: each compiled layer costs a quarter second of the first run.)"""
-    w = ws[0]
-    constraint_rows(J, w.geo, w.rear_mask, w.front_mask, w.A)
-    return singularity_of_rows(w.A, w.dep, w.Ad, w.piv2, w.work)
-
-
-@kernel
 def stage_singularity_near(ws, y, tol):
-    """:func:`singularity_of_rows` of the rows ``A`` the last evaluation computed at the configuration
-    ``q``, if the coordinates of the state vector ``y`` (other than x and y, which the evaluations
-    move to the origin) are within ``tol`` of it; else (nan, nan)."""
+    """:func:`singularity_of_rows` of the rows ``A`` the last evaluation (or rates' stage) computed at
+    the configuration ``q``, if the coordinates of the state vector ``y`` (other than x and y, which
+    the evaluations move to the origin) are within ``tol`` of it; else (nan, nan).  With an infinite
+    ``tol``, unconditionally (a configuration of ``y`` itself: the step-end check at a state no
+    evaluation ended at)."""
     w = ws[0]
     for i in range(w.iq.shape[0]):
         j = w.iq[i]
