@@ -25,8 +25,9 @@ writes nothing but a temporary output folder, removed afterwards.  Prints the me
   --json`` process from a cold start with the kernels in the cache (issue 11's target: 5 s);
 * ``simulate_process``: a whole ``python -m bicycle_mb simulate`` process on the transient
   scenario, from a cold start (s), with the compiled kernels in numba's on-disk cache; with
-  ``--empty-cache`` also once with an empty cache (``simulate_process_empty_cache``: what the first
-  run after installing costs; ``compile_s`` is its excess over the warm process);
+  ``--empty-cache`` also with an empty cache, :data:`EMPTY_CACHE_RUNS` processes
+  (``simulate_process_empty_cache``, the median, with its spread: what the first run after
+  installing costs; ``compile_s`` is its excess over the warm process's median);
 * ``interpreter``: a bare ``python -c pass`` process, timed in alternation with the simulate processes;
 * ``light_commands``: whole processes of ``analytic``, ``eig`` and ``--help`` (s).
 
@@ -279,6 +280,10 @@ def time_simulate_process(repeat: int, empty_cache: bool = False, interpreter: l
                 interpreter.append(time.perf_counter() - t0)
     return out
 
+
+#: Processes timed into an empty kernel cache with ``--empty-cache`` (each compiles for seconds: a
+#: median of three, not one sample, on a machine whose timings move by a tenth from minute to minute).
+EMPTY_CACHE_RUNS = 3
 
 #: The light commands, whose processes must start fast (issue 17: under 0.2 s).
 LIGHT_COMMANDS = {"analytic": ["analytic"], "eig": ["eig"], "help": ["--help"]}
@@ -585,7 +590,8 @@ def main(argv=None) -> int:
         result["light_commands"][name], result["spread"][f"light_commands.{name}"] = _stats(samples)
     if args.empty_cache:
         say("simulate process, empty kernel cache")
-        result["simulate_process_empty_cache"] = statistics.median(time_simulate_process(1, empty_cache=True))
+        result["simulate_process_empty_cache"], result["spread"]["simulate_process_empty_cache"] = _stats(
+            time_simulate_process(EMPTY_CACHE_RUNS, empty_cache=True))
         result["compile_s"] = result["simulate_process_empty_cache"] - result["simulate_process"]
     result["ratios"] = ratios
     result["targets"] = _targets(result)
@@ -615,8 +621,9 @@ def main(argv=None) -> int:
         lo, hi = result["spread"][key]
         print(f"{label:<34} {_fmt(median):>12} {_fmt(lo):>12} {_fmt(hi):>12}")
     if "simulate_process_empty_cache" in result:
+        lo, hi = result["spread"]["simulate_process_empty_cache"]
         print(f"{'simulate process, empty kernel cache':<34} {_fmt(result['simulate_process_empty_cache']):>12}"
-              f"  (compiling: {result['compile_s']:.1f} s)")
+              f" {_fmt(lo):>12} {_fmt(hi):>12}  (compiling: {result['compile_s']:.1f} s)")
     for mode in MODES:
         d = result["transient_details"][_key(mode)]
         print(f"transient {mode}: {d['status']}, {d['method']}, {d['n_rhs']} evaluations, {d['n_steps']} steps, "
