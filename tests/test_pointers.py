@@ -5,7 +5,9 @@ instead of reading memory at address 0."""
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -69,3 +71,11 @@ def test_a_workspace_without_addresses_makes_the_stages_fail(ode):
     ws["J_address"] = ws["M_address"] = ws["h_address"] = 0
     assert math.isnan(kernels.stage_rates(ws))
     assert not kernels.stage_accelerations(ws, np.zeros(len(ode._h)), np.empty(len(ode._ydot)))
+
+
+@pytest.mark.parametrize("how", [copy.copy, copy.deepcopy, pickle.dumps])
+def test_a_copy_which_would_read_another_objects_data_is_refused(ode, how):
+    """A copy would hold the addresses of the original's Pinocchio arrays (and views of the
+    original's buffers): refused, with a message saying what to do instead."""
+    with pytest.raises(TypeError, match="cannot be copied or pickled"):
+        how(ode)

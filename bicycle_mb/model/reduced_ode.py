@@ -162,6 +162,14 @@ class ReducedODE:
         self._pipeline = (self._ws, self._model, self._data, self._q, self._qdot, self._k_configure, self._k_rates,
                           self._k_accelerations)
 
+    def __reduce_ex__(self, protocol):
+        """Refused: the workspace holds the addresses of this object's Pinocchio arrays
+        (:mod:`bicycle_mb.model.kernels.pointers`) and views of its own buffers, which a copy or an
+        unpickled object would not share.  Make another from the same arguments instead (it is
+        cheap)."""
+        raise TypeError("a ReducedODE cannot be copied or pickled (its compiled stages read its own Pinocchio "
+                        "data in place): make another, ReducedODE(bicycle, mode, ...)")
+
     def loads_at(self, t: float) -> Loads:
         return self.loads(t) if callable(self.loads) else self.loads
 
