@@ -6,6 +6,7 @@ instead of reading memory at address 0."""
 from __future__ import annotations
 
 import copy
+import gc
 import math
 import pickle
 
@@ -79,3 +80,24 @@ def test_a_copy_which_would_read_another_objects_data_is_refused(ode, how):
     original's buffers): refused, with a message saying what to do instead."""
     with pytest.raises(TypeError, match="cannot be copied or pickled"):
         how(ode)
+
+
+def test_the_bound_arrays_live_as_long_as_the_workspace(ode):
+    """A workspace bound to arrays nobody else holds keeps them alive: after the caller has dropped
+    them and other arrays have been allocated, the stage still reads the same numbers."""
+    bike = ode.bicycle
+    ode.constraint_check(ode.y_from_state(bike.state(lean=0.2, steer=0.3, lean_rate=0.5,
+                                                     rear_wheel_rate=ode.rear_wheel_rate)))
+    ws = ode._ws.copy()
+    arrays = [a.copy(order="F") for a in (ode._J, ode._M, ode._h)]  # this test's own, same values
+    kernels.bind_pinocchio_arrays(ws, *arrays)
+    before = kernels.stage_rates(ws)
+    assert math.isfinite(before) and before > 0.0
+    del arrays
+    gc.collect()
+    # Arrays of the same sizes, which numpy's cache of small buffers would place in the memory just
+    # freed, had the workspace not kept it (then the rates' stage reads 7.0s: measured 0.0, not 0.32).
+    shapes = [a.shape for a in (ode._J, ode._M, ode._h)]
+    other = [np.full(shape, 7.0, order="F") for _ in range(20) for shape in shapes]
+    assert kernels.stage_rates(ws) == before
+    assert len(other) == 60

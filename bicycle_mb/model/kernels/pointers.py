@@ -18,6 +18,8 @@ and the stages then refuse to run (they return their failure value) instead of r
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from numba import types
 from numba.extending import intrinsic
@@ -50,9 +52,15 @@ def _checked(name: str, array, shape: tuple[int, ...]) -> int:
 def bind_pinocchio_arrays(ws: np.ndarray, J: np.ndarray, M: np.ndarray, h: np.ndarray) -> None:
     """Store the addresses of Pinocchio's ``J``, ``M`` and ``h`` (views of one ``Data``) in the
     workspace ``ws``, after checking that they are what the stages read: float64, column-major, of
-    shapes (6, n), (n, n), (n,) with n the workspace's coordinates.  The caller keeps the views (and
-    so their ``Data``) alive as long as the workspace is used (module docstring)."""
+    shapes (6, n), (n, n), (n,) with n the workspace's coordinates.  The arrays (and so what they view)
+    are kept alive as long as ``ws`` is.  A copy of ``ws`` holds the same addresses, but does not keep
+    the arrays alive: it must not outlive ``ws``, or be bound anew (module docstring)."""
     n = ws["q"][0].shape[0]
-    ws["J_address"] = _checked("Data.J", J, (6, n))
-    ws["M_address"] = _checked("Data.M", M, (n, n))
-    ws["h_address"] = _checked("Data.nle", h, (n,))
+    addresses = (_checked("Data.J", J, (6, n)), _checked("Data.M", M, (n, n)), _checked("Data.nle", h, (n,)))
+    # (A finalizer holds its arguments until its object is collected: the arrays live as long as ws.)
+    weakref.finalize(ws, _release_arrays, (J, M, h))
+    ws["J_address"], ws["M_address"], ws["h_address"] = addresses
+
+
+def _release_arrays(arrays) -> None:
+    """(What the finalizer of a bound workspace calls: nothing; dropping ``arrays`` is the point.)"""

@@ -111,13 +111,15 @@ def stage_singularity_near(ws, y, tol):
     """:func:`singularity_of_rows` of the rows ``A`` the last evaluation (or rates' stage) computed at
     the configuration ``q``, if the coordinates of the state vector ``y`` (other than x and y, which
     the evaluations move to the origin) are within ``tol`` of it; else (nan, nan).  With an infinite
-    ``tol``, unconditionally (a configuration of ``y`` itself: the step-end check at a state no
-    evaluation ended at)."""
+    ``tol``, unconditionally, without comparing (a configuration of ``y`` itself: the step-end check
+    at a state no evaluation ended at, whose wheel angles may be anything, even not finite, as they
+    do not enter the rows)."""
     w = ws[0]
-    for i in range(w.iq.shape[0]):
-        j = w.iq[i]
-        if j != w.i_x and j != w.i_y and not abs(y[i] - w.q[j]) <= tol:
-            return math.nan, math.nan
+    if tol < math.inf:
+        for i in range(w.iq.shape[0]):
+            j = w.iq[i]
+            if j != w.i_x and j != w.i_y and not abs(y[i] - w.q[j]) <= tol:
+                return math.nan, math.nan
     return singularity_of_rows(w.A, w.dep, w.Ad, w.piv2, w.work)
 
 
