@@ -5,11 +5,13 @@ safe.
 A small program ends itself through :func:`end_process`, in a process of its own.  It leaves a
 witness for each thing that happens at its end: its :mod:`atexit` handler writes a file, an object
 held by a module global writes another one when it is freed (which only the interpreter's teardown
-does), and it prints a line that nothing flushes on the way (stdout is a pipe, so block-buffered).
+does), and it prints a line that nothing flushes on the way (stdout is a pipe, so block-buffered:
+the processes run without ``PYTHONUNBUFFERED``, which would flush every line).
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -53,13 +55,18 @@ PROGRAM = textwrap.dedent("""
 """)
 
 
-def _end(tmp_path, status, *extra, env=None, python_args=()):
+def _environment(**extra: str) -> dict[str, str]:
+    """This process's environment without PYTHONUNBUFFERED (a buffered stdout is what is tested)."""
+    return {**{k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}, **extra}
+
+
+def _end(tmp_path, status, *extra, env=None, python_args=(), stdout=subprocess.PIPE):
     program = tmp_path / "program.py"
     program.write_text(PROGRAM)
     witness = tmp_path / "witness"
-    environment = None if env is None else {**__import__("os").environ, **env}
     proc = subprocess.run([sys.executable, *python_args, str(program), str(witness), str(status), *extra],
-                          capture_output=True, text=True, timeout=60, env=environment)
+                          stdout=stdout, stderr=subprocess.PIPE, text=True, timeout=60,
+                          env=_environment(**(env or {})))
     seen = {name for name in ("atexit", "teardown", "thread") if (tmp_path / f"witness.{name}").exists()}
     return proc, seen
 
@@ -100,6 +107,34 @@ def test_a_profiler_still_writes_its_report(tmp_path):
     assert "atexit" in seen
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("status, expected", [(0, 74), (3, 3)])
+def test_output_that_cannot_be_written_fails_a_successful_command(tmp_path, status, expected):
+    """stdout on a full device: the last of the output cannot be written, so a command that had
+    succeeded exits with 74 and says why; a command that had failed keeps its own status."""
+    with open("/dev/full", "w") as full:
+        proc, seen = _end(tmp_path, status, stdout=full)
+    assert proc.returncode == expected
+    if status == 0:
+        assert proc.stderr == "bicycle-mb: error: stdout: No space left on device\n"
+    assert "atexit" in seen
+
+
+def test_a_closed_pipe_fails_a_successful_command_quietly(tmp_path):
+    """stdout a pipe whose reader has gone (``| head``): status 1, as for a closed pipe met during
+    the command, and no traceback."""
+    program = tmp_path / "program.py"
+    program.write_text(PROGRAM)
+    proc = subprocess.Popen([sys.executable, str(program), str(tmp_path / "witness"), "0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=_environment())
+    proc.stdout.close()  # long before the program's only (buffered) write reaches the pipe
+    try:
+        assert proc.wait(timeout=60) == 1
+        assert proc.stderr.read() == b""
+    finally:
+        proc.stderr.close()
+
+
 def test_fast_exit_possible_conditions(monkeypatch):
     monkeypatch.setenv(process_exit.FAST_EXIT_ENV, "0")
     assert not process_exit.fast_exit_possible()
@@ -121,11 +156,19 @@ def test_fast_exit_possible_conditions(monkeypatch):
     finally:
         sys.setprofile(previous)
 
+    class Monitoring:  # Python 3.12's sys.monitoring, with a profiler registered as tool 2
+        @staticmethod
+        def get_tool(tool):
+            return "profiler" if tool == 2 else None
+
+    monkeypatch.setattr(sys, "monitoring", Monitoring, raising=False)
+    assert process_exit._monitoring_tools() and not process_exit.fast_exit_possible()
+
 
 @pytest.mark.parametrize("argv, status, stream, text", [(["--version"], 0, "stdout", "bicycle-mb "),
                                                         (["no-such-command"], 2, "stderr", "bicycle-mb: error: ")])
 def test_the_module_entry_point_exits_with_main_status(argv, status, stream, text):
     proc = subprocess.run([sys.executable, "-m", "bicycle_mb", *argv], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=60, env=_environment())
     assert proc.returncode == status
     assert text in getattr(proc, stream)
