@@ -362,3 +362,61 @@ def test_a_forked_copy_does_not_use_the_helper_of_the_process_it_was_forked_from
     assert compile_helper._own_helper() is started
     monkeypatch.setattr(compile_helper, "_helper_owner", os.getpid() + 1)
     assert compile_helper._own_helper() is None
+
+
+FORKED = """
+import os, subprocess, sys, time
+from bicycle_mb.model.kernels import compile_helper
+# A stand-in helper that says when its stdin reaches end of file.
+helper = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.buffer.read(); print('eof', flush=True)"],
+                          stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+compile_helper._helper, compile_helper._helper_owner = helper, os.getpid()
+child = os.fork()
+if child == 0:  # the copy lives on for 5 s, as a long forked worker would
+    time.sleep(5.0)
+    os._exit(0)
+t0 = time.monotonic()
+helper.stdin.close()  # what the starter's end does
+helper.stdout.readline()
+print(round(time.monotonic() - t0, 2))
+os.kill(child, 9)
+os.waitpid(child, 0)
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_copy_does_not_keep_the_helper_waiting():
+    """The helper's stdin reaches end of file when its starter lets go of it, even while a forked
+    copy of the starter lives on (the copy's descriptor is released at the fork)."""
+    proc = subprocess.run([sys.executable, "-c", FORKED], cwd=ROOT, capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    assert float(proc.stdout.strip().splitlines()[-1]) < 2.0  # not the copy's 5 s
+
+
+def test_a_stage_saved_here_triggers_own_first_and_a_helper_kernel_does_not(tmp_path, monkeypatch):
+    """SharedCache.save_overload: after a stage's version is saved (and its lock let go), the
+    process compiles OWN_FIRST (while any of it is left); after another kernel's, it does not."""
+    saved, triggered = [], []
+
+    class Cache:
+        cache_path = str(tmp_path)
+
+        def save_overload(self, sig, data):
+            saved.append(sig)
+
+    def stage_example():
+        pass
+
+    def helper_example():
+        pass
+
+    monkeypatch.setattr(compile_helper, "_own_first", ["sample_outputs"])
+    monkeypatch.setattr(compile_helper, "_compile_own_first", lambda: triggered.append(True))
+    compile_helper.SharedCache(Cache(), helper_example).save_overload("sig-1", None)
+    assert saved == ["sig-1"] and triggered == []
+    compile_helper.SharedCache(Cache(), stage_example).save_overload("sig-2", None)
+    assert saved == ["sig-1", "sig-2"] and triggered == [True]
+    monkeypatch.setattr(compile_helper, "_own_first", [])
+    compile_helper.SharedCache(Cache(), stage_example).save_overload("sig-3", None)
+    assert triggered == [True]

@@ -383,6 +383,31 @@ def _start_helper(sig) -> None:
     _own_first[:] = OWN_FIRST
 
 
+def _after_fork_in_child() -> None:
+    """In a forked copy of this process: let go of the helper.  The helper ends when its stdin
+    reaches end of file, which is when its starter ends; a copy still holding the pipe's write end
+    would keep it alive, waiting, for as long as the copy lives (even after a starter killed with no
+    exit handlers).  So the copy's descriptor is pointed at /dev/null (not closed: the file object
+    that owns the number closes it at its end, and the number may be another file's by then)."""
+    global _helper
+    proc, _helper = _helper, None
+    stdin = getattr(proc, "stdin", None)
+    if stdin is None:
+        return
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, stdin.fileno())
+        finally:
+            os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def _reap(proc: subprocess.Popen) -> None:
     """Collect the helper's exit status when it ends (no zombie while this process runs on)."""
     try:
