@@ -470,3 +470,23 @@ def test_every_configuration_status_has_its_message():
     status = kernels.stage_configure(ode._ws, ode.y_from_state(bike.state(lean=0.3, steer=0.2)))
     assert status == kernels.PITCH_OK
     assert abs(ode._geo[kernels.GEO_BLOCK + kernels.GEO_HEIGHT]) <= PITCH_TOLERANCE
+
+
+def test_single_caller_helpers_are_inlined_and_still_callable():
+    """``@kernel(inline=True)``: numba's ``inline="always"``, so that a helper with one caller is typed as
+    part of that caller instead of being compiled, optimized and cached on its own as well (the first
+    compile); called from Python it is still a compiled kernel, giving its own results."""
+    from bicycle_mb.model.kernels import conditioning, configuration, outputs, rates
+
+    inlined = (linalg.singular_values, linalg.lu_solve_transposed, configuration.load_state,
+               configuration.pitch_solve, conditioning.singularity_of_rows, outputs.placement_height,
+               outputs.mass_centre_z, rates.constraint_rows)
+    for helper in inlined:
+        assert helper.targetoptions.get("inline") == "always", helper.__name__
+    assert kernels.stage_rows.targetoptions.get("inline", "never") == "never"  # (the stages are not)
+
+    def twice(x):
+        return 2.0 * x
+
+    compiled = jit.kernel(inline=True)(twice)
+    assert compiled.targetoptions["inline"] == "always" and compiled(1.25) == 2.5 and compiled.signatures

@@ -8,7 +8,7 @@ from .jit import kernel
 from .linalg import lu, singular_values
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def singularity_of_rows(A, dep, Ad, piv, work):
     """Sign of ``det A_d`` (from its LU factorization) and its reciprocal condition number in the
     2-norm (smallest over largest singular value), from constraint rows ``A`` already computed

@@ -22,7 +22,7 @@ PITCH_OK, PITCH_NO_CONVERGENCE, PITCH_UNPHYSICAL, PITCH_FLAT, PITCH_LEAN, PITCH_
 _NEWTON_STEP_DONE = 1e-9
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def load_state(y, iq, i_x, i_y, i_pitch, pitch_guess, q, nu, u):
     """Coordinates ``q`` from the state vector ``y`` (its first ``len(iq)`` entries are the
     coordinates ``iq``), the rear contact moved to the origin and the pitch set to the guess; the
@@ -79,7 +79,7 @@ def chain_placement(q, chain, placements, kinds, H):
                 H[i, b] = hb * c - ha * s
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def pitch_solve(q, H, i_yaw, i_lean, i_pitch, rR, rF, geo, max_iter):
     """Solve the front contact condition for the pitch, in place on ``q``; fill ``geo``.
 

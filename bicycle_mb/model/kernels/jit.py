@@ -88,14 +88,22 @@ def _known_options() -> dict:
 OPTIONS = _known_options()
 
 
-def kernel(function):
+def kernel(function=None, *, inline: bool = False):
     """Compile ``function`` with numba, cached on disk (next to this file, or in the user's cache
     folder where the package folder is read-only); where no cache folder is writable at all, it is
-    compiled anew in each process instead of failing."""
+    compiled anew in each process instead of failing.
+
+    ``@kernel(inline=True)`` is for a helper with a single caller: numba inlines its code into the
+    caller's before typing it (``inline="always"``), so that it is not compiled, optimized and cached
+    on its own as well (0.1-0.4 s of the first compile each); called from Python (the tests) it is
+    compiled as any kernel."""
+    if function is None:
+        return lambda f: kernel(f, inline=inline)
+    options = {**OPTIONS, "inline": "always"} if inline else OPTIONS
     try:
-        dispatcher = njit(cache=True, **OPTIONS)(function)
+        dispatcher = njit(cache=True, **options)(function)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False, **OPTIONS)(function)
+        return njit(cache=False, **options)(function)
     share(dispatcher)  # (the first compile on two cores, see compile_helper.py)
     return dispatcher
 

@@ -62,7 +62,7 @@ def lu_solve(LU, piv, b, x):
         x[i] = s / LU[i, i]
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def lu_solve_transposed(LU, piv, b, x, work):
     """Solve ``Ad^T x = b`` from :func:`lu`'s factors: ``U^T L^T (P^T x) = b``."""
     n = LU.shape[0]
@@ -79,7 +79,7 @@ def lu_solve_transposed(LU, piv, b, x, work):
     for i in range(n):
         x[piv[i]] = work[i]
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def singular_values(B, sv):
     """Singular values of the square ``B`` (overwritten) into ``sv``, by one-sided Jacobi rotations
     (Hestenes): orthogonalize the columns pairwise until every pair's cosine is below round-off; the

@@ -15,7 +15,7 @@ from .geometry import GEO_BLOCK, GEO_POINT
 from .jit import kernel
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses, levers, work):
     """Height ``z`` of the whole bicycle's mass centre and its acceleration, from the bodies'
     placements (:func:`chain_placement` along each body's supporting ``chains[b, :lengths[b]]``) and
@@ -64,7 +64,7 @@ MULTIPLIERS_AT = QUANTITIES_AT + len(OUTPUT_QUANTITIES)
 N_OUTPUTS = MULTIPLIERS_AT + len(CONSTRAINT_ROWS)
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def placement_height(R, p, r):
     """Height residual ``c_z + r sqrt(1 - a_z^2)`` of a wheel from its joint placement: rotation ``R``
     (3x3, the axle ``a`` its second column) and position ``p`` (3, the centre ``c``)."""

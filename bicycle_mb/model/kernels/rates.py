@@ -7,7 +7,7 @@ from .jit import kernel
 from .linalg import lu, lu_solve
 
 
-@kernel
+@kernel(inline=True)  # (one caller)
 def constraint_rows(J, geo, rear_mask, front_mask, A):
     """``A`` (5, 8), rows rear x, rear y, front x, y, z: the material contact-point velocity
     ``v_O + omega x P`` per unit rate, ``[I, -skew(P)] J``, on each wheel's supporting joints."""
