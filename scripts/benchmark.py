@@ -520,16 +520,28 @@ def time_verify_process(repeat: int) -> list[float]:
     return out
 
 
+def _positive_int(text: str) -> int:
+    """An argparse type: an integer of at least 1 (a median needs a sample)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object of medians (s)")
-    ap.add_argument("--repeat", type=int, default=7, help="repetitions per item (default 7)")
+    ap.add_argument("--repeat", type=_positive_int, default=7, help="repetitions per item (default 7)")
     ap.add_argument("--empty-cache", action="store_true",
-                    help="also time one simulate process that compiles the kernels into an empty cache")
+                    help=f"also time {EMPTY_CACHE_RUNS} simulate processes that compile the kernels into "
+                         f"empty caches (the median)")
     ap.add_argument("--studies", action="store_true", help="also time parameter studies (issue 15)")
     ap.add_argument("--only-studies", action="store_true", help="time the parameter studies only")
-    ap.add_argument("--study-cases", type=int, default=10_000, help="cases of the linear study (default 10000)")
-    ap.add_argument("--study-repeat", type=int, default=3,
+    ap.add_argument("--study-cases", type=_positive_int, default=10_000, help="cases of the linear study (default 10000)")
+    ap.add_argument("--study-repeat", type=_positive_int, default=3,
                     help="runs of the linear study and interleaved rounds of the nonlinear one (default 3)")
     args = ap.parse_args(argv)
     bike = Bicycle(benchmark_parameters())

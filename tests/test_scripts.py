@@ -162,3 +162,12 @@ def test_benchmark_machine_facts_survive_a_sandboxed_proc(monkeypatch, content):
     assert share["load_average"] is None
     assert "autogroup" not in share or share["autogroup"] == "garbage"
     assert bench._cpu_seconds_alive() is None
+
+
+@pytest.mark.parametrize("option, value", [("--repeat", "0"), ("--study-cases", "-5"), ("--study-repeat", "two")])
+def test_benchmark_refuses_a_count_below_one_with_a_message(option, value):
+    """A repetition or case count must be at least 1 (a median needs a sample): refused by argparse,
+    status 2, naming the option, before anything is timed."""
+    proc = run_script("benchmark.py", option, value)
+    assert proc.returncode == 2
+    assert f"argument {option}:" in proc.stderr and "Traceback" not in proc.stderr
