@@ -211,8 +211,8 @@ class ReducedODE:
         """The configuration of ``y`` with the rear contact at the origin (as in :func:`_at_origin`:
         the motion does not depend on x and y), its pitch solved, placements and ``J`` on ``data``
         and the contact geometry in ``_geo``; the independent speeds of ``y`` in the workspace.
-        Raises ConfigurationError where the front wheel cannot touch the ground.  (The evaluation,
-        :meth:`_prepare`, does the same inline.)"""
+        Raises ConfigurationError where the front wheel cannot touch the ground.  (:meth:`__call__`
+        and :meth:`_prepare` do the same inline.)"""
         status = self._k_configure(self._ws, self._checked(y))
         if status:  # (PITCH_OK is 0)
             raise self._configuration_error(status)
