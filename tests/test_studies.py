@@ -219,7 +219,9 @@ def test_a_real_dask_scheduler_with_two_worker_processes_equals_serial(tmp_path)
     run_study(study, tmp_path / "serial", scheduler="serial")
     file = tmp_path / "scheduler.json"
     local = ["--host", "127.0.0.1"]
-    procs = [subprocess.Popen(["dask", "scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(file),
+    # The environment's own dask, through the running interpreter: never a `dask` found on PATH.
+    dask = [sys.executable, "-m", "dask"]
+    procs = [subprocess.Popen([*dask, "scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(file),
                                *local], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         deadline = time.time() + 60
@@ -228,7 +230,7 @@ def test_a_real_dask_scheduler_with_two_worker_processes_equals_serial(tmp_path)
         address = json.loads(file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         for name in ("w1", "w2"):
-            procs.append(subprocess.Popen(["dask", "worker", "--scheduler-file", str(file), "--nthreads", "1",
+            procs.append(subprocess.Popen([*dask, "worker", "--scheduler-file", str(file), "--nthreads", "1",
                                            "--no-dashboard", "--name", name, *local], env=ENV,
                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from dask.distributed import Client
