@@ -36,16 +36,56 @@ def test_the_tolerance_is_half_a_unit_in_the_last_printed_digit(script):
 @pytest.mark.parametrize("check, old, new", [
     ("falls", "`slow_capsize`: 7 m/s; it falls at 45.7 s.", "`slow_capsize`: 7 m/s; it falls at 47 s."),
     ("falls", "it falls at 2.3 s", "it falls at 2.4 s"),
-    ("verify", "small_deviation_linear              2.205e-09    8.66", "small_deviation_linear              2.215e-09    8.66"),
-    ("eig", "-0.322866429004085", "-0.322866429004095"),  # one unit in the 15th digit
+    # an exact figure changed in its last printed digit
+    ("verify", "small_deviation_modes: scaled differences by perturbation (0.001: 3.67e-08",
+     "small_deviation_modes: scaled differences by perturbation (0.001: 3.68e-08"),
+    ("verify", "small_deviation_linear                 < 2e-8   > 7.7    2.6e-03",
+     "small_deviation_linear                 < 2e-8   > 7.7    2.7e-03"),
+    # a round-off bound the program exceeds (its value is about 2e-15 to 3e-15: a bound of 1e-15 is wrong)
+    ("verify", "linearization_constant_energy         < 5e-15  > 14.3", "linearization_constant_energy         < 1e-15  > 14.3"),
+    ("verify", "linearization_constant_energy         < 5e-15  > 14.3", "linearization_constant_energy         < 5e-15  > 15.0"),
+    # a round-off figure quoted as an exact number: refused, whatever its value
+    ("verify", "linearization_constant_energy         < 5e-15", "linearization_constant_energy       2.089e-15"),
+    # an exact figure quoted as a bound: refused
+    ("verify", "small_deviation_linear                 < 2e-8   > 7.7    2.6e-03",
+     "small_deviation_linear                 < 2e-8   > 7.7   < 3e-03"),
+    ("verify-models", "The worst coefficient errors are < 1e-14", "The worst coefficient errors are < 1e-15"),
+    ("verify-models", "the small-deviation runs agree to > 6.5 digits", "the small-deviation runs agree to > 7.5 digits"),
+    # eigenvalues and speeds: a change in the 12th digit, some 100 times the derived round-off allowance
+    # (about 1e-13 to 5e-13 here), is caught; the 15th digit is round-off and not held
+    ("eig", "-0.322866429004085", "-0.322866429104085"),
+    ("eig", "4.2923825363410995 m/s (weave", "4.2923825364410995 m/s (weave"),
     ("eig", "capsize speed v_c:     none in the searched range", "capsize speed v_c:     5.9 m/s"),
     ("columns", "| `lean_rate` | rad/s |", "| `lean_rate` | deg/s |"),
-], ids=["fall-time", "fall-time-push", "verify-digit", "eig-last-digit", "eig-sentence", "columns"])
+], ids=["fall-time", "fall-time-push", "verify-exact-digit", "verify-threshold", "verify-bound-exceeded",
+        "verify-digits-bound", "verify-round-off-quoted-exactly", "verify-exact-quoted-as-bound",
+        "verify-models-bound", "verify-models-digits", "eig-12th-digit", "eig-weave-speed", "eig-sentence", "columns"])
 def test_a_changed_number_is_caught(script, check, old, new):
     text = script.README.read_text()
     assert old in text
     result = script.check_readme([check], text.replace(old, new, 1))
     assert result.problems, f"{old!r} -> {new!r} not caught"
+
+
+def test_the_round_off_allowances_are_derived_and_small(script):
+    """The eigenvalues' allowance is LAPACK's first-order bound (eps ||A|| kappa, times the factor for
+    forming A): positive, far below the 1e-11 a wrong 12th digit makes, and at least the round-off of
+    the eigensolver itself, which the two triangular forms of the same matrix show (A and its transpose
+    have the same eigenvalues; LAPACK's answers for them differ by round-off only)."""
+    import numpy as np
+
+    from bicycle_mb.linear.analytic import benchmark_coefficients
+    from bicycle_mb.model.parameters import benchmark_parameters
+
+    coeffs = benchmark_coefficients(benchmark_parameters())
+    for v in (0.5, 4.0, 5.0, 6.0, 9.0):
+        values, allowances = script.eigenvalue_allowances(coeffs, v)
+        assert np.all(allowances > 0) and np.all(allowances < 1e-11)
+        transposed = np.linalg.eigvals(coeffs.state_matrix(v).T)
+        for z, a in zip(values, allowances):
+            assert np.min(np.abs(transposed - z)) <= a
+    dv, dim = script.speed_allowance(coeffs, 4.2923825363410995, 3.435033848661434j)
+    assert 0 < dv < 1e-11 and 0 < dim < 1e-11
 
 
 def test_a_scenario_comment_that_drifted_is_caught(script, tmp_path, monkeypatch):
