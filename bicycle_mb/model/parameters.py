@@ -2,8 +2,10 @@
 
 Two file formats are read, chosen by extension:
 
-* ``.toml``: this project's format, a ``[meta]`` table (``name``, ``source``, ``description``)
-  and a ``[parameters]`` table with exactly the 26 symbols.
+* ``.toml``: this project's format, a ``[meta]`` table (``name``, ``source``, ``description``),
+  a ``[parameters]`` table with exactly the 26 symbols and, optionally, extra bodies (``[[bodies]]``,
+  :mod:`bicycle_mb.model.bodies`) and the wheels' shape and contact law (``[wheels.rear]``,
+  ``[wheels.front]``: ``shape = "knife_edge"``, ``contact = "no_slip"``, the only ones so far).
 * ``.txt``: BicycleParameters' ``<Name>Benchmark.txt`` files (see
   :mod:`bicycle_mb.model.bicycleparameters_txt`): ``name = value`` lines in the forms the
   ``uncertainties`` package prints; the nominal value is taken and the uncertainty kept for the
@@ -25,6 +27,7 @@ import sys
 import tomllib
 import warnings
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -34,6 +37,7 @@ from ..errors import ParameterError, ParameterWarning
 from ..textfile import read_text
 from . import parameter_ranges as ranges
 from .bicycleparameters_txt import parse_bicycleparameters_txt
+from .bodies import ExtraBody, fold, read_bodies
 from .composite import composite_quantities
 
 __all__ = ["PARAMETER_NAMES", "PARAMETER_UNITS", "BicycleParameters", "benchmark_parameters", "load_model", "validate"]
@@ -94,6 +98,9 @@ class BicycleParameters:
     path: str | None = field(default=None, compare=False)
     #: ``{symbol: standard deviation}`` from the file, for the inertia warnings (None: none given).
     uncertainties: dict[str, float] | None = field(default=None, compare=False, repr=False)
+    #: Extra rigid bodies (:class:`~bicycle_mb.model.bodies.ExtraBody`), in the file's order; the
+    #: 26 symbols describe the four Whipple bodies without them.
+    bodies: tuple[ExtraBody, ...] = ()
 
     def __post_init__(self):
         for message in validate(self.as_dict(), source=self.path, uncertainties=self.uncertainties):
@@ -124,7 +131,21 @@ class BicycleParameters:
 
     @property
     def total_mass(self) -> float:
-        return self.mR + self.mB + self.mH + self.mF
+        """The whole bicycle's mass, extra bodies included (kg)."""
+        return self.mR + self.mB + self.mH + self.mF + math.fsum(b.mass for b in self.bodies)
+
+    @cached_property
+    def whipple(self) -> "BicycleParameters":
+        """The Whipple bicycle these parameters are in the paper's sense: every welded extra body
+        folded into the frame that carries it (:func:`bicycle_mb.model.bodies.fold`); ``self`` when
+        there is none.  Appendix A and every formula written in the 26 symbols take these."""
+        if not self.bodies:
+            return self
+        folded = fold(self.as_dict(), self.bodies)
+        with warnings.catch_warnings():  # the parts were checked; the sum's plausibility is not the file's
+            warnings.simplefilter("ignore", ParameterWarning)
+            return BicycleParameters(**folded, name=self.name, source=self.source, description=self.description,
+                                     path=self.path)
 
 
 _EPS = sys.float_info.epsilon
@@ -206,15 +227,49 @@ def validate(values: dict, source: str | None = None,
     return messages
 
 
-def _read_toml(text: str, source: str) -> tuple[dict, dict]:
+#: The wheels' shapes and contact laws a model file may name (``[wheels.rear]``, ``[wheels.front]``).
+WHEEL_SHAPES = ("knife_edge",)
+CONTACT_LAWS = ("no_slip",)
+
+
+def _check_wheels(wheels, source: str) -> None:
+    """``[wheels.rear]`` / ``[wheels.front]``: each a table of ``shape`` and ``contact``, with the
+    values of :data:`WHEEL_SHAPES` and :data:`CONTACT_LAWS` (today the knife-edge rolling without slip,
+    which is also the default)."""
+    if not isinstance(wheels, dict):
+        raise ParameterError(f"wheels = {wheels!r} must be a table ([wheels.rear], [wheels.front])", source=source,
+                             key="wheels", value=wheels)
+    for wheel, table in wheels.items():
+        if wheel not in ("rear", "front"):
+            raise ParameterError(f"unknown key wheels.{wheel}; the wheels are rear and front", source=source,
+                                 key=f"wheels.{wheel}", value=table)
+        if not isinstance(table, dict):
+            raise ParameterError(f"wheels.{wheel} = {table!r} must be a table", source=source, key=f"wheels.{wheel}",
+                                 value=table)
+        for key, value in table.items():
+            choices = {"shape": WHEEL_SHAPES, "contact": CONTACT_LAWS}.get(key)
+            if choices is None:
+                raise ParameterError(f"unknown key wheels.{wheel}.{key} (value {value!r}); a wheel takes shape and "
+                                     f"contact", source=source, key=f"wheels.{wheel}.{key}", value=value)
+            if value not in choices:
+                raise ParameterError(f"wheels.{wheel}.{key} = {value!r}; this version has {', '.join(choices)}",
+                                     source=source, key=f"wheels.{wheel}.{key}", value=value)
+
+
+def _read_toml(text: str, source: str) -> tuple[dict, dict, tuple]:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"not valid TOML: {exc}", source=source) from None
-    unknown_tables = [k for k in data if k not in ("meta", "parameters")]
+    except RecursionError:
+        raise ParameterError("not valid TOML: nested too deeply", source=source) from None
+    unknown_tables = [k for k in data if k not in ("meta", "parameters", "bodies", "wheels")]
     if unknown_tables:
-        raise ParameterError(f"unknown key {unknown_tables[0]!r}; a model file has tables [meta] and "
-                             f"[parameters]", source=source, key=unknown_tables[0])
+        raise ParameterError(f"unknown key {unknown_tables[0]!r}; a model file has tables [meta], "
+                             f"[parameters], [[bodies]] and [wheels]", source=source, key=unknown_tables[0])
+    bodies = read_bodies(data["bodies"], source) if "bodies" in data else ()
+    if "wheels" in data:
+        _check_wheels(data["wheels"], source)
     if "parameters" not in data or not isinstance(data["parameters"], dict):
         raise ParameterError("missing [parameters] table", source=source, key="parameters")
     meta = data.get("meta", {})
@@ -228,7 +283,7 @@ def _read_toml(text: str, source: str) -> tuple[dict, dict]:
     for k, val in meta.items():
         if not isinstance(val, str):
             raise ParameterError(f"meta.{k} = {val!r} must be a string", source=source, key=k, value=val)
-    return meta, dict(data["parameters"])
+    return meta, dict(data["parameters"]), bodies
 
 
 def load_model(path: str | Path) -> BicycleParameters:
@@ -247,9 +302,9 @@ def load_model(path: str | Path) -> BicycleParameters:
     path = Path(path)
     source = str(path)
     suffix = path.suffix.lower()
-    uncertainties = None
+    uncertainties, bodies = None, ()
     if suffix == ".toml":
-        meta, values = _read_toml(text, source)
+        meta, values, bodies = _read_toml(text, source)
     elif suffix == ".txt":
         meta, values, uncertainties = parse_bicycleparameters_txt(text, path)
     else:
@@ -260,7 +315,8 @@ def load_model(path: str | Path) -> BicycleParameters:
         validate(values, source=source)  # raises, naming the missing or unknown key
     kwargs = {k: ranges.as_double(k, values[k], source) for k in PARAMETER_NAMES}
     return BicycleParameters(**kwargs, name=meta.get("name", path.stem), source=meta.get("source", ""),
-                             description=meta.get("description", ""), path=source, uncertainties=uncertainties)
+                             description=meta.get("description", ""), path=source, uncertainties=uncertainties,
+                             bodies=bodies)
 
 
 def benchmark_parameters() -> BicycleParameters:

@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from .conventions import COORDINATE_NAMES
+from .bodies import whipple_parent
 from .parameters import BicycleParameters
 
 __all__ = ["BicycleTree", "build_tree", "BODY_JOINTS"]
@@ -54,7 +55,8 @@ class BicycleTree:
     joint_ids : dict
         Pinocchio joint index of each coordinate's joint.
     rear_frame_com : ndarray, shape (3,)
-        Mass centre of B in the pitch joint's frame (m).
+        Mass centre of the rear frame in the paper's sense (B with its welded extra bodies) in the pitch
+        joint's frame (m): where drag acts.
     steer_axis_point : ndarray, shape (3,)
         Origin of the steer joint in the reference configuration, paper axes (m).
     support_masks : dict
@@ -118,13 +120,23 @@ def build_tree(p: BicycleParameters) -> BicycleTree:
     ids["front_wheel"] = model.addJoint(ids["steer"], pin.JointModelRY(),
                                         pin.SE3(R_steer.T, R_steer.T @ (front_centre - steer_point)), "front_wheel")
 
-    rear_frame_com = np.array([p.xB, 0.0, p.zB]) - rear_axle
-    model.appendBodyToJoint(ids["pitch"], pin.Inertia(p.mB, rear_frame_com, p.inertia_rear_frame()), identity)
+    B_com = np.array([p.xB, 0.0, p.zB]) - rear_axle
+    model.appendBodyToJoint(ids["pitch"], pin.Inertia(p.mB, B_com, p.inertia_rear_frame()), identity)
+    # The rear frame's mass centre in the paper's sense (welded bodies included): where drag acts.
+    rear_frame_com = np.array([p.whipple.xB, 0.0, p.whipple.zB]) - rear_axle
     model.appendBodyToJoint(ids["rear_wheel"], pin.Inertia(p.mR, np.zeros(3), p.inertia_rear_wheel()), identity)
     front_frame_com = R_steer.T @ (np.array([p.xH, 0.0, p.zH]) - steer_point)
     IH_local = R_steer.T @ p.inertia_front_frame() @ R_steer
     model.appendBodyToJoint(ids["steer"], pin.Inertia(p.mH, front_frame_com, IH_local), identity)
     model.appendBodyToJoint(ids["front_wheel"], pin.Inertia(p.mF, np.zeros(3), p.inertia_front_wheel()), identity)
+    # Welded extra bodies, each on the joint of the frame that carries it (Pinocchio adds the inertias
+    # of the bodies on one joint), placed as B and H are: in the pitch joint's frame (world-aligned,
+    # at the rear axle) or the steer joint's (turned by R_steer, at steer_point).
+    frames = {"rear_frame": (ids["pitch"], np.eye(3), rear_axle), "front_frame": (ids["steer"], R_steer, steer_point)}
+    for body in p.bodies:
+        joint, R, origin = frames[whipple_parent(body, p.bodies)]
+        lever = R.T @ (np.array(body.mass_centre) - origin)
+        model.appendBodyToJoint(joint, pin.Inertia(body.mass, lever, R.T @ body.inertia_tensor() @ R), identity)
 
     names = tuple(model.names)[1:]
     assert names == COORDINATE_NAMES and model.nq == model.nv == len(COORDINATE_NAMES), names

@@ -113,6 +113,10 @@ def applicable(parameters: BicycleParameters) -> tuple[bool, str]:
     relative change delta of a parameter moves the accelerations by about delta, far above the
     1e-13 of the printed decimals for any change a parameter file can express).  Returns the
     verdict and, if not, which parameters differ."""
+    if parameters.bodies:
+        names = ", ".join(b.name for b in parameters.bodies)
+        return False, (f"Basu-Mandal et al. (2007) Table 1 is a state of the benchmark bicycle; this one carries "
+                       f"extra bodies ({names})")
     ref = benchmark_parameters()
     differ = [n for n in PARAMETER_NAMES if getattr(parameters, n) != getattr(ref, n)]
     if not differ:

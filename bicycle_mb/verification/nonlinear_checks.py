@@ -266,7 +266,7 @@ def static_loads(bike: Bicycle) -> dict:
     rear contact gives the front normal force ``m g x_com / w`` and the rear ``m g - N_front``, with
     ``x_com`` the whole bicycle's mass centre ahead of the rear contact (the rear wheel's at 0, the
     front wheel's at ``w``); no horizontal forces and no drive torque."""
-    p = bike.parameters
+    p = bike.parameters.whipple  # welded extra bodies folded into their frames
     m = p.total_mass
     x_com = (p.mB * p.xB + p.mH * p.xH + p.mF * p.w) / m
     front = m * p.g * x_com / p.w

@@ -1,0 +1,287 @@
+"""Extra rigid bodies of an assembled bicycle: their description, its validation, and folding.
+
+A model file may add bodies to the four of the Whipple bicycle (``[[bodies]]`` tables; see
+:func:`read_bodies`).  Each is attached to the rear frame, the front frame or an earlier extra body,
+and carried by it: welded (``joint = "fixed"``).  A body is given in the paper's axes in the
+reference configuration (x forward, y right, z down, origin at the rear contact, upright, steer
+zero; :mod:`bicycle_mb.model.conventions`), laterally symmetric: its mass centre in the x-z plane and
+its products of inertia with y zero, so that lateral and longitudinal motion still decouple when
+upright.
+
+The benchmark's symbols keep the paper's meaning: the rear frame B of ``[parameters]`` is the rear
+frame as the file describes it, without the extra bodies.  In the paper's sense (a rigid body that
+moves as one), the rear frame is B together with every body welded to it; :func:`fold` gives those
+Whipple-equivalent symbols by the parallel-axis theorem, which is what Appendix A and every
+formula written in the 26 symbols take.  The multibody tree carries each extra body separately on its
+parent's joint (:mod:`bicycle_mb.model.tree`), so that the two descriptions are checked against each
+other: a welded body must give the same motion and linearization as its mass folded into its parent.
+
+Revolute joints (a body with a coordinate of its own) are read and validated but not yet built: a
+file that asks for one is refused with a message saying so.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from . import parameter_ranges as ranges
+from .conventions import COORDINATE_NAMES, RATE_NAMES
+
+__all__ = ["ExtraBody", "read_bodies", "fold", "WHIPPLE_BODIES", "JOINT_KINDS", "BODY_KEYS"]
+
+#: The Whipple bodies an extra body may be attached to, and the benchmark symbol of each.
+WHIPPLE_BODIES = {"rear_frame": "B", "front_frame": "H"}
+#: The names a body may not take: the Whipple bodies, the wheels, the coordinates and their rates.
+_RESERVED = {"rear_frame", "front_frame", "rear_wheel", "front_wheel", *COORDINATE_NAMES, *RATE_NAMES}
+#: ``joint`` values: ``fixed`` (welded) is built; ``revolute`` is validated and refused (module docstring).
+JOINT_KINDS = ("fixed", "revolute")
+#: The keys of a ``[[bodies]]`` table: always / only with a revolute joint.
+BODY_KEYS = ("name", "attached_to", "joint", "mass", "mass_centre", "inertia")
+REVOLUTE_KEYS = ("axis", "point", "stiffness", "rest_angle", "damping")
+INERTIA_KEYS = ("xx", "yy", "zz", "xz")
+#: A body's name becomes a column name and a ``--set`` key: lower-case letters, digits and ``_``.
+_NAME = re.compile(r"[a-z][a-z0-9_]{0,39}\Z")
+#: The axis must be a unit vector to this (the issue's 1e-12), and in or perpendicular to the plane.
+UNIT_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True)
+class ExtraBody:
+    """One extra rigid body, as the model file describes it (paper axes, reference configuration, SI).
+
+    Attributes
+    ----------
+    name : str
+        The body's name (for a revolute joint, also its coordinate's).
+    attached_to : str
+        ``"rear_frame"``, ``"front_frame"`` or the name of an earlier extra body.
+    joint : str
+        ``"fixed"`` (welded) or ``"revolute"``.
+    mass : float
+        kg, at least 0.
+    mass_centre : tuple of float, shape (3,)
+        m, with y = 0.
+    inertia : tuple of float, shape (4,)
+        ``(xx, yy, zz, xz)`` about the mass centre, kg m^2: the tensor ``[[xx, 0, xz], [0, yy, 0],
+        [xz, 0, zz]]`` (``xz`` is the tensor's entry, as the paper's ``IBxz``), positive definite.
+    axis, point : tuple of float, shape (3,), or None
+        A revolute joint's unit axis (in the x-z plane or along y) and a point on it (m, y = 0).
+    stiffness, rest_angle, damping : float
+        A revolute joint's spring (N m/rad, about ``rest_angle`` rad) and damper (N m s/rad).
+    """
+
+    name: str
+    attached_to: str
+    joint: str
+    mass: float
+    mass_centre: tuple
+    inertia: tuple
+    axis: tuple | None = None
+    point: tuple | None = None
+    stiffness: float = 0.0
+    rest_angle: float = 0.0
+    damping: float = 0.0
+
+    def inertia_tensor(self) -> np.ndarray:
+        """The rotational inertia about the mass centre, shape (3, 3), paper axes (kg m^2)."""
+        xx, yy, zz, xz = self.inertia
+        return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]])
+
+
+def _number(table: dict, key: str, where: str, source: str | None) -> float:
+    return ranges.as_double(f"{where}.{key}", table[key], source)
+
+
+def _vector(table: dict, key: str, where: str, source: str | None) -> tuple:
+    value = table[key]
+    if not isinstance(value, list) or len(value) != 3:
+        raise ParameterError(f"{where}.{key} = {value!r} must be a list of three numbers (paper axes, x forward, "
+                             f"y right, z down)", source=source, key=f"{where}.{key}", value=value)
+    return tuple(ranges.as_double(f"{where}.{key}[{i}]", x, source) for i, x in enumerate(value))
+
+
+def _in_plane(vector: tuple, key: str, where: str, source: str | None, what: str) -> None:
+    if vector[1] != 0.0:
+        raise ParameterError(f"{where}.{key} = {list(vector)!r} is off the bicycle's plane of symmetry (y = "
+                             f"{vector[1]!r} m): {what} must have y = 0", source=source, key=f"{where}.{key}",
+                             value=list(vector))
+    if any(abs(x) > ranges.MAX_LENGTH for x in vector):
+        raise ParameterError(f"{where}.{key} = {list(vector)!r}: a coordinate beyond {ranges.MAX_LENGTH:g} m",
+                             source=source, key=f"{where}.{key}", value=list(vector))
+
+
+def _read_inertia(table: dict, where: str, source: str | None) -> tuple:
+    value = table["inertia"]
+    key = f"{where}.inertia"
+    if not isinstance(value, dict):
+        raise ParameterError(f"{key} = {value!r} must be a table {{ xx = ..., yy = ..., zz = ..., xz = ... }} "
+                             f"(kg m^2 about the mass centre, paper axes)", source=source, key=key, value=value)
+    unknown = [k for k in value if k not in INERTIA_KEYS]
+    if unknown:
+        raise ParameterError(f"unknown key {key}.{unknown[0]} (value {value[unknown[0]]!r}); a laterally symmetric "
+                             f"body's inertia has xx, yy, zz, xz (xy and yz are zero)", source=source,
+                             key=f"{key}.{unknown[0]}", value=value[unknown[0]])
+    missing = [k for k in INERTIA_KEYS if k not in value]
+    if missing:
+        raise ParameterError(f"missing key {key}.{missing[0]}; give xx, yy, zz and xz (kg m^2)", source=source,
+                             key=f"{key}.{missing[0]}")
+    xx, yy, zz, xz = (ranges.as_double(f"{key}.{k}", value[k], source) for k in INERTIA_KEYS)
+    for k, x in zip(INERTIA_KEYS, (xx, yy, zz, xz)):
+        if abs(x) > ranges.MAX_MAGNITUDE:
+            raise ParameterError(f"{key}.{k} = {x!r} is beyond {ranges.MAX_MAGNITUDE:g} kg m^2", source=source,
+                                 key=f"{key}.{k}", value=x)
+    eig = np.linalg.eigvalsh(np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]]))
+    if not eig[0] > 0.0:
+        raise ParameterError(f"{key} = {value!r} is not positive definite (principal moments "
+                             f"{', '.join(f'{e:.6g}' for e in eig)} kg m^2): a body's inertia tensor about its mass "
+                             f"centre has three positive principal moments", source=source, key=key, value=value)
+    return xx, yy, zz, xz
+
+
+def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
+    where = f"bodies[{k}]"
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where} = {table!r} must be a table ([[bodies]])", source=source, key=where,
+                             value=table)
+    joint = table.get("joint", "fixed")
+    if joint not in JOINT_KINDS:
+        raise ParameterError(f"{where}.joint = {joint!r}; choose {' or '.join(map(repr, JOINT_KINDS))}",
+                             source=source, key=f"{where}.joint", value=joint)
+    allowed = BODY_KEYS + (REVOLUTE_KEYS if joint == "revolute" else ())
+    unknown = [key for key in table if key not in allowed]
+    if unknown:
+        extra = (f" ({', '.join(REVOLUTE_KEYS)} belong to a revolute joint)" if unknown[0] in REVOLUTE_KEYS else "")
+        raise ParameterError(f"unknown key {where}.{unknown[0]} (value {table[unknown[0]]!r}); a body with joint = "
+                             f"{joint!r} takes {', '.join(allowed)}{extra}", source=source,
+                             key=f"{where}.{unknown[0]}", value=table[unknown[0]])
+    required = ("name", "attached_to", "mass", "mass_centre", "inertia") + (("axis", "point") if joint == "revolute"
+                                                                          else ())
+    missing = [key for key in required if key not in table]
+    if missing:
+        raise ParameterError(f"missing key {where}.{missing[0]}", source=source, key=f"{where}.{missing[0]}")
+    name = table["name"]
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ParameterError(f"{where}.name = {name!r} must be a lower-case name of letters, digits and _ (it "
+                             f"becomes a column name and a --set key)", source=source, key=f"{where}.name",
+                             value=name)
+    where = f"bodies.{name}"
+    if name in _RESERVED:
+        raise ParameterError(f"{where}: the name {name!r} is already a body, a coordinate or a rate of the "
+                             f"bicycle", source=source, key=f"{where}.name", value=name)
+    if name in earlier:
+        raise ParameterError(f"{where}: a second body named {name!r}", source=source, key=f"{where}.name", value=name)
+    parent = table["attached_to"]
+    if parent not in WHIPPLE_BODIES and parent not in earlier:
+        later = " (bodies are attached to earlier ones: put its parent first)" if isinstance(parent, str) else ""
+        raise ParameterError(f"{where}.attached_to = {parent!r} is not rear_frame, front_frame or an earlier body"
+                             f"{later}; the bodies so far: {', '.join([*WHIPPLE_BODIES, *earlier])}",
+                             source=source, key=f"{where}.attached_to", value=parent)
+    mass = _number(table, "mass", where, source)
+    if not 0.0 <= mass <= ranges.MAX_MAGNITUDE:
+        raise ParameterError(f"{where}.mass = {mass!r} must be 0 to {ranges.MAX_MAGNITUDE:g} kg", source=source,
+                             key=f"{where}.mass", value=mass)
+    centre = _vector(table, "mass_centre", where, source)
+    _in_plane(centre, "mass_centre", where, source, "a laterally symmetric body's mass centre")
+    inertia = _read_inertia(table, where, source)
+    body = dict(name=name, attached_to=parent, joint=joint, mass=mass, mass_centre=centre, inertia=inertia)
+    if joint == "revolute":
+        axis = _vector(table, "axis", where, source)
+        if abs(math.fsum(x * x for x in axis) - 1.0) > UNIT_TOLERANCE:
+            raise ParameterError(f"{where}.axis = {list(axis)!r} is not a unit vector (length "
+                                 f"{math.sqrt(math.fsum(x * x for x in axis))!r}, to {UNIT_TOLERANCE:g})",
+                                 source=source, key=f"{where}.axis", value=list(axis))
+        if axis[1] != 0.0 and (axis[0] != 0.0 or axis[2] != 0.0):
+            raise ParameterError(f"{where}.axis = {list(axis)!r} is neither in the plane of symmetry (y = 0) nor "
+                                 f"perpendicular to it (along y): lateral and longitudinal motion would not "
+                                 f"decouple when upright", source=source, key=f"{where}.axis", value=list(axis))
+        point = _vector(table, "point", where, source)
+        _in_plane(point, "point", where, source, "a point on the joint's axis")
+        body.update(axis=axis, point=point)
+        for key in ("stiffness", "damping"):
+            if key in table:
+                value = _number(table, key, where, source)
+                if not 0.0 <= value <= ranges.MAX_MAGNITUDE:
+                    unit = "N m/rad" if key == "stiffness" else "N m s/rad"
+                    raise ParameterError(f"{where}.{key} = {value!r} must be 0 to {ranges.MAX_MAGNITUDE:g} {unit}",
+                                         source=source, key=f"{where}.{key}", value=value)
+                body[key] = value
+        if "rest_angle" in table:
+            rest = _number(table, "rest_angle", where, source)
+            if not abs(rest) < math.pi:
+                raise ParameterError(f"{where}.rest_angle = {rest!r} must lie within +-pi rad", source=source,
+                                     key=f"{where}.rest_angle", value=rest)
+            body["rest_angle"] = rest
+        raise ParameterError(f"{where}.joint = 'revolute': revolute joints (a body with a coordinate of its own) "
+                             f"are not built yet in this version; weld the body (joint = \"fixed\") or leave it out",
+                             source=source, key=f"{where}.joint", value=joint)
+    return ExtraBody(**body)
+
+
+def read_bodies(tables, source: str | None = None) -> tuple[ExtraBody, ...]:
+    """The ``[[bodies]]`` array of a model file, validated, in the file's order.
+
+    Raises
+    ------
+    ParameterError
+        Naming the file, the key and the value: for an unknown or missing key, a body attached to an
+        unknown or later body, a duplicate name or one that is already a body, coordinate or rate, a
+        mass centre or joint point off the plane of symmetry, a joint axis that is not a unit vector
+        (to 1e-12) or neither in nor perpendicular to that plane, a negative mass, stiffness or damping,
+        an inertia that is not positive definite, or a revolute joint (not built yet).
+    """
+    if not isinstance(tables, list):
+        raise ParameterError(f"bodies = {tables!r} must be an array of tables ([[bodies]])", source=source,
+                             key="bodies", value=tables)
+    bodies: dict[str, ExtraBody] = {}
+    for k, table in enumerate(tables):
+        body = _read_body(table, k, bodies, source)
+        bodies[body.name] = body
+    return tuple(bodies.values())
+
+
+def whipple_parent(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:
+    """The Whipple body (``"rear_frame"`` or ``"front_frame"``) that carries ``body``, through its chain
+    of parents."""
+    by_name = {b.name: b for b in bodies}
+    while body.attached_to not in WHIPPLE_BODIES:
+        body = by_name[body.attached_to]
+    return body.attached_to
+
+
+def _translate(inertia: np.ndarray, mass: float, offset: np.ndarray) -> np.ndarray:
+    """An inertia about a mass centre moved to a point at ``-offset`` from it (parallel axes)."""
+    return inertia + mass * (float(offset @ offset) * np.eye(3) - np.outer(offset, offset))
+
+
+def fold(values: dict[str, float], bodies: tuple[ExtraBody, ...]) -> dict[str, float]:
+    """The 26 symbols with every welded body folded into the Whipple body that carries it.
+
+    Mass adds; the mass centre is the mass-weighted mean; the inertia about the new mass centre is the
+    sum of each part's about its own mass centre plus ``m (|d|^2 1 - d d^T)`` for its offset ``d`` from
+    the new one (the parallel-axis theorem), all in the paper's axes in the reference configuration.
+    Only welded bodies are folded (a revolute body moves on its own).
+    """
+    out = dict(values)
+    for parent, symbol in WHIPPLE_BODIES.items():
+        parts = [b for b in bodies if b.joint == "fixed" and whipple_parent(b, bodies) == parent]
+        if not parts:
+            continue
+        m0 = values[f"m{symbol}"]
+        c0 = np.array([values[f"x{symbol}"], 0.0, values[f"z{symbol}"]])
+        I0 = np.array([[values[f"I{symbol}xx"], 0.0, values[f"I{symbol}xz"]], [0.0, values[f"I{symbol}yy"], 0.0],
+                       [values[f"I{symbol}xz"], 0.0, values[f"I{symbol}zz"]]])
+        masses = [m0] + [b.mass for b in parts]
+        centres = [c0] + [np.array(b.mass_centre) for b in parts]
+        inertias = [I0] + [b.inertia_tensor() for b in parts]
+        mass = math.fsum(masses)
+        centre = sum(m * c for m, c in zip(masses, centres)) / mass if mass > 0 else c0
+        inertia = sum(_translate(I, m, c - centre) for m, c, I in zip(masses, centres, inertias))
+        out.update({f"m{symbol}": mass, f"x{symbol}": float(centre[0]), f"z{symbol}": float(centre[2]),
+                    f"I{symbol}xx": float(inertia[0, 0]), f"I{symbol}yy": float(inertia[1, 1]),
+                    f"I{symbol}zz": float(inertia[2, 2]), f"I{symbol}xz": float(inertia[0, 2])})
+    return out
