@@ -27,7 +27,7 @@ def ode():
 
 
 def test_the_addresses_are_those_of_the_data_pinocchio_writes(ode):
-    data = ode.bicycle.data
+    data = ode.data
     ws = ode._ws
     assert int(ws["J_address"][0]) == data.J.ctypes.data == ode._J.ctypes.data
     assert int(ws["M_address"][0]) == data.M.ctypes.data
@@ -43,7 +43,7 @@ def test_an_evaluation_reads_what_pinocchio_just_wrote(ode):
     for lean, steer in ((0.1, 0.05), (-0.4, 0.3)):
         y = ode.y_from_state(bike.state(lean=lean, steer=steer, lean_rate=0.5, steer_rate=-0.2, rear_wheel_rate=rate))
         ydot = ode(0.0, y)
-        J, M, h = bike.data.J.copy(), bike.data.M.copy(), bike.data.nle.copy()
+        J, M, h = ode.data.J.copy(), ode.data.M.copy(), ode.data.nle.copy()
         w = ode._ws[0]
         again = np.empty_like(ydot)
         assert kernels.accelerations(np.asfortranarray(J), np.asfortranarray(M), h, np.zeros(len(h)), w["qdot"],
@@ -101,3 +101,21 @@ def test_the_bound_arrays_live_as_long_as_the_workspace(ode):
     other = [np.full(shape, 7.0, order="F") for _ in range(20) for shape in shapes]
     assert kernels.stage_rates(ws) == before
     assert len(other) == 60
+
+
+def test_each_reduced_ode_owns_its_pinocchio_data():
+    """Two reduced ODEs of one bicycle, and the bicycle's own evaluations, keep separate Pinocchio
+    workspaces: an evaluation of one between two calls of another changes none of its numbers (bit for
+    bit), where a shared Data would leave the other's placements and Jacobians in it."""
+    bike = Bicycle(benchmark_parameters())
+    rate = -4.6 / bike.parameters.rR
+    a, b = (ReducedODE(bike, CONSTANT_ENERGY, rear_wheel_rate=rate) for _ in range(2))
+    assert a.data is not b.data and a.data is not bike.data and b.data is not bike.data
+    ya = a.y_from_state(bike.state(lean=0.2, steer=0.1, lean_rate=0.3, rear_wheel_rate=rate))
+    yb = b.y_from_state(bike.state(lean=-0.5, steer=-0.4, lean_rate=-1.0, rear_wheel_rate=rate))
+    alone = a(0.0, ya).copy()
+    J = a.data.J.copy()
+    b(0.0, yb)
+    bike.evaluate(bike.state(lean=0.7, steer=0.6, rear_wheel_rate=rate))
+    np.testing.assert_array_equal(a.data.J, J)
+    np.testing.assert_array_equal(a(0.0, ya), alone)

@@ -301,28 +301,30 @@ class Bicycle:
 
     # ----------------------------------------------------------------------------------------
     # Dynamics
-    def generalized_loads(self, q, qdot, loads: Loads) -> tuple[np.ndarray, np.ndarray]:
+    def generalized_loads(self, q, qdot, loads: Loads, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Generalized applied forces, shape (8,), and the sum of the external forces other than the
         ground's (drag and point forces, ground axes, N; what the vertical momentum balance needs), at
-        the state whose placements and ``data.J`` (``computeJointJacobians``) are on ``self.data``.
+        the state whose placements and ``data.J`` (``computeJointJacobians``) are on ``data`` (by default
+        ``self.data``; a :class:`~bicycle_mb.model.reduced_ode.ReducedODE` passes its own).
 
         A force ``F`` at a material point ``p`` of a body adds ``J_p^T F``, with ``J_p = [I, -skew(p)] J``
         the point's velocity Jacobian over the body's supporting joints, so its power is ``F . v_p``."""
+        data = self.data if data is None else data
         tau = np.zeros(N_COORDINATES)
         tau[INDEX["lean"]] = loads.lean_torque
         tau[INDEX["steer"]] = loads.steer_torque
         tau[INDEX["rear_wheel"]] = loads.drive_torque
         external = NO_FORCE
         if loads.drag_area:
-            Jc = self._rear_frame_com_jacobian()
+            Jc = self._rear_frame_com_jacobian(data)
             u = Jc @ qdot
             external = -0.5 * loads.air_density * loads.drag_area * math.sqrt(float(u @ u)) * u
             tau += Jc.T @ external
         for f in loads.forces:
             joint = BODY_JOINTS[f.body]
-            point = self.data.oMi[self.tree.joint_ids[joint]].act(np.array(f.point))
+            point = data.oMi[self.tree.joint_ids[joint]].act(np.array(f.point))
             force = np.array(f.force)
-            tau += point_jacobian(self.data.J, point, self.tree.support_mask(joint)).T @ force
+            tau += point_jacobian(data.J, point, self.tree.support_mask(joint)).T @ force
             external = external + force
         return tau, external
 
@@ -343,10 +345,10 @@ class Bicycle:
         pin.forwardKinematics(self.model, self.data, np.zeros(N_COORDINATES))
         return self.data.oMi[joint].actInv(p)
 
-    def _rear_frame_com_jacobian(self) -> np.ndarray:
+    def _rear_frame_com_jacobian(self, data: pin.Data) -> np.ndarray:
         """Velocity Jacobian (3, 8) of the rear frame's mass centre (needs ``data.J``)."""
-        com = self.data.oMi[self.tree.joint_ids["pitch"]].act(self.tree.rear_frame_com)
-        return point_jacobian(self.data.J, com, self.tree.support_mask("pitch"))
+        com = data.oMi[self.tree.joint_ids["pitch"]].act(self.tree.rear_frame_com)
+        return point_jacobian(data.J, com, self.tree.support_mask("pitch"))
 
     def _solve(self, q, qdot, loads: Loads, mode: str):
         """Accelerations and multipliers from the full constrained (KKT) system.

@@ -100,8 +100,10 @@ class ReducedODE:
         self._rear_joint = tree.wheel_joint("rear")
         self._iy_x, self._iy_y = self.index["x"], self.index["y"]
         # Pinocchio's results, read through views of the Data arrays (they track every call: eigenpy
-        # maps the Eigen members without copying; a test checks it).
-        data = self.bicycle.data
+        # maps the Eigen members without copying; a test checks it).  The Data is this object's own
+        # workspace (Pinocchio's Model/Data split): two reduced ODEs of one bicycle, or the bicycle's
+        # own evaluations between this one's calls, never overwrite each other's scratch.
+        data = tree.create_data()
         self._J, self._M, self._h = data.J, data.M, data.nle
         # The wheels' placements as computeJointJacobians leaves them (views of Data.oMi's rotations and
         # translations, which track every call like J; a test checks it).
@@ -195,6 +197,11 @@ class ReducedODE:
         """Generalized applied forces (8, controller included) and the sum of the external forces other
         than the ground's (3, ground axes, N) at the last evaluation."""
         return self._tau, self._external
+
+    @property
+    def data(self):
+        """This ODE's own :class:`pinocchio.Data` (its scratch: not the bicycle's ``data``)."""
+        return self._data
 
     @property
     def pitch_guess(self) -> float:
@@ -291,7 +298,7 @@ class ReducedODE:
         else:
             if self._constant_speed and loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-            tau, external = self.bicycle.generalized_loads(self._q, self._qdot, loads)
+            tau, external = self.bicycle.generalized_loads(self._q, self._qdot, loads, self._data)
         if self.controller is not None:
             tau = self._controlled(t, y, tau)
         self._tau, self._external, self._loads = tau, external, loads
