@@ -288,9 +288,9 @@ c2 = types.Array(types.float64, 2, "C")
 wanted = kernels.stage_outputs._cache
 other = open(wanted._lock_path, "w")  # (another open file: another holder, as another process)
 fcntl.flock(other, fcntl.LOCK_EX)
-threading.Timer(2.0, other.close).start()
 compile_helper._pending[:] = [("bicycle_mb.model.kernels.outputs", "nordsieck", (c2, types.float64, c1))]
-t0 = time.monotonic()
+t0 = time.monotonic()  # before the timer starts: the lock is let go at least 2.0 s after t0
+threading.Timer(2.0, other.close).start()
 got = compile_helper._acquire(wanted._key, wanted._lock_path)
 waited = time.monotonic() - t0
 compile_helper._release(wanted._key)
