@@ -64,7 +64,7 @@ def benchmark_coefficients(p: BicycleParameters) -> LinearCoefficients:
     """M, C1, K0, K2 from the Appendix A formulas of Meijaard et al. (2007) (the composite quantities
     and M from :func:`bicycle_mb.model.composite.composite_quantities`), of the Whipple bicycle ``p`` is
     in the paper's sense (welded extra bodies folded into their frames: ``p.whipple``)."""
-    p = p.whipple
+    p = getattr(p, "whipple", p)  # (any object with the 26 symbols is accepted, as before)
     q = composite_quantities(p)
     s, k, mT, zT, ST, SA, SF, mu = q.s, q.k, q.mT, q.zT, q.ST, q.SA, q.SF, q.mu
     K0 = np.array([[mT * zT, -SA],

@@ -287,7 +287,7 @@ def _check_pulse(pulse: tuple, duration: float) -> None:
 
 def _mass_centre_height(p: BicycleParameters) -> float:
     """Height of the whole bicycle's mass centre above the ground, upright (m)."""
-    p = p.whipple  # welded extra bodies folded into their frames
+    p = getattr(p, "whipple", p)  # welded extra bodies folded into their frames
     m = p.total_mass
     if not m > 0:
         return 0.0
