@@ -3,13 +3,33 @@ coefficients, and the comparison against printed (published) numbers."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from bicycle_mb import benchmark_coefficients, load_model
+#: What the suite needs in the interpreter that runs it (the ``test`` extra installs all of it).
+_NEEDED = ("pinocchio", "numpy", "scipy", "matplotlib", "numba", "bicycle_mb")
+
+
+def _missing() -> list[str]:
+    return [name for name in _NEEDED if importlib.util.find_spec(name) is None]
+
+
+if _missing():
+    # A test run outside the project's environment (``pytest`` or ``python3 -m pytest`` with the
+    # machine's Python) would otherwise end in one import error per test module.
+    sys.stderr.write(f"bicycle_mb tests: this interpreter ({sys.executable}) lacks {', '.join(_missing())}; the "
+                     f"tests run in the project's environment. From the repository's folder, run the README's "
+                     f"test command:\n  python3 -m venv .venv && .venv/bin/python -m pip install -e \".[test]\" && "
+                     f".venv/bin/python -m pytest\n")
+    raise SystemExit(int(pytest.ExitCode.USAGE_ERROR))
+
+import numpy as np  # noqa: E402 (after the check above, which names what is missing)
+
+from bicycle_mb import benchmark_coefficients, load_model  # noqa: E402
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 BENCHMARK_TOML = MODELS / "meijaard2007_benchmark.toml"

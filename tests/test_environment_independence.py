@@ -55,3 +55,20 @@ def test_ci_runs_the_suite_with_the_system_path_only():
     assert 'export PATH="$only_python:/usr/sbin:/usr/bin:/sbin:/bin"' in run
     assert run.rstrip().endswith('python3 -m venv .venv && .venv/bin/python -m pip install -e ".[test]" && '
                                  '.venv/bin/python -m pytest')
+
+
+def test_a_run_outside_the_environment_says_so_instead_of_failing_to_collect():
+    """``pytest`` run by an interpreter without the project's dependencies (the machine's own Python,
+    say) stops with one message naming what is missing and the README's test command, exit status 4
+    (pytest's usage error), instead of one import error per test module.  Here numba is hidden."""
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['numba'] = None; import pytest; "
+            "sys.exit(pytest.main(['-q', '-p', 'no:cacheprovider', 'tests/test_environment_independence.py']))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=TESTS.parent, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 4, proc.stdout + proc.stderr
+    assert "lacks numba;" in proc.stderr
+    assert 'python3 -m venv .venv && .venv/bin/python -m pip install -e ".[test]" && .venv/bin/python -m pytest' \
+        in proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout and "ERROR" not in proc.stdout
