@@ -145,8 +145,10 @@ contact = "no_slip"
 
 
 BAD = [
-    (dict(RIDER, colour="red"), r"unknown key bodies\[0\]\.colour"),
-    ({k: v for k, v in RIDER.items() if k != "mass"}, r"missing key bodies\[0\]\.mass"),
+    (dict(RIDER, colour="red"), r"unknown key bodies\.rider\.colour"),
+    ({k: v for k, v in RIDER.items() if k != "mass"}, r"missing key bodies\.rider\.mass"),
+    ({k: v for k, v in RIDER.items() if k != "name"}, r"missing key bodies\[0\]\.name"),
+    (dict(RIDER, joint="revolute"), r"missing key bodies\.rider\.axis \(a revolute joint needs axis and point\)"),
     (dict(RIDER, attached_to="saddle"), r"bodies\.rider\.attached_to = 'saddle' is not rear_frame, front_frame or "
                                         r"an earlier body"),
     (dict(RIDER, name="lean"), r"the name 'lean' is already a body, a coordinate or a rate"),
@@ -160,8 +162,8 @@ BAD = [
     (dict(RIDER, inertia={"xx": 3.1, "yy": 2.9, "zz": 1.2, "xz": 2.0}), r"is not positive definite"),
     (dict(RIDER, inertia={"xx": 3.1, "yy": 2.9, "zz": 1.2, "xz": 0.4, "xy": 0.1}), r"unknown key "
                                                                                     r"bodies\.rider\.inertia\.xy"),
-    (dict(RIDER, joint="ball"), r"bodies\[0\]\.joint = 'ball'; choose 'fixed' or 'revolute'"),
-    (dict(RIDER, axis=[1.0, 0.0, 0.0]), r"unknown key bodies\[0\]\.axis .*belong to a revolute joint"),
+    (dict(RIDER, joint="ball"), r"bodies\.rider\.joint = 'ball'; choose 'fixed' or 'revolute'"),
+    (dict(RIDER, axis=[1.0, 0.0, 0.0]), r"unknown key bodies\.rider\.axis .*belong to a revolute joint"),
     (dict(RIDER, joint="revolute", axis=[1.0, 0.0, 0.1], point=[0.3, 0.0, -0.8]), r"axis = .* is not a unit vector"),
     (dict(RIDER, joint="revolute", axis=[0.6, 0.8, 0.0], point=[0.3, 0.0, -0.8]), r"neither in the plane"),
     (dict(RIDER, joint="revolute", axis=[1.0, 0.0, 0.0], point=[0.3, 0.2, -0.8]), r"point = .* is off the"),

@@ -148,6 +148,14 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
     if not isinstance(table, dict):
         raise ParameterError(f"{where} = {table!r} must be a table ([[bodies]])", source=source, key=where,
                              value=table)
+    if "name" not in table:
+        raise ParameterError(f"missing key {where}.name", source=source, key=f"{where}.name")
+    name = table["name"]
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ParameterError(f"{where}.name = {name!r} must be a lower-case name of letters, digits and _ (it "
+                             f"becomes a column name and a --set key)", source=source, key=f"{where}.name",
+                             value=name)
+    where = f"bodies.{name}"
     joint = table.get("joint", "fixed")
     if joint not in JOINT_KINDS:
         raise ParameterError(f"{where}.joint = {joint!r}; choose {' or '.join(map(repr, JOINT_KINDS))}",
@@ -159,17 +167,11 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
         raise ParameterError(f"unknown key {where}.{unknown[0]} (value {table[unknown[0]]!r}); a body with joint = "
                              f"{joint!r} takes {', '.join(allowed)}{extra}", source=source,
                              key=f"{where}.{unknown[0]}", value=table[unknown[0]])
-    required = ("name", "attached_to", "mass", "mass_centre", "inertia") + (("axis", "point") if joint == "revolute"
-                                                                          else ())
+    required = ("attached_to", "mass", "mass_centre", "inertia") + (("axis", "point") if joint == "revolute" else ())
     missing = [key for key in required if key not in table]
     if missing:
-        raise ParameterError(f"missing key {where}.{missing[0]}", source=source, key=f"{where}.{missing[0]}")
-    name = table["name"]
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise ParameterError(f"{where}.name = {name!r} must be a lower-case name of letters, digits and _ (it "
-                             f"becomes a column name and a --set key)", source=source, key=f"{where}.name",
-                             value=name)
-    where = f"bodies.{name}"
+        needs = " (a revolute joint needs axis and point)" if missing[0] in REVOLUTE_KEYS else ""
+        raise ParameterError(f"missing key {where}.{missing[0]}{needs}", source=source, key=f"{where}.{missing[0]}")
     if name in _RESERVED:
         raise ParameterError(f"{where}: the name {name!r} is already a body, a coordinate or a rate of the "
                              f"bicycle", source=source, key=f"{where}.name", value=name)
