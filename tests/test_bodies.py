@@ -14,6 +14,7 @@ right-hand sides may take different step sequences.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -230,18 +231,13 @@ def test_verify_passes_on_an_assembled_bicycle_and_the_published_state_does_not_
     assert all(v is True for v in verdicts.values()), verdicts
 
 
-def test_the_readme_example_loads():
+def test_the_readme_example_loads(tmp_path):
     """The README's worked model-file block, appended to the benchmark's file, is a valid model with a
     rider of 40 kg."""
-    import re
-
     readme = (MODELS.parent / "README.md").read_text(encoding="utf-8")
     block = re.search(r"<!-- bodies-example:begin -->\s*```toml\n(.*?)```", readme, re.S).group(1)
     text = (MODELS / "meijaard2007_benchmark.toml").read_text(encoding="utf-8")
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "example.toml"
-        path.write_text(text + "\n" + "\n".join(line.strip() for line in block.splitlines()) + "\n", encoding="utf-8")
-        p = load_model(path)
+    path = tmp_path / "example.toml"
+    path.write_text(text + "\n" + "\n".join(line.strip() for line in block.splitlines()) + "\n", encoding="utf-8")
+    p = load_model(path)
     assert [(b.name, b.mass) for b in p.bodies] == [("rider", 40.0)]

@@ -90,7 +90,7 @@ class ExtraBody:
     def inertia_tensor(self) -> np.ndarray:
         """The rotational inertia about the mass centre, shape (3, 3), paper axes (kg m^2)."""
         xx, yy, zz, xz = self.inertia
-        return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]])
+        return ranges.planar_tensor(xx, xz, yy, zz)
 
 
 def _number(table: dict, key: str, where: str, source: str | None) -> float:
@@ -135,7 +135,7 @@ def _read_inertia(table: dict, where: str, source: str | None) -> tuple:
         if abs(x) > ranges.MAX_MAGNITUDE:
             raise ParameterError(f"{key}.{k} = {x!r} is beyond {ranges.MAX_MAGNITUDE:g} kg m^2", source=source,
                                  key=f"{key}.{k}", value=x)
-    eig = np.linalg.eigvalsh(np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]]))
+    eig = np.linalg.eigvalsh(ranges.planar_tensor(xx, xz, yy, zz))
     if not eig[0] > 0.0:
         raise ParameterError(f"{key} = {value!r} is not positive definite (principal moments "
                              f"{', '.join(f'{e:.6g}' for e in eig)} kg m^2): a body's inertia tensor about its mass "
@@ -190,7 +190,6 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
     centre = _vector(table, "mass_centre", where, source)
     _in_plane(centre, "mass_centre", where, source, "a laterally symmetric body's mass centre")
     inertia = _read_inertia(table, where, source)
-    body = dict(name=name, attached_to=parent, joint=joint, mass=mass, mass_centre=centre, inertia=inertia)
     if joint == "revolute":
         axis = _vector(table, "axis", where, source)
         if abs(math.fsum(x * x for x in axis) - 1.0) > UNIT_TOLERANCE:
@@ -201,9 +200,7 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
             raise ParameterError(f"{where}.axis = {list(axis)!r} is neither in the plane of symmetry (y = 0) nor "
                                  f"perpendicular to it (along y): lateral and longitudinal motion would not "
                                  f"decouple when upright", source=source, key=f"{where}.axis", value=list(axis))
-        point = _vector(table, "point", where, source)
-        _in_plane(point, "point", where, source, "a point on the joint's axis")
-        body.update(axis=axis, point=point)
+        _in_plane(_vector(table, "point", where, source), "point", where, source, "a point on the joint's axis")
         for key in ("stiffness", "damping"):
             if key in table:
                 value = _number(table, key, where, source)
@@ -211,17 +208,14 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
                     unit = "N m/rad" if key == "stiffness" else "N m s/rad"
                     raise ParameterError(f"{where}.{key} = {value!r} must be 0 to {ranges.MAX_MAGNITUDE:g} {unit}",
                                          source=source, key=f"{where}.{key}", value=value)
-                body[key] = value
-        if "rest_angle" in table:
-            rest = _number(table, "rest_angle", where, source)
-            if not abs(rest) < math.pi:
-                raise ParameterError(f"{where}.rest_angle = {rest!r} must lie within +-pi rad", source=source,
-                                     key=f"{where}.rest_angle", value=rest)
-            body["rest_angle"] = rest
+        if "rest_angle" in table and not abs(_number(table, "rest_angle", where, source)) < math.pi:
+            raise ParameterError(f"{where}.rest_angle = {table['rest_angle']!r} must lie within +-pi rad",
+                                 source=source, key=f"{where}.rest_angle", value=table["rest_angle"])
+        # Everything a revolute joint takes is valid; building it is what this version lacks.
         raise ParameterError(f"{where}.joint = 'revolute': revolute joints (a body with a coordinate of its own) "
                              f"are not built yet in this version; weld the body (joint = \"fixed\") or leave it out",
                              source=source, key=f"{where}.joint", value=joint)
-    return ExtraBody(**body)
+    return ExtraBody(name=name, attached_to=parent, joint=joint, mass=mass, mass_centre=centre, inertia=inertia)
 
 
 def read_bodies(tables, source: str | None = None) -> tuple[ExtraBody, ...]:
@@ -275,8 +269,7 @@ def fold(values: dict[str, float], bodies: tuple[ExtraBody, ...]) -> dict[str, f
             continue
         m0 = values[f"m{symbol}"]
         c0 = np.array([values[f"x{symbol}"], 0.0, values[f"z{symbol}"]])
-        I0 = np.array([[values[f"I{symbol}xx"], 0.0, values[f"I{symbol}xz"]], [0.0, values[f"I{symbol}yy"], 0.0],
-                       [values[f"I{symbol}xz"], 0.0, values[f"I{symbol}zz"]]])
+        I0 = ranges.planar_tensor(*(values[f"I{symbol}{a}"] for a in ("xx", "xz", "yy", "zz")))
         masses = [m0] + [b.mass for b in parts]
         centres = [c0] + [np.array(b.mass_centre) for b in parts]
         inertias = [I0] + [b.inertia_tensor() for b in parts]

@@ -164,13 +164,18 @@ def plausibility_warnings(values: dict[str, float]) -> list[str]:
     return messages
 
 
+def planar_tensor(xx: float, xz: float, yy: float, zz: float) -> np.ndarray:
+    """The inertia tensor of a laterally symmetric body, shape (3, 3), paper axes: ``xy = yz = 0``, and
+    ``xz`` the tensor's own entry (as the paper's ``IBxz``)."""
+    return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]])
+
+
 def _tensor(v: dict, body: str) -> tuple[np.ndarray, tuple[str, ...]]:
     if body in "RF":
         x, y = v[f"I{body}xx"], v[f"I{body}yy"]
         return np.diag([x, y, x]), (f"I{body}xx", f"I{body}yy")
-    xx, xz, yy, zz = (v[f"I{body}{a}"] for a in ("xx", "xz", "yy", "zz"))
     keys = tuple(f"I{body}{a}" for a in ("xx", "xz", "yy", "zz"))
-    return np.array([[xx, 0.0, xz], [0.0, yy, 0.0], [xz, 0.0, zz]]), keys
+    return planar_tensor(*(v[k] for k in keys)), keys
 
 
 BODIES = {"R": "the rear wheel R", "B": "the rear frame B", "H": "the front frame H", "F": "the front wheel F"}

@@ -124,10 +124,10 @@ class BicycleParameters:
         return np.diag([self.IFxx, self.IFyy, self.IFxx])
 
     def inertia_rear_frame(self) -> np.ndarray:
-        return _planar_symmetric_tensor(self.IBxx, self.IBxz, self.IByy, self.IBzz)
+        return ranges.planar_tensor(self.IBxx, self.IBxz, self.IByy, self.IBzz)
 
     def inertia_front_frame(self) -> np.ndarray:
-        return _planar_symmetric_tensor(self.IHxx, self.IHxz, self.IHyy, self.IHzz)
+        return ranges.planar_tensor(self.IHxx, self.IHxz, self.IHyy, self.IHzz)
 
     @property
     def total_mass(self) -> float:
@@ -149,10 +149,6 @@ class BicycleParameters:
 
 
 _EPS = sys.float_info.epsilon
-
-
-def _planar_symmetric_tensor(Ixx, Ixz, Iyy, Izz) -> np.ndarray:
-    return np.array([[Ixx, 0.0, Ixz], [0.0, Iyy, 0.0], [Ixz, 0.0, Izz]])
 
 
 def _check_mass_matrix(values: dict[str, float], source: str | None) -> None:
