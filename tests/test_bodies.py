@@ -241,3 +241,18 @@ def test_the_readme_example_loads(tmp_path):
     path.write_text(text + "\n" + "\n".join(line.strip() for line in block.splitlines()) + "\n", encoding="utf-8")
     p = load_model(path)
     assert [(b.name, b.mass) for b in p.bodies] == [("rider", 40.0)]
+
+
+def test_fold_onto_a_light_frame_takes_the_weighted_mean():
+    """Folding works for any positive total mass, not only above 1 kg: a front frame of 0.2 kg with a
+    0.3 kg lamp welded to it has its mass centre at the mass-weighted mean (0.2 xH + 0.3 x_lamp) / 0.5.
+    (Only an all-massless frame and body keep the frame's own mass centre.)"""
+    p = benchmark_parameters().replace(mH=0.2)
+    lamp = read_bodies([dict(LAMP, mass=0.3)])
+    f = fold(p.as_dict(), lamp)
+    assert f["mH"] == pytest.approx(0.5, rel=1e-15)
+    assert f["xH"] == pytest.approx((0.2 * p.xH + 0.3 * LAMP["mass_centre"][0]) / 0.5, rel=1e-15)
+    assert f["zH"] == pytest.approx((0.2 * p.zH + 0.3 * LAMP["mass_centre"][2]) / 0.5, rel=1e-15)
+    massless = read_bodies([dict(LAMP, mass=0.0)])
+    g = fold(p.replace(mH=0.0).as_dict(), massless)
+    assert (g["mH"], g["xH"], g["zH"]) == (0.0, p.xH, p.zH)
