@@ -172,7 +172,8 @@ BAD = [
      r"stiffness = -5\.0 must be 0 to"),
     (dict(RIDER, joint="revolute", axis=[1.0, 0.0, 0.0], point=[0.3, 0.0, -0.8], damping=-1.0),
      r"damping = -1\.0 must be 0 to"),
-    (dict(RIDER, joint="revolute", axis=[1.0, 0.0, 0.0], point=[0.3, 0.0, -0.8]), r"not built yet"),
+    (dict(RIDER, joint="revolute", axis=[1.0, 0.0, 0.0], point=[0.3, 0.0, -0.8], rest_angle=3.5),
+     r"rest_angle = 3\.5 must lie within"),
 ]
 
 

@@ -16,7 +16,8 @@ import pytest
 from bicycle_mb.model import kernels
 from bicycle_mb.model.dynamics import Bicycle
 from bicycle_mb.model.parameters import benchmark_parameters
-from bicycle_mb.model.reduced_ode import CONSTANT_ENERGY, ReducedODE
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY
+from bicycle_mb.model.reduced_ode import ReducedODE
 
 
 @pytest.fixture(scope="module")

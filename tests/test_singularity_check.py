@@ -15,7 +15,8 @@ from bicycle_mb.model import kernels
 from bicycle_mb.model.dynamics import Bicycle
 from bicycle_mb.model.kernels.rates import constraint_rows
 from bicycle_mb.model.parameters import benchmark_parameters
-from bicycle_mb.model.reduced_ode import CONSTANT_ENERGY, CONSTANT_SPEED, ReducedODE
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED
+from bicycle_mb.model.reduced_ode import ReducedODE
 
 
 @pytest.fixture(scope="module")

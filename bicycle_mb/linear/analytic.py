@@ -12,7 +12,7 @@ import numpy as np
 from ..model.composite import composite_quantities
 from ..model.parameters import BicycleParameters
 
-__all__ = ["LinearCoefficients", "benchmark_coefficients"]
+__all__ = ["LinearCoefficients", "benchmark_coefficients", "AppendixNotApplicable"]
 
 
 @dataclass(frozen=True)
@@ -60,10 +60,17 @@ class LinearCoefficients:
         return A
 
 
+class AppendixNotApplicable(ValueError):
+    """Appendix A asked of a model it does not describe (one with extra coordinates)."""
+
+
 def benchmark_coefficients(p: BicycleParameters) -> LinearCoefficients:
     """M, C1, K0, K2 from the Appendix A formulas of Meijaard et al. (2007) (the composite quantities
     and M from :func:`bicycle_mb.model.composite.composite_quantities`), of the Whipple bicycle ``p`` is
     in the paper's sense (welded extra bodies folded into their frames: ``p.whipple``)."""
+    if not getattr(p, "is_whipple", True):
+        raise AppendixNotApplicable(f"{p.name}: Appendix A describes the Whipple bicycle; this model has extra "
+                                    f"coordinates ({', '.join(p.layout.extra)}): linearize it numerically")
     p = getattr(p, "whipple", p)  # (any object with the 26 symbols is accepted, as before)
     q = composite_quantities(p)
     s, k, mT, zT, ST, SA, SF, mu = q.s, q.k, q.mT, q.zT, q.ST, q.SA, q.SF, q.mu

@@ -16,8 +16,9 @@ formula written in the 26 symbols take.  The multibody tree carries each extra b
 parent's joint (:mod:`bicycle_mb.model.tree`), so that the two descriptions are checked against each
 other: a welded body must give the same motion and linearization as its mass folded into its parent.
 
-Revolute joints (a body with a coordinate of its own) are read and validated but not yet built: a
-file that asks for one is refused with a message saying so.
+A body on a revolute joint (``joint = "revolute"``) turns relative to its parent about an axis through
+a point, with an optional linear torsional spring and damper; it adds one coordinate (its name) and one
+independent speed (:class:`bicycle_mb.model.conventions.Layout`).  Bodies welded to it move with it.
 """
 
 from __future__ import annotations
@@ -32,13 +33,13 @@ from ..errors import ParameterError
 from . import parameter_ranges as ranges
 from .conventions import COORDINATE_NAMES, RATE_NAMES
 
-__all__ = ["ExtraBody", "read_bodies", "fold", "WHIPPLE_BODIES", "JOINT_KINDS", "BODY_KEYS"]
+__all__ = ["ExtraBody", "read_bodies", "fold", "carrier", "parent_carrier", "revolute_names", "WHIPPLE_BODIES", "JOINT_KINDS", "BODY_KEYS"]
 
 #: The Whipple bodies an extra body may be attached to, and the benchmark symbol of each.
 WHIPPLE_BODIES = {"rear_frame": "B", "front_frame": "H"}
 #: The names a body may not take: the Whipple bodies, the wheels, the coordinates and their rates.
 _RESERVED = {"rear_frame", "front_frame", "rear_wheel", "front_wheel", *COORDINATE_NAMES, *RATE_NAMES}
-#: ``joint`` values: ``fixed`` (welded) is built; ``revolute`` is validated and refused (module docstring).
+#: ``joint`` values: ``fixed`` (welded to its parent) or ``revolute`` (one degree of freedom).
 JOINT_KINDS = ("fixed", "revolute")
 #: The keys of a ``[[bodies]]`` table: always / only with a revolute joint.
 BODY_KEYS = ("name", "attached_to", "joint", "mass", "mass_centre", "inertia")
@@ -46,6 +47,8 @@ REVOLUTE_KEYS = ("axis", "point", "stiffness", "rest_angle", "damping")
 INERTIA_KEYS = ("xx", "yy", "zz", "xz")
 #: A body's name becomes a column name and a ``--set`` key: lower-case letters, digits and ``_``.
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,39}\Z")
+#: At most this many revolute joints (extra coordinates) per model.
+MAX_REVOLUTE = 8
 #: The axis must be a unit vector to this (the issue's 1e-12), and in or perpendicular to the plane.
 UNIT_TOLERANCE = 1e-12
 
@@ -200,7 +203,8 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
             raise ParameterError(f"{where}.axis = {list(axis)!r} is neither in the plane of symmetry (y = 0) nor "
                                  f"perpendicular to it (along y): lateral and longitudinal motion would not "
                                  f"decouple when upright", source=source, key=f"{where}.axis", value=list(axis))
-        _in_plane(_vector(table, "point", where, source), "point", where, source, "a point on the joint's axis")
+        point = _vector(table, "point", where, source)
+        _in_plane(point, "point", where, source, "a point on the joint's axis")
         for key in ("stiffness", "damping"):
             if key in table:
                 value = _number(table, key, where, source)
@@ -211,10 +215,9 @@ def _read_body(table, k: int, earlier: dict, source: str | None) -> ExtraBody:
         if "rest_angle" in table and not abs(_number(table, "rest_angle", where, source)) < math.pi:
             raise ParameterError(f"{where}.rest_angle = {table['rest_angle']!r} must lie within +-pi rad",
                                  source=source, key=f"{where}.rest_angle", value=table["rest_angle"])
-        # Everything a revolute joint takes is valid; building it is what this version lacks.
-        raise ParameterError(f"{where}.joint = 'revolute': revolute joints (a body with a coordinate of its own) "
-                             f"are not built yet in this version; weld the body (joint = \"fixed\") or leave it out",
-                             source=source, key=f"{where}.joint", value=joint)
+        return ExtraBody(name=name, attached_to=parent, joint=joint, mass=mass, mass_centre=centre, inertia=inertia,
+                         axis=axis, point=point, stiffness=float(table.get("stiffness", 0.0)),
+                         rest_angle=float(table.get("rest_angle", 0.0)), damping=float(table.get("damping", 0.0)))
     return ExtraBody(name=name, attached_to=parent, joint=joint, mass=mass, mass_centre=centre, inertia=inertia)
 
 
@@ -228,7 +231,7 @@ def read_bodies(tables, source: str | None = None) -> tuple[ExtraBody, ...]:
         unknown or later body, a duplicate name or one that is already a body, coordinate or rate, a
         mass centre or joint point off the plane of symmetry, a joint axis that is not a unit vector
         (to 1e-12) or neither in nor perpendicular to that plane, a negative mass, stiffness or damping,
-        an inertia that is not positive definite, or a revolute joint (not built yet).
+        an inertia that is not positive definite, or more than :data:`MAX_REVOLUTE` revolute joints.
     """
     if not isinstance(tables, list):
         raise ParameterError(f"bodies = {tables!r} must be an array of tables ([[bodies]])", source=source,
@@ -237,7 +240,34 @@ def read_bodies(tables, source: str | None = None) -> tuple[ExtraBody, ...]:
     for k, table in enumerate(tables):
         body = _read_body(table, k, bodies, source)
         bodies[body.name] = body
+        if sum(b.joint == "revolute" for b in bodies.values()) > MAX_REVOLUTE:
+            raise ParameterError(f"bodies.{body.name}: more than {MAX_REVOLUTE} revolute joints (the compiled kernels' "
+                                 f"scratch holds up to {8 + MAX_REVOLUTE} coordinates)", source=source,
+                                 key=f"bodies.{body.name}.joint", value=body.joint)
     return tuple(bodies.values())
+
+
+def carrier(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:
+    """What ``body`` moves with: itself if it is on a revolute joint, else (welded) what its parent moves
+    with; a Whipple body (``"rear_frame"``, ``"front_frame"``) or the name of a revolute body."""
+    by_name = {b.name: b for b in bodies}
+    while body.joint == "fixed":
+        if body.attached_to in WHIPPLE_BODIES:
+            return body.attached_to
+        body = by_name[body.attached_to]
+    return body.name
+
+
+def parent_carrier(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:
+    """What ``body``'s parent moves with (:func:`carrier` of the parent; a Whipple body is its own)."""
+    if body.attached_to in WHIPPLE_BODIES:
+        return body.attached_to
+    return carrier(next(b for b in bodies if b.name == body.attached_to), bodies)
+
+
+def revolute_names(bodies: tuple[ExtraBody, ...]) -> tuple[str, ...]:
+    """The extra coordinates of a model: its revolute bodies' names, in the file's order."""
+    return tuple(b.name for b in bodies if b.joint == "revolute")
 
 
 def whipple_parent(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:
@@ -254,17 +284,19 @@ def _translate(inertia: np.ndarray, mass: float, offset: np.ndarray) -> np.ndarr
     return inertia + mass * (float(offset @ offset) * np.eye(3) - np.outer(offset, offset))
 
 
-def fold(values: dict[str, float], bodies: tuple[ExtraBody, ...]) -> dict[str, float]:
-    """The 26 symbols with every welded body folded into the Whipple body that carries it.
+def fold(values: dict[str, float], bodies: tuple[ExtraBody, ...], frozen: bool = False) -> dict[str, float]:
+    """The 26 symbols with every welded body folded into the Whipple body that carries it (with
+    ``frozen``, every body, its joints locked in the reference configuration).
 
     Mass adds; the mass centre is the mass-weighted mean; the inertia about the new mass centre is the
     sum of each part's about its own mass centre plus ``m (|d|^2 1 - d d^T)`` for its offset ``d`` from
     the new one (the parallel-axis theorem), all in the paper's axes in the reference configuration.
-    Only welded bodies are folded (a revolute body moves on its own).
+    Only the bodies welded to a Whipple frame are folded (a revolute body moves on its own, and so do
+    the bodies welded to it).
     """
     out = dict(values)
     for parent, symbol in WHIPPLE_BODIES.items():
-        parts = [b for b in bodies if b.joint == "fixed" and whipple_parent(b, bodies) == parent]
+        parts = [b for b in bodies if (whipple_parent(b, bodies) if frozen else carrier(b, bodies)) == parent]
         if not parts:
             continue
         m0 = values[f"m{symbol}"]

@@ -3,8 +3,8 @@ linear steer-torque law (PD) of scenarios' ``[control]`` tables.
 
 A controller is any callable ``controller(t, state) -> {"steer_torque": T, "lean_torque": L}`` (N m;
 either key may be left out).  ``state`` maps names to values at the evaluated state: the eight
-coordinates of :mod:`bicycle_mb.model.conventions` (rad, m) and their rates ``<name>_rate`` (rad/s,
-m/s).  The torques are added to the applied ones (steer torque between the frames about the steer
+coordinates of :mod:`bicycle_mb.model.conventions` (rad, m), an assembled model's extra ones, and their
+rates ``<name>_rate`` (rad/s, m/s).  The torques are added to the applied ones (steer torque between the frames about the steer
 axis, lean torque on the rear frame about its heading axis; signs of the paper: positive to the
 right).  The integrator sees the closed loop as one smooth system.
 """
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BicycleError
-from .conventions import COORDINATE_NAMES, INDEX
+from .conventions import INDEX, WHIPPLE_LAYOUT, Layout, describe_configuration
 
-__all__ = ["StateView", "PDController", "ControllerError", "CONTROL_OUTPUTS"]
+__all__ = ["StateView", "PDController", "ControllerError", "CONTROL_OUTPUTS", "controller_torques"]
 
 #: The torques a controller may return.
 CONTROL_OUTPUTS = ("lean_torque", "steer_torque")
@@ -31,23 +31,25 @@ class ControllerError(BicycleError):
 
 
 class StateView(Mapping):
-    """Read-only view of an evaluated state by name: coordinates ``q`` and rates ``qdot`` (coordinate
-    order), with the rear contact's ``x``, ``y`` those of the state (the evaluations move it to the origin)."""
+    """Read-only view of an evaluated state by name: coordinates ``q`` and rates ``qdot`` (the order of
+    ``layout``, the model's), with the rear contact's ``x``, ``y`` those of the state (the evaluations move
+    it to the origin)."""
 
-    __slots__ = ("_q", "_qdot", "_x", "_y")
-    _NAMES = COORDINATE_NAMES + tuple(f"{n}_rate" for n in COORDINATE_NAMES)
+    __slots__ = ("_q", "_qdot", "_x", "_y", "_index", "_NAMES")
 
-    def __init__(self, q: np.ndarray, qdot: np.ndarray, x: float, y: float):
+    def __init__(self, q: np.ndarray, qdot: np.ndarray, x: float, y: float, layout: Layout = WHIPPLE_LAYOUT):
         self._q, self._qdot, self._x, self._y = q, qdot, x, y
+        self._index = INDEX if layout is WHIPPLE_LAYOUT else layout.index
+        self._NAMES = layout.names + layout.rate_names
 
     def __getitem__(self, name: str) -> float:
         if name.endswith("_rate"):
-            return float(self._qdot[INDEX[name[:-5]]])
+            return float(self._qdot[self._index[name[:-5]]])
         if name == "x":
             return self._x
         if name == "y":
             return self._y
-        return float(self._q[INDEX[name]])
+        return float(self._q[self._index[name]])
 
     def __iter__(self):
         return iter(self._NAMES)
@@ -94,3 +96,37 @@ class PDController:
         D = np.array([[0.0, 0.0], [self.lean_rate, self.steer_rate]])
         f0 = np.array([0.0, -self.lean * self.reference_lean])
         return P, D, f0
+
+
+_I_LEAN, _I_STEER = INDEX["lean"], INDEX["steer"]
+
+
+def controller_torques(controller, t: float, q: np.ndarray, qdot: np.ndarray, x: float, y: float,
+                       layout: Layout = WHIPPLE_LAYOUT) -> tuple[float, float]:
+    """The lean and steer torques (N m) of ``controller`` at the evaluated state ``q``, ``qdot`` (the rear
+    contact at ``x``, ``y``).  Raises ControllerError if the controller fails or returns anything but
+    finite torques."""
+    unknown = ()
+    if type(controller) is PDController:  # the scenarios' law: the same formula, without the mapping
+        c = controller
+        lean = 0.0
+        steer = (c.lean * (q[_I_LEAN] - c.reference_lean) + c.lean_rate * qdot[_I_LEAN] + c.steer * q[_I_STEER]
+                 + c.steer_rate * qdot[_I_STEER])
+        steer = min(max(steer, -c.saturation), c.saturation)
+    else:
+        try:
+            out = controller(t, StateView(q, qdot, x, y, layout))
+            lean = float(out.get("lean_torque", 0.0))
+            steer = float(out.get("steer_torque", 0.0))
+            unknown = [k for k in out if k not in CONTROL_OUTPUTS]
+        except ControllerError:
+            raise
+        except Exception as exc:  # the user's code: report what it raised, with the time
+            raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
+    if unknown:
+        raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
+                              f"{' and '.join(CONTROL_OUTPUTS)} (N m)")
+    if not (math.isfinite(lean) and math.isfinite(steer)):
+        raise ControllerError(f"the controller returned lean_torque = {lean!r}, steer_torque = {steer!r} N m at "
+                              f"t = {t:.6g} s ({describe_configuration(q)}): torques must be finite")
+    return lean, steer

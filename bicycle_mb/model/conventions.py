@@ -24,6 +24,11 @@ Conventions (those of Meijaard, Papadopoulos, Ruina & Schwab 2007)
   point where the steer axis meets the ground.
 * Contact forces are those of the ground on each wheel, in ground axes (``x``, ``y``, ``z``; z down),
   so a wheel pressing on the ground has a negative ``z`` component; *normal force* means ``-F_z``.
+* Extra coordinates: a model may add bodies on revolute joints (:mod:`bicycle_mb.model.bodies`); each
+  adds one coordinate after the eight above, named after its body, its angle right-handed about the
+  joint's axis and zero in the reference configuration, and its rate is an independent speed.  A
+  model's whole coordinate list is its :class:`Layout`; the module constants below are the plain
+  Whipple bicycle's.
 * Linearized equations about upright straight running at speed ``v``:
   ``M q'' + v C1 q' + (g K0 + v**2 K2) q = f`` with ``q = [lean, steer]`` and
   ``f = [lean torque, steer torque]``.
@@ -35,6 +40,8 @@ from dataclasses import dataclass
 
 __all__ = [
     "Coordinate",
+    "Layout",
+    "WHIPPLE_LAYOUT",
     "COORDINATES",
     "COORDINATE_NAMES",
     "INDEX",
@@ -44,6 +51,7 @@ __all__ = [
     "DEPENDENT_COORDINATES",
     "LINEAR_COORDINATES",
     "LOAD_NAMES",
+    "describe_configuration",
 ]
 
 
@@ -104,3 +112,62 @@ LOAD_NAMES: dict[str, str] = {
     "steer_torque": "steer",
     "drive_torque": "rear_wheel",
 }
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The coordinates of one model: the Whipple bicycle's eight (:data:`COORDINATE_NAMES`), then one per
+    extra body on a revolute joint, in the model file's order (``extra``).
+
+    Every array of coordinates or rates of that model has this order; modules that define array
+    layouts read positions from :attr:`index`, everything else goes through names."""
+
+    extra: tuple[str, ...] = ()
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return COORDINATE_NAMES + self.extra
+
+    @property
+    def rate_names(self) -> tuple[str, ...]:
+        return tuple(f"{n}_rate" for n in self.names)
+
+    @property
+    def n(self) -> int:
+        return N_COORDINATES + len(self.extra)
+
+    @property
+    def index(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(self.names)}
+
+    @property
+    def independent_speeds(self) -> tuple[str, ...]:
+        """The Whipple's three independent speeds, then the extra coordinates' (no contact constrains them)."""
+        return INDEPENDENT_SPEEDS + self.extra
+
+    @property
+    def dependent(self) -> tuple[str, ...]:
+        return DEPENDENT_COORDINATES
+
+    def integrated_speeds(self, constant_speed: bool) -> tuple[str, ...]:
+        """The independent speeds a reduced ODE integrates: all of them, or in constant-speed mode all but
+        the rear wheel's (prescribed), which is then held last (so the first ones are the integrated ones)."""
+        if not constant_speed:
+            return self.independent_speeds
+        return tuple(n for n in self.independent_speeds if n != "rear_wheel")
+
+    def held_speeds(self, constant_speed: bool) -> tuple[str, ...]:
+        """:meth:`integrated_speeds`, then the held rear-wheel speed in constant-speed mode: the order of
+        the independent speeds in the kernels' workspace."""
+        speeds = self.integrated_speeds(constant_speed)
+        return speeds + (("rear_wheel",) if constant_speed else ())
+
+
+#: The plain Whipple bicycle's layout.
+WHIPPLE_LAYOUT = Layout()
+
+
+def describe_configuration(q) -> str:
+    """The lean, pitch and steer of a configuration ``q`` (any layout: they are among the first eight),
+    for messages."""
+    return ", ".join(f"{n} = {q[INDEX[n]]:.6g} rad" for n in ("lean", "pitch", "steer"))

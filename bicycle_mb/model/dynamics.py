@@ -39,8 +39,9 @@ from .contact import (
     solve_pitch,
     velocity_product_terms,
 )
-from .conventions import COORDINATE_NAMES, DEPENDENT_COORDINATES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
+from .conventions import COORDINATE_NAMES, DEPENDENT_COORDINATES, INDEX, Layout, WHIPPLE_LAYOUT, describe_configuration
 from ..errors import ConfigurationError
+from .joint_springs import JointSprings
 from .parameters import BicycleParameters, benchmark_parameters, load_model
 from .tree import BODY_JOINTS, BicycleTree, build_tree
 
@@ -52,7 +53,6 @@ CONSTANT_SPEED = "constant-speed"
 MODES = (CONSTANT_ENERGY, CONSTANT_SPEED)
 
 _I_DEP = np.array([INDEX[n] for n in DEPENDENT_COORDINATES])
-_I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_X, _I_Y = INDEX["x"], INDEX["y"]
 NO_FORCE = np.zeros(3)
 NO_FORCE.flags.writeable = False
@@ -110,6 +110,9 @@ class Loads:
     forces : tuple of PointForce
         Forces at points of the bodies (ground axes, N), mapped to generalized forces through the
         points' velocity Jacobians (Pinocchio's world-frame Jacobians shifted to the point).
+    joint_torques : tuple of (str, float)
+        Torques at extra bodies' revolute joints, by the joint's coordinate name (N m, an
+        action-reaction pair between the body and its parent, right-handed about the joint's axis).
     """
 
     lean_torque: float = 0.0
@@ -118,11 +121,23 @@ class Loads:
     drag_area: float = 0.0
     air_density: float = 1.225
     forces: tuple = ()
+    joint_torques: tuple = ()
+
+    def __post_init__(self):
+        torques = tuple(self.joint_torques.items()) if isinstance(self.joint_torques, dict) else self.joint_torques
+        checked = []
+        for pair in torques:
+            name, value = pair
+            if not isinstance(name, str) or not math.isfinite(float(value)):
+                raise ValueError(f"joint_torques: {pair!r} must be a joint's name and a finite torque (N m)")
+            checked.append((name, float(value)))
+        object.__setattr__(self, "joint_torques", tuple(checked))
 
     @property
     def any(self) -> bool:
         """True if any load is applied (drag counts; the air density alone does not)."""
-        return bool(self.lean_torque or self.steer_torque or self.drive_torque or self.drag_area or self.forces)
+        return bool(self.lean_torque or self.steer_torque or self.drive_torque or self.drag_area or self.forces
+                    or any(v for _, v in self.joint_torques))
 
 
 NO_LOADS = Loads()
@@ -130,26 +145,27 @@ NO_LOADS = Loads()
 
 @dataclass(frozen=True)
 class State:
-    """Coordinates and their rates, each an array in the order of
-    :data:`bicycle_mb.model.conventions.COORDINATE_NAMES`; read them by name with :meth:`coordinate`,
-    :meth:`rate` or the dicts."""
+    """Coordinates and their rates, each an array in the order of the model's
+    :class:`~bicycle_mb.model.conventions.Layout` (the Whipple's eight by default); read them by name
+    with :meth:`coordinate`, :meth:`rate` or the dicts."""
 
     q: np.ndarray
     qdot: np.ndarray
+    layout: Layout = WHIPPLE_LAYOUT
 
     def coordinate(self, name: str) -> float:
-        return float(self.q[INDEX[name]])
+        return float(self.q[self.layout.index[name]])
 
     def rate(self, name: str) -> float:
-        return float(self.qdot[INDEX[name]])
+        return float(self.qdot[self.layout.index[name]])
 
     @property
     def coordinates(self) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.q)}
+        return {n: float(v) for n, v in zip(self.layout.names, self.q)}
 
     @property
     def rates(self) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.qdot)}
+        return {n: float(v) for n, v in zip(self.layout.names, self.qdot)}
 
 
 @dataclass(frozen=True)
@@ -159,8 +175,8 @@ class Evaluation:
     Attributes
     ----------
     state : State
-    qddot : ndarray, shape (8,)
-        Coordinate accelerations.
+    qddot : ndarray, shape (n,)
+        Coordinate accelerations (the model's layout).
     contact_forces : dict
         ``"rear"``, ``"front"``: ground force on the wheel, ndarray shape (3,), ground axes, N.
     drive_torque : float
@@ -192,7 +208,7 @@ class Evaluation:
 
     @property
     def accelerations(self) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(COORDINATE_NAMES, self.qddot)}
+        return {n: float(v) for n, v in zip(self.state.layout.names, self.qddot)}
 
     @property
     def total_energy(self) -> float:
@@ -237,12 +253,19 @@ class Bicycle:
 
     def __init__(self, parameters: BicycleParameters):
         self.parameters = parameters
+        #: The model's coordinates: the Whipple's eight, then its revolute bodies'.
+        self.layout: Layout = parameters.layout
+        self.n = self.layout.n
+        self._index = self.layout.index
+        self._i_ind = np.array([self._index[n] for n in self.layout.independent_speeds])
+        #: The revolute joints' springs and dampers.
+        self.springs = JointSprings(parameters)
         self.tree: BicycleTree = build_tree(parameters)
         self.model = self.tree.model
         self.data = self.tree.create_data()
         # Older Pinocchio versions fill only the upper triangle of crba's mass matrix: find out once,
         # at a fixed generic configuration, whether it must be completed.
-        M = pin.crba(self.model, self.data, np.linspace(0.1, 0.8, N_COORDINATES))
+        M = pin.crba(self.model, self.data, np.linspace(0.1, 0.8, self.n))
         #: Whether crba's mass matrix must be completed from its upper triangle.
         self.mass_matrix_upper_only = not np.array_equal(M, M.T)
 
@@ -263,22 +286,26 @@ class Bicycle:
         q = np.array(q, dtype=float)
         return solve_pitch(self.tree, self.data, q)
 
-    def dependent_rates(self, q: np.ndarray, lean_rate: float, steer_rate: float, rear_wheel_rate: float) -> np.ndarray:
-        """All coordinate rates at a configuration ``q`` (pitch already consistent) from the three
-        independent speeds, by solving the no-slip conditions ``A(q) dq/dt = 0``."""
+    def dependent_rates(self, q: np.ndarray, lean_rate: float, steer_rate: float, rear_wheel_rate: float,
+                        **extra_rates: float) -> np.ndarray:
+        """All coordinate rates at a configuration ``q`` (pitch already consistent) from the independent
+        speeds (the three of the Whipple, then the extra coordinates' by name, zero if not given), by
+        solving the no-slip conditions ``A(q) dq/dt = 0``."""
         q = _at_origin(q)
         pin.computeJointJacobians(self.model, self.data, q)
         A = constraint_rows(self.tree, self.data)
-        qdot = np.zeros(N_COORDINATES)
-        qdot[_I_IND] = (lean_rate, steer_rate, rear_wheel_rate)
-        X = _solve_dependent(A, q)[2]
-        qdot[_I_DEP] = -(X @ qdot[_I_IND])
+        qdot = np.zeros(self.n)
+        qdot[self._i_ind] = (lean_rate, steer_rate, rear_wheel_rate,
+                             *(extra_rates.get(n, 0.0) for n in self.layout.extra))
+        X = _solve_dependent(A.take(self._i_ind, axis=1), A, q)[2]
+        qdot[_I_DEP] = -(X @ qdot[self._i_ind])
         return qdot
 
     def state(self, *, lean: float = 0.0, steer: float = 0.0, yaw: float = 0.0, x: float = 0.0, y: float = 0.0,
               rear_wheel: float = 0.0, front_wheel: float = 0.0, lean_rate: float = 0.0, steer_rate: float = 0.0,
-              rear_wheel_rate: float = 0.0, pitch_guess: float = 0.0) -> State:
-        """A consistent state from the independent coordinates and speeds, by name (rad, rad/s, m).
+              rear_wheel_rate: float = 0.0, pitch_guess: float = 0.0, **extra: float) -> State:
+        """A consistent state from the independent coordinates and speeds, by name (rad, rad/s, m); an
+        extra coordinate and its rate by its name and ``<name>_rate`` (zero if not given).
 
         The pitch is solved from the front contact condition (Newton from ``pitch_guess``), and the
         rates of x, y, yaw, pitch and front_wheel from the no-slip conditions.
@@ -289,20 +316,28 @@ class Bicycle:
             When the front wheel cannot touch the ground, the lean is at or past 90 degrees, or the
             constraint equations are singular there.
         """
+        known = set(self.layout.extra) | set(self.layout.rate_names[len(COORDINATE_NAMES):])
+        unknown = sorted(set(extra) - known)
+        if unknown:
+            raise TypeError(f"state() got an unknown coordinate or rate {unknown[0]!r}; the extra ones of this model: "
+                            f"{', '.join(sorted(known)) or 'none'}")
         values = dict(x=x, y=y, yaw=yaw, lean=lean, pitch=pitch_guess, rear_wheel=rear_wheel, steer=steer,
                       front_wheel=front_wheel, lean_rate=lean_rate, steer_rate=steer_rate,
-                      rear_wheel_rate=rear_wheel_rate)
+                      rear_wheel_rate=rear_wheel_rate, **{n: float(extra.get(n, 0.0)) for n in sorted(known)})
         for k, v in values.items():
             if not math.isfinite(v):
                 raise ConfigurationError(f"{k} = {v!r} is not finite")
-        q = np.array([values[n] for n in COORDINATE_NAMES], dtype=float)
+        q = np.array([values[n] for n in self.layout.names], dtype=float)
         q = self.solve_configuration(q)
-        return State(q=q, qdot=self.dependent_rates(q, lean_rate, steer_rate, rear_wheel_rate))
+        rates = {n: values[f"{n}_rate"] for n in self.layout.extra}
+        return State(q=q, qdot=self.dependent_rates(q, lean_rate, steer_rate, rear_wheel_rate, **rates),
+                     layout=self.layout)
 
     # ----------------------------------------------------------------------------------------
     # Dynamics
     def generalized_loads(self, q, qdot, loads: Loads, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Generalized applied forces, shape (8,), and the sum of the external forces other than the
+        """Generalized applied forces, shape (n,), the revolute joints' springs and dampers included
+        (:mod:`bicycle_mb.model.joint_springs`), and the sum of the external forces other than the
         ground's (drag and point forces, ground axes, N; what the vertical momentum balance needs), at
         the state whose placements and ``data.J`` (``computeJointJacobians``) are on ``data`` (by default
         ``self.data``; a :class:`~bicycle_mb.model.reduced_ode.ReducedODE` passes its own).
@@ -310,10 +345,17 @@ class Bicycle:
         A force ``F`` at a material point ``p`` of a body adds ``J_p^T F``, with ``J_p = [I, -skew(p)] J``
         the point's velocity Jacobian over the body's supporting joints, so its power is ``F . v_p``."""
         data = self.data if data is None else data
-        tau = np.zeros(N_COORDINATES)
+        tau = np.zeros(self.n)
+        if self.springs.any:
+            self.springs.add_torques(q, qdot, tau)
         tau[INDEX["lean"]] = loads.lean_torque
         tau[INDEX["steer"]] = loads.steer_torque
         tau[INDEX["rear_wheel"]] = loads.drive_torque
+        for name, torque in loads.joint_torques:
+            if name not in self.layout.extra:
+                raise ValueError(f"a joint torque on {name!r}: this model's revolute joints are "
+                                 f"{', '.join(self.layout.extra) or 'none'}")
+            tau[self._index[name]] += torque
         external = NO_FORCE
         if loads.drag_area:
             Jc = self._rear_frame_com_jacobian(data)
@@ -342,11 +384,11 @@ class Bicycle:
         p = np.array([float(v) for v in point])
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"point = {point!r} must be three finite numbers (m)")
-        pin.forwardKinematics(self.model, self.data, np.zeros(N_COORDINATES))
+        pin.forwardKinematics(self.model, self.data, np.zeros(self.n))
         return self.data.oMi[joint].actInv(p)
 
     def _rear_frame_com_jacobian(self, data: pin.Data) -> np.ndarray:
-        """Velocity Jacobian (3, 8) of the rear frame's mass centre (needs ``data.J``)."""
+        """Velocity Jacobian (3, n) of the rear frame's mass centre (needs ``data.J``)."""
         com = data.oMi[self.tree.joint_ids["pitch"]].act(self.tree.rear_frame_com)
         return point_jacobian(data.J, com, self.tree.support_mask("pitch"))
 
@@ -367,22 +409,22 @@ class Bicycle:
         if mode == CONSTANT_SPEED:
             if loads.drive_torque:
                 raise ValueError("a drive torque cannot be applied in constant-speed mode: there it is an output")
-            row = np.zeros(N_COORDINATES)
+            row = np.zeros(self.n)
             row[INDEX["rear_wheel"]] = 1.0
             A = np.vstack([A, row])
             zeta = np.append(zeta, 0.0)
-        m = A.shape[0]
-        K = np.zeros((N_COORDINATES + m, N_COORDINATES + m))
+        m, n = A.shape[0], self.n
+        K = np.zeros((n + m, n + m))
         M = _full_mass_matrix(data.M) if self.mass_matrix_upper_only else data.M
-        K[:N_COORDINATES, :N_COORDINATES] = M
-        K[:N_COORDINATES, N_COORDINATES:] = -A.T
-        K[N_COORDINATES:, :N_COORDINATES] = A
+        K[:n, :n] = M
+        K[:n, n:] = -A.T
+        K[n:, :n] = A
         rhs = np.concatenate([tau - data.nle, -zeta])
         try:
             sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
             raise ConfigurationError(f"the constrained equations of motion are singular at {describe_configuration(q)}") from None
-        return sol[:N_COORDINATES], sol[N_COORDINATES:], A, external, contacts
+        return sol[:n], sol[n:], A, external, contacts
 
     def evaluate(self, state: State, loads: Loads = NO_LOADS, mode: str = CONSTANT_ENERGY) -> Evaluation:
         """Accelerations, contact forces, energies and residuals at a consistent state."""
@@ -392,7 +434,7 @@ class Bicycle:
         qddot, lam, A, external, contacts = self._solve(q, qdot, loads, mode)
         data = self.data
         kinetic = float(pin.computeKineticEnergy(self.model, data, q, qdot))
-        potential = float(pin.computePotentialEnergy(self.model, data, q))
+        potential = float(pin.computePotentialEnergy(self.model, data, q)) + self.springs.energy(q)
         residual_h = max(abs(v) for v in holonomic_residuals(self.tree, data).values())
         residual_nh = float(np.max(np.abs(A[:5] @ qdot)))
         front = lam[2:5].copy()
@@ -403,11 +445,13 @@ class Bicycle:
         rear_z = self.parameters.total_mass * (com_acc_z - self.parameters.g) - front[2] - external[2]
         rear = np.array([lam[0], lam[1], rear_z])
         drive = float(lam[5]) if mode == CONSTANT_SPEED else loads.drive_torque
-        # Power of every applied load: tau . q' (drag and point forces through their Jacobians), plus
-        # in constant-speed mode the drive torque's (not in tau: there it is a multiplier).
+        # Power of every applied load: tau . q' (drag and point forces through their Jacobians, the
+        # joints' dampers; not their springs, whose energy is potential), plus in constant-speed mode the
+        # drive torque's (not in tau: there it is a multiplier).
         pin.computeJointJacobians(self.model, data, q)
         tau, _ = self.generalized_loads(q, qdot, loads)
-        power = float(tau @ qdot) + (drive * state.rate("rear_wheel") if mode == CONSTANT_SPEED else 0.0)
+        power = (float(tau @ qdot) - self.springs.spring_power(q, qdot)
+                 + (drive * state.rate("rear_wheel") if mode == CONSTANT_SPEED else 0.0))
         return Evaluation(state=state, mode=mode, qddot=qddot, contact_forces={"rear": rear, "front": front},
                           drive_torque=drive, kinetic_energy=kinetic, potential_energy=potential,
                           holonomic_residual=residual_h, nonholonomic_residual=residual_nh,
@@ -426,15 +470,12 @@ def _at_origin(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def describe_configuration(q: np.ndarray) -> str:
-    return ", ".join(f"{n} = {q[INDEX[n]]:.6g} rad" for n in ("lean", "pitch", "steer"))
-
-
-def _solve_dependent(A: np.ndarray, q: np.ndarray):
-    """LU factors of the dependent-rate block ``A_d`` and ``X = A_d^-1 A_i`` (dependent rates are
-    ``-X u``).  Raises ConfigurationError when ``A_d`` is singular: the ratio of the smallest to
-    the largest pivot of its LU factorization is below :data:`SINGULAR_RCOND`."""
-    lu, piv, X, info = dgesv(A.take(_I_DEP, axis=1), A.take(_I_IND, axis=1))
+def _solve_dependent(A_i: np.ndarray, A: np.ndarray, q: np.ndarray):
+    """LU factors of the dependent-rate block ``A_d`` of the constraint rows ``A`` and ``X = A_d^-1 A_i``
+    (``A_i`` their independent columns; dependent rates are ``-X u``).  Raises ConfigurationError when
+    ``A_d`` is singular: the ratio of the smallest to the largest pivot of its LU factorization is
+    below :data:`SINGULAR_RCOND`."""
+    lu, piv, X, info = dgesv(A.take(_I_DEP, axis=1), A_i)
     pivots = [abs(p) for p in lu.diagonal().tolist()]
     if info != 0 or not min(pivots) > SINGULAR_RCOND * max(pivots):
         rcond = min(pivots) / max(pivots) if max(pivots) > 0 else 0.0

@@ -37,7 +37,8 @@ from ..errors import ParameterError, ParameterWarning
 from ..textfile import read_text
 from . import parameter_ranges as ranges
 from .bicycleparameters_txt import parse_bicycleparameters_txt
-from .bodies import ExtraBody, fold, read_bodies
+from .bodies import ExtraBody, fold, read_bodies, revolute_names
+from .conventions import Layout
 from .composite import composite_quantities
 
 __all__ = ["PARAMETER_NAMES", "PARAMETER_UNITS", "BicycleParameters", "benchmark_parameters", "load_model", "validate"]
@@ -139,9 +140,36 @@ class BicycleParameters:
         """The Whipple bicycle these parameters are in the paper's sense: every welded extra body
         folded into the frame that carries it (:func:`bicycle_mb.model.bodies.fold`); ``self`` when
         there is none.  Appendix A and every formula written in the 26 symbols take these."""
+        return self._folded(frozen=False)
+
+    @cached_property
+    def frozen(self) -> "BicycleParameters":
+        """:attr:`whipple` with every revolute joint locked in the reference configuration too: the rigid
+        bicycle of the same mass distribution upright (its static loads and mass centre)."""
+        return self._folded(frozen=True)
+
+    @property
+    def layout(self) -> Layout:
+        """The model's coordinates: the Whipple's eight, then one per revolute body."""
+        return Layout(revolute_names(self.bodies))
+
+    @property
+    def lateral_coordinates(self) -> tuple[str, ...]:
+        """The coordinates of the lateral subsystem about upright straight running: lean, steer, then
+        every revolute body whose axis lies in the plane of symmetry (a body turning about an axis along
+        y moves in that plane: it belongs to the longitudinal motion)."""
+        return ("lean", "steer") + tuple(b.name for b in self.bodies if b.joint == "revolute" and b.axis[1] == 0.0)
+
+    @property
+    def is_whipple(self) -> bool:
+        """True when the model has no coordinate beyond the Whipple's eight (no revolute body): the
+        formulas written in the 26 symbols (Appendix A) describe it, through :attr:`whipple`."""
+        return not any(b.joint == "revolute" for b in self.bodies)
+
+    def _folded(self, frozen: bool) -> "BicycleParameters":
         if not self.bodies:
             return self
-        folded = fold(self.as_dict(), self.bodies)
+        folded = fold(self.as_dict(), self.bodies, frozen=frozen)
         with warnings.catch_warnings():  # the parts were checked; the sum's plausibility is not the file's
             warnings.simplefilter("ignore", ParameterWarning)
             return BicycleParameters(**folded, name=self.name, source=self.source, description=self.description,

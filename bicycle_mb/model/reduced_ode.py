@@ -16,11 +16,11 @@ import pinocchio as pin
 
 from . import kernels
 from .contact import PITCH_TOLERANCE
-from .conventions import COORDINATE_NAMES, INDEPENDENT_SPEEDS, INDEX, N_COORDINATES
-from .dynamics import (CONSTANT_ENERGY, CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
+from .conventions import INDEX
+from .dynamics import (CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
                        check_mode, describe_configuration)
 from ..errors import ConfigurationError
-from .control import CONTROL_OUTPUTS, ControllerError, PDController, StateView
+from .control import PDController, controller_torques
 from .kernels.entry import bind_on_first_call
 from .tree_workspace import tree_workspace
 
@@ -35,7 +35,6 @@ class RowFailure(ConfigurationError):
         super().__init__(str(error))
         self.index = index
 
-_I_IND = np.array([INDEX[n] for n in INDEPENDENT_SPEEDS])
 _I_LEAN = INDEX["lean"]
 _I_STEER = INDEX["steer"]
 _FLOAT = np.dtype(np.float64)
@@ -49,6 +48,8 @@ _computeJointJacobians, _crba, _nonLinearEffects = pin.computeJointJacobians, pi
 
 
 _FRONT_HEIGHT = kernels.GEO_BLOCK + kernels.GEO_HEIGHT
+_POTENTIAL, _TOTAL, _POWER = (kernels.OUTPUT_QUANTITIES.index(n) for n in ("potential_energy", "total_energy",
+                                                                          "applied_power"))
 
 _PITCH_FAILURES = {
     kernels.PITCH_NO_CONVERGENCE: "the Newton iteration on the pitch did not converge",
@@ -61,10 +62,12 @@ _PITCH_FAILURES = {
 class ReducedODE:
     """The first-order system in independent variables that is integrated and linearized.
 
-    State vector ``y``: the seven coordinates other than the pitch (:attr:`coordinates`), then the
+    State vector ``y``: the coordinates other than the pitch (:attr:`coordinates`: the Whipple's seven,
+    then the extra ones of the model's :class:`~bicycle_mb.model.conventions.Layout`), then the
     independent speeds (:attr:`speeds`): lean, steer and rear-wheel rates in constant-energy mode,
     lean and steer rates in constant-speed mode (the rear-wheel rate is then the fixed
-    :attr:`rear_wheel_rate`).  At each evaluation the pitch is solved from the front contact condition
+    :attr:`rear_wheel_rate`), then the extra coordinates' rates.  The revolute joints' springs and
+    dampers act in every evaluation (:mod:`bicycle_mb.model.joint_springs`).  At each evaluation the pitch is solved from the front contact condition
     (Newton, warm-started from the last value) and the dependent rates from the no-slip conditions, so
     every evaluated state satisfies all constraints to round-off: no drift, no stabilization needed.
 
@@ -88,11 +91,19 @@ class ReducedODE:
 
     def __post_init__(self):
         check_mode(self.mode)
-        self.coordinates = tuple(n for n in COORDINATE_NAMES if n != "pitch")
-        self.speeds = tuple(INDEPENDENT_SPEEDS if self.mode == CONSTANT_ENERGY else INDEPENDENT_SPEEDS[:2])
+        layout = self.layout = self.bicycle.layout
+        held = layout.held_speeds(self.mode == CONSTANT_SPEED)
+        self.coordinates = tuple(n for n in layout.names if n != "pitch")
+        self.speeds = layout.integrated_speeds(self.mode == CONSTANT_SPEED)
         self.names = self.coordinates + tuple(f"{n}_rate" for n in self.speeds)
         self.index = {n: i for i, n in enumerate(self.names)}
-        self._iq = np.array([INDEX[n] for n in self.coordinates])
+        self._iq = np.array([layout.index[n] for n in self.coordinates])
+        self._iu = np.array([layout.index[n] for n in self.speeds])
+        #: The model's output row layout (:func:`bicycle_mb.model.kernels.output_layout`): where the
+        #: quantities and the multipliers start, and its length.
+        self.quantities_at, self.multipliers_at, self.n_outputs = kernels.output_layout(layout.n)
+        self._springs = self.bicycle.springs
+        self._free_of_loads = not self._springs.any
         self._nq = len(self.coordinates)
         self._nu = len(self.speeds)
         tree, p = self.bicycle.tree, self.bicycle.parameters
@@ -112,7 +123,7 @@ class ReducedODE:
                                   oMi[self._front_joint].rotation, oMi[self._front_joint].translation)
         self._model, self._data = self.bicycle.model, data
         # The kernels' workspace (bicycle_mb.model.kernels.make_workspace) and views of its buffers.
-        ws = tree_workspace(tree, iq=self._iq, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
+        ws = tree_workspace(tree, iq=self._iq, speeds=held, nu=self._nu, rR=p.rR, rF=p.rF, mass=p.total_mass, g=p.g)
         self._ws = ws
         # The hot stages read J, M and h at their addresses (kernels.pointers: one argument less each
         # per call); this object holds the views, and so their Data, as long as the workspace.
@@ -120,8 +131,8 @@ class ReducedODE:
         self._q, self._qdot, self._qddot = ws["q"][0], ws["qdot"][0], ws["qddot"][0]
         self._geo, self._A = ws["geo"][0], ws["A"][0]
         self._pitch_cell = ws["pitch"]  # (1,) view: the pitch warm start
-        ws["u"][0][INDEPENDENT_SPEEDS.index("rear_wheel")] = self.rear_wheel_rate  # held in constant-speed mode
-        n = N_COORDINATES
+        ws["u"][0][held.index("rear_wheel")] = self.rear_wheel_rate  # held in constant-speed mode
+        n = layout.n
         self._no_tau = np.zeros(n)
         self._n_state = self._nq + self._nu + (1 if self.with_work else 0)
         self._ydot = np.zeros(self._n_state)
@@ -177,7 +188,7 @@ class ReducedODE:
 
     def y_from_state(self, state: State, work: float = 0.0) -> np.ndarray:
         """The state vector of a :class:`State` (with the applied work ``work`` last if :attr:`with_work`)."""
-        parts = [state.q[self._iq], state.qdot[_I_IND[: self._nu]]]
+        parts = [state.q[self._iq], state.qdot[self._iu]]
         if self.with_work:
             parts.append([work])
         return np.concatenate(parts)
@@ -194,7 +205,7 @@ class ReducedODE:
 
     @property
     def applied(self) -> tuple[np.ndarray, np.ndarray]:
-        """Generalized applied forces (8, controller included) and the sum of the external forces other
+        """Generalized applied forces (n, controller and joint springs and dampers included) and the sum of the external forces other
         than the ground's (3, ground axes, N) at the last evaluation."""
         return self._tau, self._external
 
@@ -258,9 +269,13 @@ class ReducedODE:
             f"degrees or more from straight ahead?)")
 
     def _work_rate(self, tau: np.ndarray, ydot: np.ndarray) -> None:
-        """The applied loads' power into the with-work state's derivative (and :attr:`power`)."""
-        self.power = ydot[-1] = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
-                                 if (tau is not self._no_tau or self._constant_speed) else 0.0)
+        """The applied loads' power into the with-work state's derivative (and :attr:`power`): the
+        joints' dampers count, their springs do not (their energy is potential)."""
+        power = (self._k_power(self._ws, self._M, self._h, tau, self._constant_speed)
+                 if (tau is not self._no_tau or self._constant_speed) else 0.0)
+        if self._springs.any:
+            power -= self._springs.spring_power(self._q, self._qdot)
+        self.power = ydot[-1] = power
 
     def _prepare(self, t: float, y: np.ndarray) -> np.ndarray:
         """Everything of an evaluation before the accelerations (:meth:`__call__` does the same
@@ -281,7 +296,7 @@ class ReducedODE:
             raise self._singular(ratio)
         _crba(model, data, q)
         _nonLinearEffects(model, data, q, qdot)
-        if self.loads is NO_LOADS and self.controller is None:
+        if self.loads is NO_LOADS and self.controller is None and self._free_of_loads:
             tau = self._no_tau
             self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
             return tau
@@ -293,7 +308,7 @@ class ReducedODE:
         loads = self.loads
         if callable(loads):
             loads = loads(t)
-        if loads is NO_LOADS or not loads.any:
+        if (loads is NO_LOADS or not loads.any) and self._free_of_loads:
             tau, external = self._no_tau, NO_FORCE
         else:
             if self._constant_speed and loads.drive_torque:
@@ -307,30 +322,9 @@ class ReducedODE:
     def _controlled(self, t: float, y: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``tau`` plus the controller's torques at the evaluated state; raises ControllerError if the
         controller fails or returns anything but finite torques."""
-        unknown = ()
-        if type(self.controller) is PDController:  # the scenarios' law: the same formula, without the mapping
-            c, q, qdot = self.controller, self._q, self._qdot
-            lean = 0.0
-            steer = (c.lean * (q[_I_LEAN] - c.reference_lean) + c.lean_rate * qdot[_I_LEAN] + c.steer * q[_I_STEER]
-                     + c.steer_rate * qdot[_I_STEER])
-            steer = min(max(steer, -c.saturation), c.saturation)
-        else:
-            ws = self._ws[0]
-            try:
-                out = self.controller(t, StateView(self._q, self._qdot, float(ws["x0"]), float(ws["y0"])))
-                lean = float(out.get("lean_torque", 0.0))
-                steer = float(out.get("steer_torque", 0.0))
-                unknown = [k for k in out if k not in CONTROL_OUTPUTS]
-            except ControllerError:
-                raise
-            except Exception as exc:  # the user's code: report what it raised, with the time
-                raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
-        if unknown:
-            raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
-                                  f"{' and '.join(CONTROL_OUTPUTS)} (N m)")
-        if not (math.isfinite(lean) and math.isfinite(steer)):
-            raise ControllerError(f"the controller returned lean_torque = {lean!r}, steer_torque = {steer!r} N m at "
-                                  f"t = {t:.6g} s ({describe_configuration(self._q)}): torques must be finite")
+        ws = self._ws[0]
+        lean, steer = controller_torques(self.controller, t, self._q, self._qdot, float(ws["x0"]), float(ws["y0"]),
+                                         self.layout)
         self._control = (lean, steer)
         controlled = self._control_tau
         controlled[:] = tau
@@ -363,7 +357,7 @@ class ReducedODE:
                 raise self._singular(ratio)
             _crba(model, data, q)
             _nonLinearEffects(model, data, q, qdot)
-            if self.loads is NO_LOADS and self.controller is None:
+            if self.loads is NO_LOADS and self.controller is None and self._free_of_loads:
                 tau = self._no_tau
                 self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
             else:
@@ -412,7 +406,7 @@ class ReducedODE:
         sample through (see :func:`bicycle_mb.model.kernels.sample_outputs`): the coordinates and their
         rates (coordinate order, SI), :data:`bicycle_mb.model.kernels.OUTPUT_QUANTITIES`, then the five
         multipliers (ground forces of :data:`~bicycle_mb.model.contact.CONSTRAINT_ROWS`, N); written to
-        ``out`` (contiguous, :data:`~bicycle_mb.model.kernels.N_OUTPUTS` long) if given.  The accelerations
+        ``out`` (contiguous, :data:`~bicycle_mb.model.self.n_outputs` long) if given.  The accelerations
         are then in :attr:`qddot`.
 
         The multipliers follow from the dependent rows of ``M q'' + h - tau = A^T lambda``:
@@ -420,38 +414,44 @@ class ReducedODE:
         left over in the rear-wheel row.
         """
         if out is None:
-            out = np.empty(kernels.N_OUTPUTS)
-        elif not (out.dtype == np.float64 and out.ndim == 1 and out.shape[0] >= kernels.N_OUTPUTS
+            out = np.empty(self.n_outputs)
+        elif not (out.dtype == np.float64 and out.ndim == 1 and out.shape[0] >= self.n_outputs
                   and out.flags.c_contiguous and out.flags.writeable):
             raise ValueError(f"out must be a writeable contiguous float64 vector of at least "
-                             f"{kernels.N_OUTPUTS} entries")
+                             f"{self.n_outputs} entries")
         self.output_row(t, y, out)
         return out
 
     def output_row(self, t: float, y: np.ndarray, out: np.ndarray) -> None:
         """:meth:`outputs` without checking ``out`` (a writeable contiguous float64 vector of at least
-        :data:`~bicycle_mb.model.kernels.N_OUTPUTS` entries): the row the simulations record, one
+        :data:`~bicycle_mb.model.self.n_outputs` entries): the row the simulations record, one
         evaluation and one compiled pass for the accelerations and the row.  The with-work power is
         not evaluated (the row's ``applied_power`` is)."""
         tau = self._prepare(t, y)
         if not self._k_outputs(self._ws, self._J, self._M, self._h, tau, self._ydot, *self._wheel_placements,
                                float(self._external[2]), self._constant_speed, float(self._loads.drive_torque), out):
             raise ConfigurationError(f"the reduced mass matrix is singular at {describe_configuration(self._q)}")
+        if self._springs.any:  # the springs' energy is potential; their power is not applied power
+            energy = self._springs.energy(self._q)
+            k = self.quantities_at
+            out[k + _POTENTIAL] += energy
+            out[k + _TOTAL] += energy
+            out[k + _POWER] -= self._springs.spring_power(self._q, self._qdot)
         self.last_t = t
 
     @property
     def rows_in_one_pass(self) -> bool:
         """Whether :meth:`output_rows` takes this system's states: its :attr:`loads` (fixed, not a
-        schedule) apply none and its :attr:`controller` is None or a
+        schedule) apply none, its model has no joint spring or damper and its :attr:`controller` is None or a
         :class:`~bicycle_mb.model.control.PDController`."""
         loads, controller = self.loads, self.controller
-        return (not callable(loads) and (loads is NO_LOADS or not loads.any)
+        return (self._free_of_loads and not callable(loads) and (loads is NO_LOADS or not loads.any)
                 and (controller is None or type(controller) is PDController))
 
     def output_rows(self, t: np.ndarray, y: np.ndarray, pitch: np.ndarray, rows: np.ndarray,
                     first_column: int = 0) -> np.ndarray:
         """:meth:`output_row` of each state ``y[i]`` at time ``t[i]``, its pitch iteration started
-        from ``pitch[i]``, into ``rows[i, first_column:first_column + N_OUTPUTS]``, for states without
+        from ``pitch[i]``, into ``rows[i, first_column:first_column + n_outputs]``, for states without
         applied loads: this object's :attr:`loads` must apply none and its :attr:`controller` be None
         or a :class:`~bicycle_mb.model.control.PDController` (ValueError otherwise).  Returns the
         controller's steer torque at each state (N m; zeros without one).  One compiled pass for the
@@ -472,9 +472,9 @@ class ReducedODE:
                     and len(a) == m):
                 raise ValueError(f"output_rows: {name} must be a C-contiguous float64 array of {ndim} "
                                  f"dimension(s) and length {m}")
-        if y.shape[1] != self._n_state or not 0 <= first_column <= rows.shape[1] - kernels.N_OUTPUTS:
+        if y.shape[1] != self._n_state or not 0 <= first_column <= rows.shape[1] - self.n_outputs:
             raise ValueError(f"output_rows: y must have {self._n_state} columns and rows room for "
-                             f"{kernels.N_OUTPUTS} columns from column {first_column}")
+                             f"{self.n_outputs} columns from column {first_column}")
         if not rows.flags.writeable:
             raise ValueError("output_rows: rows must be writeable")
         pd = (np.array([controller.lean, controller.lean_rate, controller.steer, controller.steer_rate,
@@ -490,7 +490,7 @@ class ReducedODE:
                 if k < m:  # this state failed in the pass: evaluated alone, it raises the reason
                     self.pitch_guess = pitch[k]
                     try:
-                        self.output_row(float(t[k]), y[k], rows[k, first_column:first_column + kernels.N_OUTPUTS])
+                        self.output_row(float(t[k]), y[k], rows[k, first_column:first_column + self.n_outputs])
                     except ConfigurationError as exc:
                         raise RowFailure(k, exc) from None
                     steer[k] = self._control[1]
@@ -523,12 +523,12 @@ class ReducedODE:
         independently of the kernels' contact geometry.
         """
         out = self.outputs(t, y)
-        n = N_COORDINATES
-        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[kernels.QUANTITIES_AT:kernels.MULTIPLIERS_AT].tolist()))
-        lam = out[kernels.MULTIPLIERS_AT:]
+        n = self.layout.n
+        v = dict(zip(kernels.OUTPUT_QUANTITIES, out[self.quantities_at:self.multipliers_at].tolist()))
+        lam = out[self.multipliers_at:]
         ground = np.array([y[self._iy_x], y[self._iy_y], 0.0])
         geo, k = self._geo, kernels.GEO_BLOCK
-        return Evaluation(state=State(q=out[:n].copy(), qdot=out[n:2 * n].copy()), mode=self.mode,
+        return Evaluation(state=State(q=out[:n].copy(), qdot=out[n:2 * n].copy(), layout=self.layout), mode=self.mode,
                           qddot=self._qddot.copy(),
                           contact_forces={"rear": np.array([lam[0], lam[1], -v["rear_normal_force"]]),
                                           "front": lam[2:5].copy()},

@@ -9,6 +9,8 @@ layout, the one of :mod:`bicycle_mb.model.conventions`)::
            -> steer (about the tilted steer axis)    body H
                 -> front_wheel (about the front axle) body F
       (body B is attached to the pitch joint)
+      then one revolute joint per extra body on a revolute joint (:mod:`bicycle_mb.model.bodies`), a
+      child of the joint its parent moves with, in the model file's order.
 
 Because the pitch joint sits ``rR`` from the rear contact point along the leaned frame's z axis (the
 unit vector in the rear wheel plane perpendicular to the axle), ``x`` and ``y`` are exactly the rear
@@ -27,14 +29,25 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .conventions import COORDINATE_NAMES
-from .bodies import whipple_parent
+from .bodies import carrier, parent_carrier
 from .parameters import BicycleParameters
 
 __all__ = ["BicycleTree", "build_tree", "BODY_JOINTS"]
 
 #: The joint that carries each body.
 BODY_JOINTS = {"rear_frame": "pitch", "rear_wheel": "rear_wheel", "front_frame": "steer", "front_wheel": "front_wheel"}
+
+
+def axis_frame(axis: np.ndarray) -> np.ndarray:
+    """A rotation whose third column is the unit ``axis`` (in the x-z plane or along y), right-handed:
+    for an axis in the plane the second column is y, for one along y the first is x."""
+    if axis[1] == 0.0:
+        e2 = np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(e2, axis)
+    else:
+        e1 = np.array([1.0, 0.0, 0.0])
+        e2 = np.cross(axis, e1)
+    return np.column_stack([e1, e2, axis])
 
 
 def _rot_y(angle: float) -> np.ndarray:
@@ -51,7 +64,8 @@ class BicycleTree:
     ----------
     parameters : BicycleParameters
     model : pinocchio.Model
-        Eight one-degree-of-freedom joints named as the coordinates, gravity ``(0, 0, g)``.
+        One one-degree-of-freedom joint per coordinate (the parameters' :attr:`layout`), named as the
+        coordinates, gravity ``(0, 0, g)``.
     joint_ids : dict
         Pinocchio joint index of each coordinate's joint.
     rear_frame_com : ndarray, shape (3,)
@@ -61,9 +75,9 @@ class BicycleTree:
         Origin of the steer joint in the reference configuration, paper axes (m).
     support_masks : dict
         Per joint name: see :meth:`support_mask`.
-    wheel_support_masks : ndarray, shape (8, 2)
+    wheel_support_masks : ndarray, shape (n, 2)
         The rear and front wheels' support masks as columns.
-    constraint_row_masks : ndarray, shape (5, 8)
+    constraint_row_masks : ndarray, shape (5, n)
         The support mask of each rolling-constraint row's wheel (rear, rear, front, front, front).
     """
 
@@ -129,19 +143,31 @@ def build_tree(p: BicycleParameters) -> BicycleTree:
     IH_local = R_steer.T @ p.inertia_front_frame() @ R_steer
     model.appendBodyToJoint(ids["steer"], pin.Inertia(p.mH, front_frame_com, IH_local), identity)
     model.appendBodyToJoint(ids["front_wheel"], pin.Inertia(p.mF, np.zeros(3), p.inertia_front_wheel()), identity)
-    # Welded extra bodies, each on the joint of the frame that carries it (Pinocchio adds the inertias
-    # of the bodies on one joint), placed as B and H are: in the pitch joint's frame (world-aligned,
-    # at the rear axle) or the steer joint's (turned by R_steer, at steer_point).
+    # Extra bodies.  Each joint frame that carries bodies, by what moves with it, as (joint, the frame's
+    # rotation and origin in the reference configuration, paper axes): B's and H's are the pitch joint's
+    # (world-aligned, at the rear axle) and the steer joint's (turned by R_steer, at steer_point).  A
+    # revolute body gets a joint of its own, a child of its parent's carrier, whose frame has its z axis
+    # along the body's axis, at the body's point (a revolute joint about z: its angle right-handed about
+    # the axis).  A welded body sits on its carrier's joint (Pinocchio adds the inertias of the bodies on
+    # one joint), placed as B and H are.
     frames = {"rear_frame": (ids["pitch"], np.eye(3), rear_axle), "front_frame": (ids["steer"], R_steer, steer_point)}
     for body in p.bodies:
-        joint, R, origin = frames[whipple_parent(body, p.bodies)]
+        if body.joint == "revolute":
+            parent, R_parent, o_parent = frames[parent_carrier(body, p.bodies)]
+            R = axis_frame(np.array(body.axis))
+            point = np.array(body.point)
+            ids[body.name] = model.addJoint(parent, pin.JointModelRZ(),
+                                            pin.SE3(R_parent.T @ R, R_parent.T @ (point - o_parent)), body.name)
+            frames[body.name] = (ids[body.name], R, point)
+        joint, R, origin = frames[carrier(body, p.bodies)]
         lever = R.T @ (np.array(body.mass_centre) - origin)
         model.appendBodyToJoint(joint, pin.Inertia(body.mass, lever, R.T @ body.inertia_tensor() @ R), identity)
 
+    layout = p.layout
     names = tuple(model.names)[1:]
-    assert names == COORDINATE_NAMES and model.nq == model.nv == len(COORDINATE_NAMES), names
+    assert names == layout.names and model.nq == model.nv == layout.n, names
     for name, jid in ids.items():
-        assert model.joints[jid].idx_q == COORDINATE_NAMES.index(name)
+        assert model.joints[jid].idx_q == layout.index[name]
     masks = {}
     for name, jid in ids.items():
         mask = np.zeros(model.nv)

@@ -9,20 +9,21 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels
-from .conventions import DEPENDENT_COORDINATES, INDEPENDENT_SPEEDS, INDEX
+from .conventions import INDEX
 from .tree import BODY_JOINTS, BicycleTree
 
 __all__ = ["tree_workspace"]
 
 
-def tree_workspace(tree: BicycleTree, *, iq: np.ndarray, nu: int, rR: float, rF: float, mass: float,
-                   g: float) -> np.ndarray:
+def tree_workspace(tree: BicycleTree, *, iq: np.ndarray, speeds: tuple[str, ...], nu: int, rR: float, rF: float,
+                   mass: float, g: float) -> np.ndarray:
     """The workspace of a :class:`bicycle_mb.model.reduced_ode.ReducedODE` on ``tree``: ``iq`` the
-    integrated coordinates in state order, ``nu`` independent speeds integrated, the wheel radii, the
-    total mass and g."""
+    integrated coordinates in state order, ``speeds`` the independent speeds (names, the ``nu``
+    integrated ones first, then the held ones), the wheel radii, the total mass and g."""
+    layout = tree.parameters.layout
+    index = layout.index
     return kernels.make_workspace(
-        iq=iq, dep=np.array([INDEX[n] for n in DEPENDENT_COORDINATES]),
-        ind=np.array([INDEX[n] for n in INDEPENDENT_SPEEDS]), rear_chain=_chain(tree, "rear_wheel"),
+        iq=iq, dep=np.array([index[n] for n in layout.dependent]), ind=np.array([index[n] for n in speeds]), rear_chain=_chain(tree, "rear_wheel"),
         front_chain=_chain(tree, "front_wheel"), front_placements=_chain_placements(tree, "front_wheel"),
         front_kinds=_chain_kinds(tree, "front_wheel"), bodies=_bodies(tree),
         rear_mask=tree.support_mask("rear_wheel"), front_mask=tree.support_mask("front_wheel"),
@@ -82,7 +83,7 @@ def _bodies(tree: BicycleTree) -> list[tuple]:
     the joint's frame, for :func:`bicycle_mb.model.kernels.mass_centre_z`."""
     model = tree.model
     out = []
-    for name in BODY_JOINTS.values():
+    for name in (*BODY_JOINTS.values(), *tree.parameters.layout.extra):
         j = tree.joint_ids[name]
         inertia = model.inertias[j]
         out.append((_chain(tree, name), _chain_placements(tree, name), _chain_kinds(tree, name), float(inertia.mass),

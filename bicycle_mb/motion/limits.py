@@ -287,7 +287,7 @@ def _check_pulse(pulse: tuple, duration: float) -> None:
 
 def _mass_centre_height(p: BicycleParameters) -> float:
     """Height of the whole bicycle's mass centre above the ground, upright (m)."""
-    p = getattr(p, "whipple", p)  # welded extra bodies folded into their frames
+    p = getattr(p, "frozen", p)  # extra bodies folded into their frames (joints locked upright)
     m = p.total_mass
     if not m > 0:
         return 0.0

@@ -42,7 +42,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..model.conventions import INDEX, N_COORDINATES
+from ..model.conventions import INDEX
 from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, NO_LOADS, Bicycle, State
 from .records import Check
 from .reference_path import CountedODE
@@ -71,12 +71,12 @@ def _output(ode, y):
     from ..model import kernels
 
     out = ode.outputs(0.0, y)
-    return out, dict(zip(kernels.OUTPUT_QUANTITIES, out[kernels.QUANTITIES_AT:kernels.MULTIPLIERS_AT].tolist()))
+    return out, dict(zip(kernels.OUTPUT_QUANTITIES, out[ode.quantities_at:ode.multipliers_at].tolist()))
 
 
-def _energy_gradient_bound(ode, y: np.ndarray, work: float, constant_speed: bool) -> float:
+def _energy_gradient_bound(ode, y: np.ndarray, work: float, with_work: bool) -> float:
     """``sqrt(n) sum_i |dE/dy_i| (atol + rtol |y_i|)`` at ``y`` (central differences, step 1e-6 of
-    each component's scale), with the work integral's own term at constant speed."""
+    each component's scale), with the work integral's own term when it is integrated."""
     pitch = ode.pitch_guess
     total = 0.0
     for i in range(y.size):
@@ -90,8 +90,8 @@ def _energy_gradient_bound(ode, y: np.ndarray, work: float, constant_speed: bool
         em = _output(ode, ym)[1]["total_energy"]
         total += abs(ep - em) / (2 * h) * (ATOL + RTOL * abs(y[i]))
     ode.pitch_guess = pitch
-    n = y.size + (1 if constant_speed else 0)
-    if constant_speed:
+    n = y.size + (1 if with_work else 0)
+    if with_work:
         total += ATOL + RTOL * abs(work)
     return math.sqrt(n) * total
 
@@ -111,16 +111,16 @@ def large_motion_runs(bike: Bicycle) -> dict:
         y0 = ode.y_from_state(state)
         nq = len(ode.coordinates)
         i_lean, i_steer = ode.index["lean"], ode.index["steer"]
-        constant_speed = mode == CONSTANT_SPEED
-        power_at = None
-        if constant_speed:
-            from ..model import kernels
-            power_at = kernels.QUANTITIES_AT + kernels.OUTPUT_QUANTITIES.index("applied_power")
+        # The applied work is integrated where it is not zero: the drive torque's at constant speed, and
+        # the joint dampers' (their power is applied power) in either mode.
+        with_work = mode == CONSTANT_SPEED or any(b.damping for b in p.bodies if b.joint == "revolute")
+        from ..model import kernels
+        power_at = ode.quantities_at + kernels.OUTPUT_QUANTITIES.index("applied_power")
 
-        def rhs(t, z, ode=ode, constant_speed=constant_speed, power_at=power_at):
-            y = z[:-1] if constant_speed else z
+        def rhs(t, z, ode=ode, with_work=with_work, power_at=power_at):
+            y = z[:-1] if with_work else z
             ydot = ode(t, y)
-            if not constant_speed:
+            if not with_work:
                 return ydot
             return np.append(ydot, ode.outputs(t, y)[power_at])
 
@@ -137,7 +137,7 @@ def large_motion_runs(bike: Bicycle) -> dict:
 
         conditioning.terminal = True
         events.append(conditioning)
-        z0 = np.append(y0, 0.0) if constant_speed else y0
+        z0 = np.append(y0, 0.0) if with_work else y0
         fun = CountedODE(rhs)
         sol = solve_ivp(fun, (0.0, DURATION), z0, method="DOP853", rtol=RTOL, atol=ATOL, events=events,
                         dense_output=True)
@@ -150,15 +150,15 @@ def large_motion_runs(bike: Bicycle) -> dict:
         rows, energies = [], []
         ode.pitch_guess = state.coordinate("pitch")
         for z in Z:
-            y = z[:-1] if constant_speed else z
+            y = z[:-1] if with_work else z
             out, v = _output(ode, y)
             rows.append(out.copy())
             energies.append(v["total_energy"])
-        work = Z[:, -1] if constant_speed else np.zeros(len(times))
+        work = Z[:, -1] if with_work else np.zeros(len(times))
         ode.pitch_guess = state.coordinate("pitch")
-        bound0 = _energy_gradient_bound(ode, y0, 0.0, constant_speed)
+        bound0 = _energy_gradient_bound(ode, y0, 0.0, with_work)
         ode.pitch_guess = float(rows[-1][INDEX["pitch"]])
-        bound1 = _energy_gradient_bound(ode, Z[-1][:-1] if constant_speed else Z[-1], float(work[-1]), constant_speed)
+        bound1 = _energy_gradient_bound(ode, Z[-1][:-1] if with_work else Z[-1], float(work[-1]), with_work)
         n_steps = max(1, sol.t.size - 1)  # without t_eval, sol.t holds every accepted step's end
         runs[mode] = {"times": times, "rows": np.array(rows), "energy": np.array(energies), "work": np.array(work),
                       "t_end": t_end, "stopped_by": _stopped_by(sol), "nfev": int(sol.nfev), "n_steps": n_steps,
@@ -191,6 +191,8 @@ def energy_check(bike: Bicycle, runs: dict) -> Check:
                    f"{START['lean_rate']:g} rad/s at {START['speed']:g} m/s to |lean| {STOP['lean']:g} or |steer| "
                    f"{STOP['steer']:g} rad: energy conserved at constant energy, energy change = drive work at constant "
                    f"speed, relative to the initial energy (threshold: the DOP853 tolerances' bound, rtol {RTOL:g})")
+    if any(b.damping for b in bike.parameters.bodies if b.joint == "revolute"):
+        description += "; the joint dampers' (dissipated) work counts as applied work in both modes"
     return _binding("energy_large_motion", description, rows)
 
 
@@ -198,14 +200,15 @@ def constraints_check(bike: Bicycle, runs: dict) -> Check:
     p = bike.parameters
     length = p.w + p.rR + p.rF
     rows = []
-    n = N_COORDINATES
+    n = bike.n
     from ..model import kernels
 
-    h_at = kernels.QUANTITIES_AT + kernels.OUTPUT_QUANTITIES.index("holonomic_residual")
-    nh_at = kernels.QUANTITIES_AT + kernels.OUTPUT_QUANTITIES.index("nonholonomic_residual")
+    quantities_at = kernels.output_layout(n)[0]
+    h_at = quantities_at + kernels.OUTPUT_QUANTITIES.index("holonomic_residual")
+    nh_at = quantities_at + kernels.OUTPUT_QUANTITIES.index("nonholonomic_residual")
     for mode, r in runs.items():
         for k, (t, out) in enumerate(zip(r["times"], r["rows"])):
-            state = State(q=out[:n].copy(), qdot=out[n:2 * n].copy())
+            state = State(q=out[:n].copy(), qdot=out[n:2 * n].copy(), layout=bike.layout)
             ref = bike.evaluate(state, NO_LOADS, CONSTANT_ENERGY)
             rate_scale = max(1.0, float(np.max(np.abs(state.qdot))))
             allowed_h = CONSTRAINT_FACTOR * EPS * length

@@ -45,7 +45,7 @@ import pinocchio as pin
 
 from ..errors import ConfigurationError
 from ..model.contact import constraint_matrix
-from ..model.conventions import INDEX, N_COORDINATES
+from ..model.conventions import INDEX
 from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle, Loads
 from . import basu_mandal2007 as bm
 from .records import Check, not_applicable
@@ -63,7 +63,7 @@ EPS = float(np.finfo(float).eps)
 #: Ranges of the draw: lean (rad), steer (rad), lean and steer rates (rad/s), forward speed (m/s),
 #: lean torque, steer torque, drive torque (N m; constant-energy mode only), drag area (m^2).
 RANGES = {"lean": 1.0, "steer": 1.2, "rate": 3.0, "speed": (0.5, 8.0), "lean_torque": 20.0, "steer_torque": 5.0,
-          "drive_torque": 10.0, "drag_area": (0.0, 0.5)}
+          "drive_torque": 10.0, "drag_area": (0.0, 0.5), "joint": 0.5, "joint_torque": 10.0}
 _I_PITCH = INDEX["pitch"]
 
 
@@ -85,13 +85,22 @@ def random_states(bike: Bicycle, n: int = N_STATES, seed: int = SEED) -> list[di
                       rear_wheel_rate=-rng.uniform(*r["speed"]) / rR)
         lean_t, steer_t = rng.uniform(-r["lean_torque"], r["lean_torque"]), rng.uniform(-r["steer_torque"], r["steer_torque"])
         drive, drag = rng.uniform(-r["drive_torque"], r["drive_torque"]), rng.uniform(*r["drag_area"])
+        # An assembled model's extra coordinates and rates, and a torque at each of its joints (the
+        # Whipple's draws come first and are unchanged by them).
+        joints = []
+        for name in bike.layout.extra:
+            values[name] = rng.uniform(-r["joint"], r["joint"])
+            values[f"{name}_rate"] = rng.uniform(-r["rate"], r["rate"])
+            joints.append((name, rng.uniform(-r["joint_torque"], r["joint_torque"])))
+        joints = tuple(joints)
         try:
             state = bike.state(**values)
         except ConfigurationError as exc:
             reasons.append(str(exc))
             continue
-        loads = {CONSTANT_ENERGY: Loads(lean_torque=lean_t, steer_torque=steer_t, drive_torque=drive, drag_area=drag),
-                 CONSTANT_SPEED: Loads(lean_torque=lean_t, steer_torque=steer_t, drag_area=drag)}
+        loads = {CONSTANT_ENERGY: Loads(lean_torque=lean_t, steer_torque=steer_t, drive_torque=drive, drag_area=drag,
+                                        joint_torques=joints),
+                 CONSTANT_SPEED: Loads(lean_torque=lean_t, steer_torque=steer_t, drag_area=drag, joint_torques=joints)}
         out.append({"values": values, "state": state, "loads": loads})
     if len(out) < n:
         raise RuntimeError(f"only {len(out)} of {n} random large-angle states could be made in {10 * n} draws "
@@ -119,13 +128,14 @@ def kkt_condition(bike: Bicycle, state, mode: str) -> float:
     A, _ = constraint_matrix(bike.tree, bike.data)
     M = np.array(pin.crba(bike.model, bike.data, q))
     M = np.triu(M) + np.triu(M, 1).T
+    n = bike.n
     if mode == CONSTANT_SPEED:
-        row = np.zeros(N_COORDINATES)
+        row = np.zeros(n)
         row[INDEX["rear_wheel"]] = 1.0
         A = np.vstack([A, row])
     m = A.shape[0]
-    K = np.zeros((N_COORDINATES + m, N_COORDINATES + m))
-    K[:N_COORDINATES, :N_COORDINATES], K[:N_COORDINATES, N_COORDINATES:], K[N_COORDINATES:, :N_COORDINATES] = M, -A.T, A
+    K = np.zeros((n + m, n + m))
+    K[:n, :n], K[:n, n:], K[n:, :n] = M, -A.T, A
     return float(np.linalg.cond(_equilibrated(K)))
 
 
@@ -225,8 +235,8 @@ def _row(ode, y):
     from ..model import kernels
 
     out = ode.outputs(0.0, y).copy()
-    quantities = dict(zip(kernels.OUTPUT_QUANTITIES, out[kernels.QUANTITIES_AT:kernels.MULTIPLIERS_AT].tolist()))
-    return out, quantities, out[kernels.MULTIPLIERS_AT:]
+    quantities = dict(zip(kernels.OUTPUT_QUANTITIES, out[ode.quantities_at:ode.multipliers_at].tolist()))
+    return out, quantities, out[ode.multipliers_at:]
 
 
 def _output_errors(bike: Bicycle, state, loads, mode: str) -> dict:
@@ -235,14 +245,16 @@ def _output_errors(bike: Bicycle, state, loads, mode: str) -> dict:
     ref = bike.evaluate(state, loads, mode)
     ode, y = _integrated(bike, state, loads, mode)
     out, v, lam = _row(ode, y)
-    n = N_COORDINATES
+    n = bike.n
     weight = p.total_mass * p.g
     forces = _forces(ref)
     force_scale = max(weight, float(np.max(np.abs(forces))))
     rate_scale = float(np.max(np.abs(state.qdot))) or 1.0
     energy_scale = abs(ref.kinetic_energy) + abs(ref.potential_energy)
     power_terms = (abs(loads.lean_torque * state.rate("lean")) + abs(loads.steer_torque * state.rate("steer"))
-                   + abs(ref.drive_torque * state.rate("rear_wheel")))
+                   + abs(ref.drive_torque * state.rate("rear_wheel"))
+                   + sum(abs(torque * state.rate(name)) for name, torque in loads.joint_torques)
+                   + sum(abs(b.damping) * state.rate(b.name) ** 2 for b in p.bodies if b.joint == "revolute"))
     length = p.w + p.rR + p.rF
     speed = -p.rR * (state.rate("pitch") + state.rate("rear_wheel"))
     return {
@@ -266,11 +278,28 @@ def static_loads(bike: Bicycle) -> dict:
     rear contact gives the front normal force ``m g x_com / w`` and the rear ``m g - N_front``, with
     ``x_com`` the whole bicycle's mass centre ahead of the rear contact (the rear wheel's at 0, the
     front wheel's at ``w``); no horizontal forces and no drive torque."""
-    p = bike.parameters.whipple  # welded extra bodies folded into their frames
+    p = bike.parameters.frozen  # extra bodies folded into their frames (joints locked upright)
     m = p.total_mass
     x_com = (p.mB * p.xB + p.mH * p.xH + p.mF * p.w) / m
     front = m * p.g * x_com / p.w
     return {"rear": m * p.g - front, "front": front}
+
+
+def joints_unbalanced_upright(bike: Bicycle) -> tuple[str, ...]:
+    """The extra joints that are not in equilibrium in the upright reference configuration at rest: the
+    gravity torque on the joint (Pinocchio's generalized gravity) and its spring's torque there
+    (``k a0``) do not cancel, to round-off of ``m g L`` (the whole bicycle's weight times its size).
+    There the bicycle cannot stand still upright, and the static wheel loads do not apply."""
+    if not bike.layout.extra:
+        return ()
+    q = np.zeros(bike.n)
+    gravity = pin.computeGeneralizedGravity(bike.model, bike.data, q)
+    tau = np.zeros(bike.n)
+    bike.springs.add_torques(q, np.zeros(bike.n), tau)
+    p = bike.parameters
+    scale = p.total_mass * p.g * (p.w + p.rR + p.rF)
+    return tuple(n for n in bike.layout.extra
+                 if abs(gravity[bike.layout.index[n]] - tau[bike.layout.index[n]]) > SAFETY * EPS * scale)
 
 
 def outputs_check(bike: Bicycle, states: list[dict]) -> Check:
@@ -287,7 +316,8 @@ def outputs_check(bike: Bicycle, states: list[dict]) -> Check:
     expected = static_loads(bike)
     weight = bike.parameters.total_mass * bike.parameters.g
     upright = bike.state()
-    for mode in MODES:
+    unbalanced = joints_unbalanced_upright(bike)
+    for mode in (() if unbalanced else MODES):
         ref = bike.evaluate(upright, Loads(), mode)
         ode, y = _integrated(bike, upright, Loads(), mode)
         _, v, lam = _row(ode, y)
@@ -307,4 +337,7 @@ def outputs_check(bike: Bicycle, states: list[dict]) -> Check:
     description = (f"output rows of the integrated path (energies, normal forces, drive torque, power, speed, front "
                    f"contact, multipliers) vs the reference path at the {len(states)} random states, both modes, and "
                    f"the static wheel loads upright vs statics; threshold {SAFETY:g} kappa eps")
+    if unbalanced:
+        description += (f" (no static loads: the joint{'s' if len(unbalanced) > 1 else ''} {', '.join(unbalanced)} "
+                        f"{'are' if len(unbalanced) > 1 else 'is'} not in equilibrium upright)")
     return _binding("outputs", description, rows)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.conventions import INDEPENDENT_SPEEDS, INDEX
+from ..model.conventions import INDEPENDENT_SPEEDS
 from ..model.dynamics import NO_LOADS, Bicycle, State
 
 __all__ = ["ReferenceODE", "CountedODE", "MAX_EVALUATIONS", "EvaluationBudgetExceeded"]
@@ -60,23 +60,25 @@ class ReferenceODE:
                  pitch_guess: float = 0.0):
         self.bicycle, self.mode, self.loads = bicycle, layout.mode, loads
         self.rear_wheel_rate = rear_wheel_rate
-        self._iq = np.array([INDEX[n] for n in layout.coordinates])
+        self._index = bicycle.layout.index
+        self._iq = np.array([self._index[n] for n in layout.coordinates])
         self._speeds = tuple(layout.speeds)
-        self._iu = np.array([INDEX[n] for n in layout.speeds])
+        self._iu = np.array([self._index[n] for n in layout.speeds])
         self._nq = len(layout.coordinates)
         self.pitch = pitch_guess
 
     def state(self, y: np.ndarray) -> State:
         """The consistent state of ``y`` by the reference path."""
-        q = np.zeros(len(INDEX))
+        q = np.zeros(len(self._index))
         q[self._iq] = y[:self._nq]
-        q[INDEX["pitch"]] = self.pitch
+        q[self._index["pitch"]] = self.pitch
         q = self.bicycle.solve_configuration(q)
-        self.pitch = float(q[INDEX["pitch"]])
+        self.pitch = float(q[self._index["pitch"]])
         speeds = dict(zip(INDEPENDENT_SPEEDS, (0.0, 0.0, self.rear_wheel_rate)))  # the rear wheel's held
         speeds.update(zip(self._speeds, y[self._nq:].tolist()))
-        qdot = self.bicycle.dependent_rates(q, speeds["lean"], speeds["steer"], speeds["rear_wheel"])
-        return State(q=q, qdot=qdot)
+        qdot = self.bicycle.dependent_rates(q, speeds.pop("lean"), speeds.pop("steer"), speeds.pop("rear_wheel"),
+                                            **{n: speeds[n] for n in self.bicycle.layout.extra})
+        return State(q=q, qdot=qdot, layout=self.bicycle.layout)
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         state = self.state(y)

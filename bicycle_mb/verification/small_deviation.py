@@ -63,9 +63,10 @@ ORDER_RANGE = (1.8, 2.2)
 SAFETY = 10.0
 
 
-def linear_response(coeffs: LinearCoefficients, speed: float, x0: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Solution ``[lean, steer, lean_rate, steer_rate]`` of the linear equations, shape (n, 4)."""
-    A = coeffs.state_matrix(speed)
+def linear_response(coeffs, speed: float, x0: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Solution ``[lean, steer, lean_rate, steer_rate]`` of the linear equations, shape (n, 4); or, with
+    ``coeffs`` a state matrix (ndarray, 2k x 2k, :mod:`bicycle_mb.linear.state_matrix`), of ``z' = A z``."""
+    A = coeffs if isinstance(coeffs, np.ndarray) else coeffs.state_matrix(speed)
     return np.array([expm(A * t) @ x0 for t in times])
 
 
@@ -77,12 +78,12 @@ def fit_order(eps: np.ndarray, values: np.ndarray) -> float:
     return float(np.polyfit(np.log(eps[good]), np.log(values[good]), 1)[0])
 
 
-def _run(fun, ode, y0, duration, times, eps):
+def _run(fun, ode, y0, duration, times, eps, coordinates=LINEAR_COORDINATES):
     sol = solve_ivp(CountedODE(fun), (0.0, duration), y0, method="DOP853", t_eval=times, rtol=SMALL_DEVIATION_RTOL,
                     atol=SMALL_DEVIATION_ATOL_PER_EPS * eps)
     if not sol.success:
         raise RuntimeError(f"small-deviation run ({ode.mode}, eps = {eps:g}) failed: {sol.message}")
-    cols = [ode.index[n] for n in LINEAR_COORDINATES]
+    cols = [ode.index[n] for n in coordinates]
     # DOP853 takes 12 evaluations per step (the last stage is reused): the number of steps.
     return sol.y[cols].T / eps, max(1, int(sol.nfev) // 12)
 
@@ -94,23 +95,37 @@ def _differences(histories: dict, linear: np.ndarray) -> tuple[float, float]:
 
 
 def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, duration: float,
-                         analytic: LinearCoefficients | None = None, n_samples: int = 301, progress=None) -> dict:
+                         analytic: LinearCoefficients | None = None, state_matrix: np.ndarray | None = None,
+                         n_samples: int = 301, progress=None) -> dict:
     """Nonlinear runs from upright at ``speed`` with initial lean rate ``eps``, in both modes, on the
     integrated path (:class:`ReducedODE`, as every simulation), and at :data:`EPS_CUBIC` on both paths.
 
-    Returns the sample times, the scaled lean and steer histories ``(lean, steer) / eps`` per mode and
-    perturbation, the linear solution (scaled), for each perturbation the largest scaled difference
-    between the modes and between the nonlinear and linear solutions, and under ``"cubic"`` the same
-    two differences at :data:`EPS_CUBIC` from both paths with their step counts and the bound's terms.
+    The linear solution is that of ``analytic`` (default: Appendix A of the bicycle), or, for a model
+    with extra coordinates, of its own lateral ``state_matrix`` (:mod:`bicycle_mb.linear.state_matrix`,
+    over its :attr:`~bicycle_mb.model.parameters.BicycleParameters.lateral_coordinates`), whose
+    coordinates are then the ones compared.
+
+    Returns the sample times, the scaled histories of the lateral coordinates (lean and steer for the
+    Whipple bicycle) ``/ eps`` per mode and perturbation, the linear solution (scaled), for each
+    perturbation the largest scaled difference between the modes and between the nonlinear and linear
+    solutions, and under ``"cubic"`` the same two differences at :data:`EPS_CUBIC` from both paths with
+    their step counts and the bound's terms.
     """
     from ..model.reduced_ode import ReducedODE
 
     say = progress or (lambda message: None)
-    analytic = analytic or benchmark_coefficients(bicycle.parameters)
+    coordinates = bicycle.parameters.lateral_coordinates
+    k = len(coordinates)
+    if state_matrix is None:
+        linear_model = analytic or benchmark_coefficients(bicycle.parameters)
+    else:
+        linear_model = np.asarray(state_matrix, float)
     rate = -speed / bicycle.parameters.rR
     times = np.linspace(0.0, duration, n_samples)
-    linear_full = linear_response(analytic, speed, np.array([0.0, 0.0, 1.0, 0.0]), times)
-    linear = linear_full[:, :2]
+    x0 = np.zeros(2 * k)
+    x0[k] = 1.0  # the lean rate
+    linear_full = linear_response(linear_model, speed, x0, times)
+    linear = linear_full[:, :k]
     histories: dict = {mode: [] for mode in MODES}
     stats: dict = {mode: [] for mode in MODES}
     for eps in perturbations:
@@ -118,7 +133,7 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
             say(f"  {mode}, lean rate {eps:g} rad/s")
             ode = ReducedODE(bicycle, mode, rear_wheel_rate=rate)
             y0 = ode.y_from_state(bicycle.state(lean_rate=eps, rear_wheel_rate=rate))
-            h, steps = _run(ode, ode, y0, duration, times, eps)
+            h, steps = _run(ode, ode, y0, duration, times, eps, coordinates)
             histories[mode].append(h)
             stats[mode].append({"n_steps": steps})
     modes_diff, linear_diff = [], []
@@ -135,11 +150,12 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
             ode = ReducedODE(bicycle, mode, rear_wheel_rate=rate)
             state = bicycle.state(lean_rate=EPS_CUBIC, rear_wheel_rate=rate)
             fun = ode if path == "integrated" else ReferenceODE(bicycle, ode, rear_wheel_rate=rate)
-            hist[mode], n = _run(fun, ode, ode.y_from_state(state), duration, times, EPS_CUBIC)
+            hist[mode], n = _run(fun, ode, ode.y_from_state(state), duration, times, EPS_CUBIC, coordinates)
             steps = max(steps, n)
         cubic[path] = dict(zip(("modes_difference", "linear_difference"), _differences(hist, linear)))
         cubic[path]["n_steps"] = steps
-    real = [np.linalg.eigvals(analytic.state_matrix(speed)).real.max()]
+    A = linear_model if isinstance(linear_model, np.ndarray) else linear_model.state_matrix(speed)
+    real = [np.linalg.eigvals(A).real.max()]
     cubic["growth"] = float(max(1.0, math.exp(max(real) * duration)))
     cubic["scale"] = float(np.max(np.abs(linear_full))) + 1.0
     cubic["n_components"] = len(ReducedODE(bicycle, CONSTANT_ENERGY).names)

@@ -37,6 +37,7 @@ from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle
 from ..linear.eigen import characteristic_speeds, eigenvalues
 from ..linear.linearize import MATRIX_NAMES, linearize
 from ..model.parameters import BicycleParameters
+from .assembled import DEFAULT_SPEED, assembled_linear_checks
 from .records import CHECK_NAMES, Check, describe_exception, digits, digits_of, failed, guarded, relative_errors
 from .small_deviation import linear_response, small_deviation_checks, small_deviation_runs
 
@@ -213,54 +214,36 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
     from .nonlinear_checks import nonlinear_reference_check, outputs_check, paths_agree_check, random_states
 
     say = progress or (lambda message: None)
-    analytic = benchmark_coefficients(reference or bicycle.parameters)
-    if speed is None:
-        found = characteristic_speeds(analytic, 0.0, 10.0)
-        speed = float(np.mean(found.stable_range[0])) if found.stable_range else 5.0
     speeds = np.linspace(0.0, 10.0, 101) if eigen_speeds is None else np.asarray(eigen_speeds, float)
-    what = _descriptions(float(speed))
     checks = []
+    lins = eig = analytic = state_matrix = None
+    if reference is None and not bicycle.parameters.is_whipple:  # extra coordinates: no Appendix A
+        speed = DEFAULT_SPEED if speed is None else float(speed)
+        what = _descriptions(speed)
+        say("finite-difference lateral state matrix, both modes")
+        result, why = _stage(lambda: assembled_linear_checks(bicycle, speed, what))
+        if result is None:
+            checks += _stage_failed(what, ("linearization_constant_energy", "linearization_constant_speed", "modes",
+                                           "eigenvalues", "characteristic_speeds"), "the lateral state matrix", why)
+        else:
+            linear_checks, matrix = result
+            checks += linear_checks
+            state_matrix = matrix.A
+    else:
+        analytic = benchmark_coefficients(reference or bicycle.parameters)
+        if speed is None:
+            found = characteristic_speeds(analytic, 0.0, 10.0)
+            speed = float(np.mean(found.stable_range[0])) if found.stable_range else 5.0
+        what = _descriptions(float(speed))
+        lins, eig = _analytic_checks(bicycle, analytic, float(speed), speeds, thresholds, what, checks, say)
 
     def stage_failed(names, stage, reason):
-        return [failed(n, what[n], math.nan, f"{stage} could not be computed: {reason}") for n in names]
-
-    say("finite-difference linearization, both modes")
-    lins, why = _stage(lambda: {mode: linearize(bicycle, speed=speed, mode=mode) for mode in MODES})
-    lin_names = ("linearization_constant_energy", "linearization_constant_speed", "modes")
-    if lins is None:
-        checks += stage_failed(lin_names, "the linearization", why)
-    else:
-        for mode, lin in lins.items():
-            name = f"linearization_{mode.replace('-', '_')}"
-            check = guarded(name, what[name], thresholds.coefficient, lambda lin=lin, name=name: _coefficient_check(
-                name, what[name], lin.coefficients, analytic, thresholds.coefficient))
-            if check.passed is not None and "error" not in check.details:
-                check.details["error_estimate"] = {k: np.asarray(v).tolist() for k, v in lin.error_estimate.items()}
-                # The state matrix linearized at the asked speed must agree with the one assembled from the
-                # coefficients (extracted at the reference speed), within their error bounds.
-                check.details["speed_check"] = {"ratio": lin.speed_check.ratio, "passed": lin.speed_check.passed,
-                                                "reference_speed": lin.reference_speed}
-                check.passed = check.passed and lin.speed_check.passed
-            checks.append(check)
-        checks.append(guarded("modes", what["modes"], thresholds.coefficient, lambda: _coefficient_check(
-            "modes", what["modes"], lins[CONSTANT_SPEED].coefficients, lins[CONSTANT_ENERGY].coefficients,
-            thresholds.coefficient, scale_from=analytic)))
-
-    say("eigenvalues against speed")
-    eig = None
-    if lins is None:
-        checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the linearization", why)
-    else:
-        result, why_eig = _stage(lambda: _eigen_checks(analytic, lins, speeds, thresholds))
-        if result is None:
-            checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the eigenvalue comparison", why_eig)
-        else:
-            eig_checks, eig = result
-            checks += [_finite(c) for c in eig_checks]
+        return _stage_failed(what, names, stage, reason)
 
     say("nonlinear small-deviation runs")
     small, why = _stage(lambda: small_deviation_runs(bicycle, speed=speed, perturbations=perturbations,
-                                                     duration=duration, analytic=analytic, progress=say))
+                                                     duration=duration, analytic=analytic,
+                                                     state_matrix=state_matrix, progress=say))
     sd_names = ("small_deviation_modes", "small_deviation_linear")
     if small is None:
         checks += stage_failed(sd_names, "the small-deviation runs", why)
@@ -295,6 +278,54 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
     return VerificationReport(model=bicycle.name, speed=float(speed), checks=checks, analytic=analytic,
                               linearizations=lins, eigen_speeds=speeds, eigen=eig, small_deviation=small,
                               large_motion=runs)
+
+
+def _analytic_checks(bicycle, analytic, speed, speeds, thresholds, what, checks, say):
+    """The linearization, modes and eigenvalue checks against Appendix A, appended to ``checks``;
+    returns the linearizations and the eigenvalue comparison (None where not computed)."""
+
+    def stage_failed(names, stage, reason):
+        return _stage_failed(what, names, stage, reason)
+
+    say("finite-difference linearization, both modes")
+    lins, why = _stage(lambda: {mode: linearize(bicycle, speed=speed, mode=mode) for mode in MODES})
+    lin_names = ("linearization_constant_energy", "linearization_constant_speed", "modes")
+    if lins is None:
+        checks += stage_failed(lin_names, "the linearization", why)
+    else:
+        for mode, lin in lins.items():
+            name = f"linearization_{mode.replace('-', '_')}"
+            check = guarded(name, what[name], thresholds.coefficient, lambda lin=lin, name=name: _coefficient_check(
+                name, what[name], lin.coefficients, analytic, thresholds.coefficient))
+            if check.passed is not None and "error" not in check.details:
+                check.details["error_estimate"] = {k: np.asarray(v).tolist() for k, v in lin.error_estimate.items()}
+                # The state matrix linearized at the asked speed must agree with the one assembled from the
+                # coefficients (extracted at the reference speed), within their error bounds.
+                check.details["speed_check"] = {"ratio": lin.speed_check.ratio, "passed": lin.speed_check.passed,
+                                                "reference_speed": lin.reference_speed}
+                check.passed = check.passed and lin.speed_check.passed
+            checks.append(check)
+        checks.append(guarded("modes", what["modes"], thresholds.coefficient, lambda: _coefficient_check(
+            "modes", what["modes"], lins[CONSTANT_SPEED].coefficients, lins[CONSTANT_ENERGY].coefficients,
+            thresholds.coefficient, scale_from=analytic)))
+
+    say("eigenvalues against speed")
+    eig = None
+    if lins is None:
+        checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the linearization", why)
+    else:
+        result, why_eig = _stage(lambda: _eigen_checks(analytic, lins, speeds, thresholds))
+        if result is None:
+            checks += stage_failed(("eigenvalues", "characteristic_speeds"), "the eigenvalue comparison", why_eig)
+        else:
+            eig_checks, eig = result
+            checks += [_finite(c) for c in eig_checks]
+    return lins, eig
+
+
+def _stage_failed(what: dict, names, stage: str, reason: str) -> list:
+    """A failed check for each of ``names``: ``stage`` could not be computed, for ``reason``."""
+    return [failed(n, what[n], math.nan, f"{stage} could not be computed: {reason}") for n in names]
 
 
 def _finite(check: Check) -> Check:

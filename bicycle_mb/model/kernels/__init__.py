@@ -50,7 +50,7 @@ from .nullspace import accelerations, multipliers
 from .configuration import (JOINT_KINDS, PITCH_FLAT, PITCH_LEAN, PITCH_NO_CONVERGENCE, PITCH_OK, PITCH_RESIDUAL,
                             PITCH_UNPHYSICAL, chain_placement, load_state, pitch_solve)
 from .geometry import GEO_BLOCK, GEO_HEIGHT, GEO_SIZE
-from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, mass_centre_z, nordsieck,
+from .outputs import (MULTIPLIERS_AT, N_OUTPUTS, OUTPUT_QUANTITIES, QUANTITIES_AT, output_layout, mass_centre_z, nordsieck,
                       lsoda_sample, sample_outputs)
 from .rates import dependent_rates
 from .conditioning import singularity_of_rows
@@ -67,7 +67,7 @@ __all__ = [
     "load_state", "chain_placement", "pitch_solve", "dependent_rates", "accelerations", "multipliers",
     "mass_centre_z", "sample_outputs", "singularity_of_rows",
     # layouts and codes
-    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT",
+    "GEO_BLOCK", "GEO_SIZE", "GEO_HEIGHT", "JOINT_KINDS", "OUTPUT_QUANTITIES", "N_OUTPUTS", "QUANTITIES_AT", "output_layout",
     "MULTIPLIERS_AT",
     "PITCH_OK", "PITCH_NO_CONVERGENCE", "PITCH_UNPHYSICAL", "PITCH_FLAT", "PITCH_LEAN", "PITCH_RESIDUAL",
 ]

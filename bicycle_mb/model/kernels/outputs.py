@@ -57,11 +57,21 @@ def mass_centre_z(q, qdot, qddot, J, chains, lengths, placements, kinds, masses,
 OUTPUT_QUANTITIES = ("speed", "kinetic_energy", "potential_energy", "total_energy", "holonomic_residual",
                      "nonholonomic_residual", "rear_normal_force", "front_normal_force", "drive_torque",
                      "applied_power", "front_contact_x", "front_contact_y")
-#: Layout of :func:`sample_outputs`' row: the coordinates, their rates, the quantities (from
-#: ``QUANTITIES_AT``), the multipliers of the contact rows (from ``MULTIPLIERS_AT``); ``N_OUTPUTS`` long.
-QUANTITIES_AT = 2 * N_COORDINATES
-MULTIPLIERS_AT = QUANTITIES_AT + len(OUTPUT_QUANTITIES)
-N_OUTPUTS = MULTIPLIERS_AT + len(CONSTRAINT_ROWS)
+
+
+def output_layout(n: int) -> tuple[int, int, int]:
+    """Layout of :func:`sample_outputs`' row for a model of ``n`` coordinates: the coordinates, their
+    rates, the quantities (from the first number returned), the multipliers of the contact rows (from
+    the second); the third is the row's length."""
+    quantities_at = 2 * n
+    multipliers_at = quantities_at + len(OUTPUT_QUANTITIES)
+    return quantities_at, multipliers_at, multipliers_at + len(CONSTRAINT_ROWS)
+
+
+#: :func:`output_layout` of the plain Whipple bicycle (eight coordinates).
+QUANTITIES_AT, MULTIPLIERS_AT, N_OUTPUTS = output_layout(N_COORDINATES)
+#: How many quantities the row has (the kernels place the multipliers ``2 n`` plus this from its start).
+_N_QUANTITIES = len(OUTPUT_QUANTITIES)
 
 
 @kernel(inline=True)  # (one caller)
@@ -76,7 +86,7 @@ def placement_height(R, p, r):
 def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch, i_rear_wheel, constant_speed,
                    applied_drive, Rr, pr, Rf, pf, rR, rF, mass, g, x0, y0, com_z, acom_z, drag_z, geo, out, work):
     """One output row at an evaluated state (after :func:`accelerations`), into ``out``
-    (:data:`N_OUTPUTS`): the coordinates (``q`` with the rear contact at ``(x0, y0)``, the x and y of
+    (:func:`output_layout`; :data:`N_OUTPUTS` for the Whipple bicycle): the coordinates (``q`` with the rear contact at ``(x0, y0)``, the x and y of
     the state), their rates, :data:`OUTPUT_QUANTITIES`, then the multipliers of the five contact rows
     (ground forces, N).
 
@@ -89,7 +99,7 @@ def sample_outputs(M, h, tau, q, qdot, qddot, dep, LU, piv, A, i_x, i_y, i_pitch
     when pressing (``-F_z``).  Power: ``tau . q'``, plus the drive torque's in constant-speed mode.
     """
     n = M.shape[0]
-    lam = out[MULTIPLIERS_AT:MULTIPLIERS_AT + 5]
+    lam = out[2 * n + _N_QUANTITIES:2 * n + _N_QUANTITIES + 5]
     drive = multipliers(M, h, tau, qddot, dep, LU, piv, A, i_rear_wheel, lam, work[:n], work[n:n + 16])
     if not constant_speed:
         drive = applied_drive

@@ -14,7 +14,7 @@ from .configuration import PITCH_FLAT, PITCH_OK, PITCH_RESIDUAL, chain_placement
 from .geometry import GEO_BLOCK, GEO_HEIGHT, set_geometry
 from .jit import kernel
 from .nullspace import multipliers
-from .outputs import N_OUTPUTS, mass_centre_z, sample_outputs
+from .outputs import mass_centre_z, sample_outputs
 from .pointers import float64_pointer
 from .rates import dependent_rates
 from .conditioning import singularity_of_rows
@@ -146,7 +146,8 @@ def stage_power(ws, M, h, tau, constant_speed):
 @kernel
 def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcond, pd, steer_torques):
     """The output rows of the states ``Y[i]`` without applied loads, in one compiled pass: row ``i``
-    into ``rows[i, first_column:first_column + N_OUTPUTS]``, its pitch iteration started from
+    into ``rows[i, first_column:first_column + len(row)]`` (the workspace's ``row``, the model's
+    :func:`~.outputs.output_layout` long), its pitch iteration started from
     ``pitches[i]``.  With ``pd`` (the gains of a :class:`bicycle_mb.model.control.PDController`:
     lean, lean rate, steer, steer rate, reference lean, saturation; empty for none) its steer torque,
     evaluated on the row's state as :meth:`bicycle_mb.model.reduced_ode.ReducedODE` does, is applied
@@ -200,6 +201,6 @@ def stage_rows(ws, Y, pitches, rows, first_column, constant_speed, singular_rcon
         sample_outputs(M, h, tau, w.q, w.qdot, w.qddot, w.dep, w.LU, w.piv, w.A, w.i_x, w.i_y, w.i_pitch,
                        w.i_rear_wheel, constant_speed, 0.0, Rr, pr, Rf, pf, w.rR, w.rF, w.mass, w.g, w.x0, w.y0, com_z,
                        acom_z, 0.0, w.geo, out, w.work[:40])
-        for k in range(N_OUTPUTS):
+        for k in range(out.shape[0]):
             rows[i, first_column + k] = out[k]
     return Y.shape[0]

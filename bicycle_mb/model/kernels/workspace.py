@@ -12,7 +12,7 @@ import functools
 import numpy as np
 
 from .geometry import GEO_SIZE
-from .outputs import N_OUTPUTS
+from .outputs import output_layout
 from .tree_dynamics import INERTIA_SIZE
 
 
@@ -39,7 +39,7 @@ def _workspace_dtype(n: int, m: int, ni: int, nq: int, n_rear: int, n_front: int
                 ("tree_inertias", (n, 3, 3)), ("gravity", (3,)), ("oM", (n, 4, 4)), ("JT", (n, 6)),
                 ("body", (n, INERTIA_SIZE)), ("composite", (n, INERTIA_SIZE)), ("Mt", (n, n)), ("ht", (n,)),
                 ("motion", (n, 18)), ("RrT", (3, 3)), ("pr", (3,)), ("RfT", (3, 3)), ("pf", (3,)),
-                ("row", (N_OUTPUTS,)), ("ydot_row", (n + ni + 1,)), ("tau0", (n,))]
+                ("row", (output_layout(n)[2],)), ("ydot_row", (n + ni + 1,)), ("tau0", (n,))]
     ints2 = [("body_chains", (n_bodies, n)), ("body_kinds", (n_bodies, n))]
     floats2 = [("body_placements", (n_bodies, n, 4, 4)), ("body_masses", (n_bodies,)), ("body_levers", (n_bodies, 3))]
     return np.dtype([(k, np.int64, (size,)) for k, size in ints] + [(k, np.int64, shape) for k, shape in ints2]

@@ -1,0 +1,255 @@
+"""Extra bodies on revolute joints: a coordinate of their own, springs and dampers, in both paths.
+
+The checks reuse the verification's own (:mod:`bicycle_mb.verification.nonlinear_checks`,
+:mod:`bicycle_mb.verification.large_motion`), whose thresholds are derived there (the KKT condition
+number times eps at each state; the DOP853 tolerances' bound on the energy; eps times the bicycle's
+size for the constraints), on assembled models the Whipple tests never see: a rider whose upper body
+leans about a fore-aft axis (free, sprung, damped), a basket turning about a tilted axis on the front
+frame, a pendulum turning about a lateral axis (a longitudinal coordinate), and a chain of two joints
+with a welded body on the second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from bicycle_mb.errors import ParameterError
+from bicycle_mb.linear.analytic import AppendixNotApplicable, benchmark_coefficients
+from bicycle_mb.linear.state_matrix import lateral_state_matrix
+from bicycle_mb.model.bodies import MAX_REVOLUTE, read_bodies
+from bicycle_mb.model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle, Loads
+from bicycle_mb.model.parameters import benchmark_parameters
+from bicycle_mb.model.reduced_ode import ReducedODE
+from bicycle_mb.verification.large_motion import constraints_check, energy_check, large_motion_runs
+from bicycle_mb.verification.nonlinear_checks import outputs_check, paths_agree_check, random_states
+
+#: The benchmark's rear frame B keeps its 85 kg; the upper body adds 40 kg above the saddle, turning
+#: about a fore-aft axis through the hip (a leaning rider, in the spirit of Moore 2012).
+UPPER_BODY = dict(name="upper_body", attached_to="rear_frame", joint="revolute", axis=[1.0, 0.0, 0.0],
+                  point=[0.3, 0.0, -0.85], mass=40.0, mass_centre=[0.3, 0.0, -1.25],
+                  inertia={"xx": 2.0, "yy": 1.7, "zz": 1.1, "xz": 0.1})
+#: The same upper body welded to the rear frame.
+WELDED_UPPER_BODY = {k: v for k, v in UPPER_BODY.items() if k not in ("axis", "point")} | {"joint": "fixed"}
+#: A basket on the front frame turning about an axis tilted in the plane of symmetry.
+BASKET = dict(name="basket", attached_to="front_frame", joint="revolute", axis=[0.6, 0.0, 0.8],
+              point=[1.0, 0.0, -0.8], stiffness=30.0, damping=0.5, mass=3.0, mass_centre=[1.05, 0.0, -0.95],
+              inertia={"xx": 0.05, "yy": 0.04, "zz": 0.03, "xz": 0.01})
+#: A pendulum on the rear frame turning about a lateral axis: a longitudinal coordinate.
+PENDULUM = dict(name="pendulum", attached_to="rear_frame", joint="revolute", axis=[0.0, 1.0, 0.0],
+                point=[-0.2, 0.0, -0.6], stiffness=200.0, mass=5.0, mass_centre=[-0.25, 0.0, -0.3],
+                inertia={"xx": 0.1, "yy": 0.1, "zz": 0.02, "xz": 0.0})
+#: An arm on the upper body, and a bag welded to the arm: a revolute joint on a revolute joint.
+ARM = dict(name="arm", attached_to="upper_body", joint="revolute", axis=[0.0, 0.0, 1.0], point=[0.5, 0.0, -1.3],
+           stiffness=50.0, damping=1.0, mass=4.0, mass_centre=[0.7, 0.0, -1.1],
+           inertia={"xx": 0.05, "yy": 0.3, "zz": 0.3, "xz": 0.02})
+BAG = dict(name="bag", attached_to="arm", joint="fixed", mass=2.0, mass_centre=[0.85, 0.0, -1.0],
+           inertia={"xx": 0.02, "yy": 0.02, "zz": 0.02, "xz": 0.0})
+
+
+def model(*tables, base=None):
+    base = base or benchmark_parameters()
+    return Bicycle(base.replace(bodies=read_bodies([dict(t) for t in tables], "test")))
+
+
+MODELS = {
+    "free rider": (UPPER_BODY,),
+    "sprung damped rider": (dict(UPPER_BODY, stiffness=800.0, damping=20.0, rest_angle=0.05),),
+    "basket": (BASKET,),
+    "pendulum": (PENDULUM,),
+    "chain": (dict(UPPER_BODY, stiffness=600.0), ARM, BAG),
+}
+
+
+def test_a_revolute_body_adds_its_coordinate_and_speed_after_the_whipple_ones():
+    bike = model(UPPER_BODY, ARM, BAG)
+    assert bike.layout.names[8:] == ("upper_body", "arm")
+    assert bike.parameters.lateral_coordinates == ("lean", "steer", "upper_body", "arm")
+    assert model(PENDULUM).parameters.lateral_coordinates == ("lean", "steer")
+    assert bike.tree.model.nv == 10
+    ce = ReducedODE(bike, CONSTANT_ENERGY)
+    cs = ReducedODE(bike, CONSTANT_SPEED, rear_wheel_rate=-10.0)
+    assert ce.speeds == ("lean", "steer", "rear_wheel", "upper_body", "arm")
+    assert cs.speeds == ("lean", "steer", "upper_body", "arm")
+    state = bike.state(upper_body=0.2, arm_rate=-0.5, rear_wheel_rate=-10.0)
+    assert state.coordinate("upper_body") == 0.2 and state.rate("arm") == -0.5
+    y = cs.y_from_state(state)
+    assert y[cs.index["upper_body"]] == 0.2 and y[cs.index["arm_rate"]] == -0.5
+    # The joint's rate is free: no contact constraint involves it (the rows' columns are zero).
+    assert bike.state(upper_body_rate=0.7).rate("upper_body") == 0.7
+
+
+def test_the_joint_angle_turns_the_body_right_handed_about_its_axis():
+    """The right-hand rule about +x turns +z (down) towards -y, so a point a height d above the axis
+    (at -d along z) goes to y = +d sin(a): the upper body leans to the right for a > 0, as lean does."""
+    bike = model(UPPER_BODY)
+    import pinocchio as pin
+
+    a = 0.3
+    q = np.zeros(bike.n)
+    q[bike.layout.index["upper_body"]] = a
+    pin.forwardKinematics(bike.model, bike.data, q)
+    joint = bike.tree.joint_ids["upper_body"]
+    centre = bike.data.oMi[joint].act(np.array(bike.model.inertias[joint].lever))
+    # Reference: the mass centre 0.4 m above the axis (z = -1.25 against -0.85) rotated about x by a.
+    height = 1.25 - 0.85
+    expected = np.array([0.3, height * math.sin(a), -0.85 - height * math.cos(a)])
+    assert np.allclose(centre, expected, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_the_two_paths_and_the_output_rows_agree_on_assembled_models(name):
+    bike = model(*MODELS[name])
+    states = random_states(bike, n=8)
+    for check in (paths_agree_check(bike, states), outputs_check(bike, states)):
+        assert check.passed, (check.name, check.worst, check.threshold, check.details.get("error"))
+
+
+@pytest.mark.parametrize("name", ["free rider", "sprung damped rider", "chain"])
+def test_energy_and_constraints_along_large_motion_on_assembled_models(name):
+    """Free joints conserve energy at constant energy (springs as stored energy); dampers lose their
+    work, which the run integrates as applied work; the constraints stay at round-off."""
+    bike = model(*MODELS[name])
+    runs = large_motion_runs(bike)
+    for check in (energy_check(bike, runs), constraints_check(bike, runs)):
+        assert check.passed, (check.name, check.worst, check.threshold)
+    if any(b.damping for b in bike.parameters.bodies if b.joint == "revolute"):
+        # The work integral is the dampers' (no other load acts at constant energy): it is negative, and
+        # far larger than the energy check's threshold (so the balance is not passed by neglecting it).
+        run = runs[CONSTANT_ENERGY]
+        check = energy_check(bike, runs)
+        assert run["work"][-1] < -100 * check.threshold * abs(run["energy"][0]), (run["work"][-1], check.threshold)
+
+
+def test_a_damper_loses_exactly_its_work():
+    """At constant energy with no load, E(t) - E(0) is the damper's work -c int a'^2 dt: the run's work
+    integral (applied power includes the damper) against an independent quadrature of -c a'^2 over the
+    dense output; both agree to the integration tolerance."""
+    c = 20.0
+    bike = model(dict(UPPER_BODY, stiffness=800.0, damping=c))
+    ode = ReducedODE(bike, CONSTANT_ENERGY, with_work=True)
+    y0 = ode.y_from_state(bike.state(lean=0.05, upper_body=0.1, rear_wheel_rate=-5.0 / 0.3))
+    sol = solve_ivp(ode, (0.0, 2.0), y0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success
+    times = np.linspace(0.0, 2.0, 4001)
+    rate = sol.sol(times)[ode.index["upper_body_rate"]]
+    # Simpson's rule on 4000 intervals: error ~ (h^4 / 180) max |f''''| T, far below 1e-8 of the work here.
+    h = times[1] - times[0]
+    f = -c * rate ** 2
+    quadrature = h / 3 * (f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum())
+    work = sol.y[-1, -1]
+    assert work < -0.1  # the damper does work (about -0.5 J here): the comparison is not of zeros
+    assert abs(work - quadrature) <= 1e-8 * abs(work), (work, quadrature)
+    e0 = ode.evaluate(0.0, y0).total_energy
+    e1 = ode.evaluate(2.0, sol.y[:, -1]).total_energy
+    assert abs((e1 - e0) - work) <= 1e-9 * abs(e0), (e1 - e0, work)
+
+
+def test_the_spring_energy_is_potential_and_its_power_is_not_applied():
+    sprung = model(dict(UPPER_BODY, stiffness=800.0, rest_angle=0.05))
+    free = model(UPPER_BODY)
+    kwargs = dict(lean=0.1, steer=0.05, upper_body=0.2, upper_body_rate=0.4, rear_wheel_rate=-12.0)
+    a, b = sprung.evaluate(sprung.state(**kwargs)), free.evaluate(free.state(**kwargs))
+    assert a.potential_energy - b.potential_energy == pytest.approx(0.5 * 800.0 * 0.15 ** 2, rel=1e-12)
+    assert a.applied_power == 0.0 and b.applied_power == 0.0
+    torque = Loads(joint_torques={"upper_body": 3.0})
+    assert free.evaluate(free.state(**kwargs), torque).applied_power == pytest.approx(3.0 * 0.4, rel=1e-14)
+    damped = model(dict(UPPER_BODY, damping=20.0))
+    assert damped.evaluate(damped.state(**kwargs)).applied_power == pytest.approx(-20.0 * 0.4 ** 2, rel=1e-14)
+    for bike in (sprung, free, damped):  # the integrated path's row says the same
+        for mode in MODES:
+            ode = ReducedODE(bike, mode, rear_wheel_rate=-12.0)
+            state = bike.state(**kwargs)
+            ref, row = bike.evaluate(state, mode=mode), ode.evaluate(0.0, ode.y_from_state(state))
+            assert row.potential_energy == pytest.approx(ref.potential_energy, rel=1e-13)
+            assert row.applied_power == pytest.approx(ref.applied_power, rel=1e-12, abs=1e-9)
+
+
+def _mirror(bike, y, ode):
+    """The mirror image of a state vector: y, yaw, lean, steer and the lateral extra coordinates negated."""
+    lateral = set(bike.parameters.lateral_coordinates) | {"y", "yaw"}
+    out = y.copy()
+    for name, i in ode.index.items():
+        if name.removesuffix("_rate") in lateral:
+            out[i] = -out[i]
+    return out
+
+
+@pytest.mark.parametrize("name", ["sprung damped rider", "basket", "pendulum", "chain"])
+def test_the_mirrored_state_gives_the_mirrored_motion(name):
+    """Tolerance: both runs at rtol = atol = 1e-11 over 1.5 s (some hundreds of steps): each is within
+    ~1e-9 of the exact motion, which is the mirror of the other's.  (A rest angle is not mirrored by
+    the state: it is set to zero here.)"""
+    bike = model(*(dict(t, rest_angle=0.0) if t.get("joint") == "revolute" else t for t in MODELS[name]))
+    extra = {n: 0.05 * (k + 1) for k, n in enumerate(bike.layout.extra)}
+    extra.update({f"{n}_rate": -0.1 for n in bike.layout.extra})
+    state = bike.state(lean=0.05, steer=-0.02, lean_rate=0.1, yaw=0.2, y=0.1, rear_wheel_rate=-15.0, **extra)
+    ode = ReducedODE(bike, CONSTANT_ENERGY)
+    y0 = ode.y_from_state(state)
+    runs = [solve_ivp(ode, (0.0, 1.5), y, method="DOP853", rtol=1e-11, atol=1e-11, t_eval=np.linspace(0, 1.5, 31))
+            for y in (y0, _mirror(bike, y0, ode))]
+    assert all(r.success for r in runs)
+    mirrored = np.array([_mirror(bike, y, ode) for y in runs[1].y.T]).T
+    assert np.max(np.abs(runs[0].y - mirrored)) <= 1e-8
+    assert np.max(np.abs(runs[0].y[ode.index["lean"]])) > 0.01  # it moves
+
+
+def test_a_stiffer_spring_approaches_the_welded_body_at_the_rate_its_frequency_implies():
+    """A rider sprung at stiffness k against the same rider welded: the slow (bicycle) eigenvalues of
+    the sprung model differ from the welded one's by O((w_slow / w_spring)^2) = O(1/k) (the fast joint
+    follows its quasi-static deflection, torque / k), so quadrupling k divides the difference by 4; the
+    fast pair's frequency is sqrt(k / I), I the joint's effective inertia (the body's against the rest of
+    the bicycle, the same at every k): its square grows as k."""
+    welded = model(WELDED_UPPER_BODY)
+    speed = 5.0
+    reference = np.sort_complex(lateral_state_matrix(welded, speed=speed).eigenvalues())
+    differences, inertias = [], []
+    stiffnesses = (2e4, 8e4, 3.2e5)
+    for k in stiffnesses:
+        ev = lateral_state_matrix(model(dict(UPPER_BODY, stiffness=k)), speed=speed).eigenvalues()
+        fast = ev[np.argsort(-np.abs(ev))[:2]]
+        slow = np.sort_complex(ev[np.argsort(-np.abs(ev))[2:]])
+        inertias.append(k / float(np.max(np.abs(fast.imag))) ** 2)
+        differences.append(float(np.max(np.abs(slow - reference))))
+    # The effective inertia itself converges as 1/k too: 1% covers its change from 2e4 on.
+    assert max(inertias) / min(inertias) - 1 < 0.01, inertias
+    # The upper body's own inertia about the hip axis bounds it from above (the bicycle yields).
+    assert max(inertias) < 2.0 + 40.0 * 0.4 ** 2
+    ratios = differences[0] / differences[1], differences[1] / differences[2]
+    assert all(3.6 <= r <= 4.4 for r in ratios), (differences, ratios)
+
+
+def test_appendix_a_is_refused_on_a_model_with_extra_coordinates_but_not_on_a_welded_one():
+    with pytest.raises(AppendixNotApplicable, match="extra coordinates \\(upper_body\\)"):
+        benchmark_coefficients(model(UPPER_BODY).parameters)
+    benchmark_coefficients(model(WELDED_UPPER_BODY).parameters)
+
+
+def test_the_lateral_state_matrix_of_the_whipple_bicycle_is_appendix_a():
+    """The numerical state matrix against Appendix A's at three speeds, within its bound plus the
+    model's own rounding (64 eps of the row scale, :mod:`bicycle_mb.linear.linearize` item 3)."""
+    bike = Bicycle(benchmark_parameters())
+    coefficients = benchmark_coefficients(bike.parameters)
+    for speed in (0.0, 3.0, 6.0):
+        numerical = lateral_state_matrix(bike, speed=speed)
+        exact = coefficients.state_matrix(speed)
+        scale = np.max(np.abs(exact), axis=1, keepdims=True)
+        allowed = numerical.A_bound + 64 * np.finfo(float).eps * scale
+        assert np.all(np.abs(numerical.A - exact) <= allowed), speed
+        assert np.allclose(numerical.B[2:], np.linalg.inv(coefficients.M), rtol=1e-12)
+
+
+def test_bad_extra_coordinates_and_joint_torques_are_refused():
+    bike = model(UPPER_BODY)
+    with pytest.raises(TypeError, match="unknown coordinate or rate 'uper_body'"):
+        bike.state(uper_body=0.1)
+    with pytest.raises(ValueError, match="joint torque on 'arm'"):
+        bike.evaluate(bike.state(), Loads(joint_torques={"arm": 1.0}))
+    with pytest.raises(ValueError, match="finite torque"):
+        Loads(joint_torques={"upper_body": math.nan})
+    many = [dict(UPPER_BODY, name=f"body_{k}") for k in range(MAX_REVOLUTE + 1)]
+    with pytest.raises(ParameterError, match=f"more than {MAX_REVOLUTE} revolute joints"):
+        read_bodies(many, "test")
