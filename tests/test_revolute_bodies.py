@@ -253,3 +253,81 @@ def test_bad_extra_coordinates_and_joint_torques_are_refused():
     many = [dict(UPPER_BODY, name=f"body_{k}") for k in range(MAX_REVOLUTE + 1)]
     with pytest.raises(ParameterError, match=f"more than {MAX_REVOLUTE} revolute joints"):
         read_bodies(many, "test")
+
+
+# --- runs: simulate, the row table and the command line on an assembled model ----------------------
+
+
+def test_the_batch_rows_of_a_model_with_a_free_joint_are_the_single_rows():
+    """A free joint (no spring, no damper) applies no load, so the rows are evaluated in one compiled
+    pass on the kernels' own tree dynamics (nine joints here); each must be the row of one evaluation
+    on Pinocchio's, to round-off (1e-12 of each column's scale: the two are the same algorithms on the
+    same model data, a few hundred roundings apart)."""
+    bike = model(UPPER_BODY, dict(ARM, stiffness=0.0, damping=0.0))
+    for mode in MODES:
+        ode = ReducedODE(bike, mode, rear_wheel_rate=-15.0)
+        assert ode.rows_in_one_pass
+        states = [bike.state(lean=0.3 * k, steer=-0.2 * k, upper_body=0.4 - 0.2 * k, arm=0.3, arm_rate=1.0 - k,
+                             upper_body_rate=0.5 * k, lean_rate=0.2, rear_wheel_rate=-15.0) for k in range(4)]
+        Y = np.ascontiguousarray([ode.y_from_state(s) for s in states])
+        pitch = np.array([s.coordinate("pitch") for s in states])
+        batch = np.zeros((len(Y), ode.n_outputs))
+        ode.output_rows(np.zeros(len(Y)), Y, pitch, batch)
+        single = np.array([ode.outputs(0.0, y).copy() for y in Y])
+        scale = np.maximum(1.0, np.max(np.abs(single), axis=0))
+        assert np.all(np.abs(batch - single) <= 1e-12 * scale), np.max(np.abs(batch - single) / scale)
+        # The coordinates are the states' (the pitch re-solved from its own value: to an ulp or two).
+        q = np.array([s.q for s in states])
+        i_pitch = bike.layout.index["pitch"]
+        assert np.array_equal(np.delete(batch[:, :bike.n], i_pitch, 1), np.delete(q, i_pitch, 1))
+        assert np.allclose(batch[:, i_pitch], q[:, i_pitch], rtol=0, atol=1e-15)
+
+
+def test_simulate_writes_the_extra_coordinates_and_balances_the_dampers_work():
+    from bicycle_mb.motion.result import ENERGY_BALANCE_TOLERANCE, columns_of
+    from bicycle_mb.motion.simulate import simulate
+
+    bike = model(dict(UPPER_BODY, stiffness=800.0, damping=20.0))
+    run = simulate(bike, mode=CONSTANT_ENERGY, duration=2.0, speed=5.0,
+                   initial={"lean_rate": 0.3, "upper_body": 0.1, "upper_body_rate": -0.2})
+    assert run.status == "completed"
+    assert tuple(run.columns) == columns_of(bike.layout)
+    assert run.columns["upper_body"][0] == 0.1 and run.columns["upper_body_rate"][0] == -0.2
+    assert run.final["upper_body"] == run.columns["upper_body"][-1]
+    # The damper's work is the only work at constant energy: the energy falls by it, and the balance holds.
+    assert run.columns["applied_work"][-1] < -1.0
+    assert run.max_energy_balance_relative <= ENERGY_BALANCE_TOLERANCE
+    assert run.max_holonomic_residual <= 1e-12 and run.max_nonholonomic_residual <= 1e-12
+    assert run.settings["initial"]["upper_body"] == 0.1
+    with pytest.raises(ValueError, match="unknown initial value 'arm'"):
+        simulate(bike, mode=CONSTANT_ENERGY, duration=1.0, speed=5.0, initial={"arm": 0.1})
+    with pytest.raises(ValueError, match="initial.upper_body = 4.0: must be .*half turn"):
+        simulate(bike, mode=CONSTANT_ENERGY, duration=1.0, speed=5.0, initial={"upper_body": 4.0})
+
+
+def test_a_scenario_sets_an_extra_coordinate_by_name_and_the_csv_names_its_columns(tmp_path):
+    import json
+
+    from bicycle_mb.cli import main
+    from bicycle_mb.motion.output import read_trajectory_csv
+
+    model_file = tmp_path / "rider.toml"
+    base = benchmark_parameters()
+    lines = ["[meta]", 'name = "rider"', "[parameters]"] + [f"{k} = {v!r}" for k, v in base.as_dict().items()]
+    lines += ["[[bodies]]", 'name = "upper_body"', 'attached_to = "rear_frame"', 'joint = "revolute"',
+              "axis = [1.0, 0.0, 0.0]", "point = [0.3, 0.0, -0.85]", "stiffness = 800.0", "damping = 20.0",
+              "mass = 40.0", "mass_centre = [0.3, 0.0, -1.25]", "inertia = { xx = 2.0, yy = 1.7, zz = 1.1, xz = 0.1 }"]
+    model_file.write_text("\n".join(lines) + "\n")
+    scenario = tmp_path / "lean.toml"
+    scenario.write_text(f'model = "{model_file.name}"\nmode = "constant-energy"\nduration = 1.0\nspeed = 5.0\n'
+                        "[initial]\nupper_body = 0.1\nupper_body_rate = -0.2\n[output]\nplots = false\n")
+    out = tmp_path / "out"
+    assert main(["simulate", str(scenario), "--out", str(out)]) == 0
+    columns = read_trajectory_csv(out / "trajectory.csv")
+    assert columns["upper_body"][0] == 0.1 and columns["upper_body_rate"][0] == -0.2
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["columns"]["upper_body"]["unit"] == "rad"
+    assert summary["columns"]["upper_body_rate"]["unit"] == "rad/s"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(scenario.read_text().replace("upper_body = 0.1", "uper_body = 0.1"))
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "bad")]) == 2

@@ -129,6 +129,7 @@ def run(args) -> int:
     from ..errors import ConfigurationError, ScenarioError
     from ..model.shipped import find_scenario
     from ..motion.output import FolderLock, default_output_folder, prepare_output_folder, write_results
+    from ..motion.result import columns_of
     from ..motion.stream import TrajectoryStream
     from ..motion.scenario import load_scenario
     from .interrupts import INTERRUPTS
@@ -147,7 +148,8 @@ def run(args) -> int:
         figures = None
         if scenario.plots:
             from ..figures.trajectory import draw_run_figures as figures
-        with INTERRUPTS.deferred(), TrajectoryStream(folder) as rows:  # rows streamed to a temporary file
+        columns = columns_of(scenario.parameters.layout)
+        with INTERRUPTS.deferred(), TrajectoryStream(folder, columns) as rows:  # rows streamed to a temporary file
             progress = ProgressBar(sys.stderr)
             try:
                 result = run_scenario(scenario, progress=progress, should_stop=INTERRUPTS.requested, rows=rows)

@@ -29,7 +29,6 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from ..model.conventions import COORDINATE_NAMES
 from ..model.placements import BODIES, WHEELS, body_placements
 
 __all__ = ["VIEWS", "FrameGeometry", "frame_count", "frame_rows", "frame_geometry", "Animator", "write_animation",
@@ -117,7 +116,7 @@ class FrameGeometry:
 def frame_geometry(bicycle, columns: Mapping[str, np.ndarray], row: int) -> FrameGeometry:
     """The geometry of sample ``row`` of a run's columns (:class:`FrameGeometry`), from the recorded
     coordinates through the simulation's kinematics."""
-    q = np.array([columns[n][row] for n in COORDINATE_NAMES], dtype=float)
+    q = np.array([columns[n][row] for n in bicycle.layout.names], dtype=float)
     pose = body_placements(bicycle, q)
     axis_start = pose.steer_axis_ground if pose.steer_axis_ground is not None else pose.head_low
     zeros = np.zeros(row + 1)

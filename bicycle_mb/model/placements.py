@@ -24,7 +24,6 @@ import numpy as np
 import pinocchio as pin
 
 from .contact import wheel_contact
-from .conventions import N_COORDINATES
 from .tree import BODY_JOINTS
 
 __all__ = ["WheelPose", "BodyPlacements", "body_placements", "wheel_axles", "BODIES", "WHEELS", "HEAD_TOP_HEIGHT_IN_WHEEL_DIAMETERS"]
@@ -76,7 +75,7 @@ class BodyPlacements:
 
     Attributes
     ----------
-    q : ndarray, shape (8,)
+    q : ndarray, shape (n,)
         The configuration.
     wheels : dict
         ``"rear"``, ``"front"`` -> :class:`WheelPose`.
@@ -113,15 +112,16 @@ class BodyPlacements:
 
 
 def body_placements(bicycle, q) -> BodyPlacements:
-    """The placements of :class:`BodyPlacements` at configuration ``q`` (shape (8,), coordinate order).
+    """The placements of :class:`BodyPlacements` at configuration ``q`` (shape (n,), the model's
+    coordinate order: :attr:`bicycle.layout <bicycle_mb.model.dynamics.Bicycle.layout>`).
 
     ``q`` is taken as it is (the pitch is not re-solved): pass a consistent configuration, e.g. a
     row of a run's ``trajectory.csv`` or :meth:`bicycle_mb.model.dynamics.Bicycle.state`'s ``q``.
     Uses ``bicycle.data`` as scratch.
     """
     q = np.array(q, dtype=float)
-    if q.shape != (N_COORDINATES,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"a configuration is {N_COORDINATES} finite numbers, not {q!r}")
+    if q.shape != (bicycle.n,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"a configuration of {bicycle.name} is {bicycle.n} finite numbers, not {q!r}")
     tree, model, data = bicycle.tree, bicycle.model, bicycle.data
     pin.computeJointJacobians(model, data, q)
     wheels = {}

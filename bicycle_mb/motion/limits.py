@@ -126,14 +126,35 @@ class RunLimits:
 
 
 def _linear_rate(parameters: BicycleParameters, speed: float) -> tuple[float, np.ndarray]:
-    """Largest |eigenvalue| (1/s) of the linearized lean-steer motion at ``speed``, and ``M``."""
-    coeffs = benchmark_coefficients(parameters)
+    """Largest |eigenvalue| (1/s) of the linearized lean-steer motion at ``speed``, and ``M``; for a model
+    with extra coordinates, of the same bicycle with its joints locked (:attr:`BicycleParameters.frozen`)
+    or, if faster, of each joint's spring and damper on its body alone (:func:`_joint_rates`)."""
+    coeffs = benchmark_coefficients(getattr(parameters, "frozen", parameters))
     try:
         lam = np.linalg.eigvals(coeffs.state_matrix(speed))
         rate = float(np.max(np.abs(lam)))
     except (np.linalg.LinAlgError, ValueError, FloatingPointError):
         rate = math.nan
-    return (rate if math.isfinite(rate) else 1.0), coeffs.M
+    rate = max([rate if math.isfinite(rate) else 1.0, *_joint_rates(parameters)])
+    return rate, coeffs.M
+
+
+def _joint_rates(parameters: BicycleParameters) -> list[float]:
+    """Per revolute joint, the rates ``sqrt(k / I)`` and ``c / I`` of its spring and damper on its body's
+    moment of inertia ``I`` about the axis (the body's own, through its mass centre's offset from the
+    axis; the bicycle's yielding makes the true frequency somewhat higher, which the step cap's margin
+    covers)."""
+    rates = []
+    for body in getattr(parameters, "bodies", ()):
+        if body.joint != "revolute":
+            continue
+        axis = np.array(body.axis)
+        offset = np.array(body.mass_centre) - np.array(body.point)
+        arm = offset - axis * float(offset @ axis)
+        inertia = float(axis @ body.inertia_tensor() @ axis) + body.mass * float(arm @ arm)
+        if inertia > 0:
+            rates += [math.sqrt(body.stiffness / inertia), body.damping / inertia]
+    return rates
 
 
 def motion_rate(parameters: BicycleParameters, *, speed: float, initial: Mapping[str, float] | None = None,
@@ -144,7 +165,7 @@ def motion_rate(parameters: BicycleParameters, *, speed: float, initial: Mapping
     initial = dict(initial or {})
     linear, M = _linear_rate(parameters, speed)
     linear = max(1.0, linear)
-    rates = [linear, abs(initial.get("lean_rate", 0.0)), abs(initial.get("steer_rate", 0.0))]
+    rates = [linear, *(abs(v) for k, v in initial.items() if k.endswith("_rate"))]
     for torque, inertia in ((lean_torque, M[0, 0]), (steer_torque, M[1, 1])):
         if torque and inertia > 0:
             rates.append(math.sqrt(abs(torque) / inertia))
@@ -208,6 +229,11 @@ def check_run(parameters: BicycleParameters, *, duration: float, speed: float, i
         value = initial.get(key, 0.0)
         _range(f"initial.{key}", value, -RATE_MAX, RATE_MAX, " rad/s", rate_why)
         _warn(warnings, f"initial.{key}", value, "rate")
+    for name in parameters.layout.extra if hasattr(parameters, "layout") else ():
+        _range(f"initial.{name}", initial.get(name, 0.0), -math.pi, math.pi, " rad", "at most a half turn")
+        value = initial.get(f"{name}_rate", 0.0)
+        _range(f"initial.{name}_rate", value, -RATE_MAX, RATE_MAX, " rad/s", rate_why)
+        _warn(warnings, f"initial.{name}_rate", value, "rate")
 
     _, M = _linear_rate(parameters, speed)
     weight_torque = parameters.total_mass * parameters.g * _mass_centre_height(parameters)

@@ -150,7 +150,9 @@ def _write_atomic(path: Path, write) -> int:
     return size
 
 
-_CSV_HEADER = (",".join(COLUMNS) + "\n").encode()
+def csv_header(columns=COLUMNS) -> bytes:
+    """The header line of ``trajectory.csv`` for ``columns`` (:func:`~bicycle_mb.motion.result.columns_of`)."""
+    return (",".join(columns) + "\n").encode()
 
 
 def _csv_rows(f, data: np.ndarray) -> None:
@@ -161,10 +163,12 @@ def _csv_rows(f, data: np.ndarray) -> None:
 
 
 def _csv_writer(result):
-    data = np.column_stack([result.columns[name] for name in COLUMNS]) if len(result.t) else np.zeros((0, len(COLUMNS)))
+    columns = tuple(result.columns)
+    data = (np.column_stack([result.columns[name] for name in columns]) if len(result.t)
+            else np.zeros((0, len(columns))))
 
     def write(f):
-        f.write(_CSV_HEADER)
+        f.write(csv_header(columns))
         _csv_rows(f, data)
 
     return write

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ScenarioError
-from ..model.conventions import COORDINATE_NAMES, INDEX, RATE_NAMES
+from ..model.conventions import INDEX
 from ..model.dynamics import MODES, Bicycle, Loads, State
 from ..model.placements import WHEELS, wheel_axles
 from .output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv
@@ -224,6 +224,19 @@ class Deferred:
 GEOMETRY_TOLERANCE = 1e-9
 
 
+def _recorded_state(bicycle: Bicycle, columns, i: int, source=None) -> tuple[np.ndarray, np.ndarray]:
+    """The coordinates and rates of row ``i`` of a run's columns, in the model's layout.  Raises
+    ScenarioError naming a coordinate of the model the run did not record (the model is not the run's)."""
+    layout = bicycle.layout
+    missing = [n for n in layout.names + layout.rate_names if n not in columns]
+    if missing:
+        where = f"{source}: " if source is not None else ""
+        raise ScenarioError(f"{where}the run has no column {missing[0]!r}, a coordinate of the model "
+                            f"{bicycle.name!r}: the model is not the run's")
+    return (np.array([columns[n][i] for n in layout.names], dtype=float),
+            np.array([columns[n][i] for n in layout.rate_names], dtype=float))
+
+
 def _recorded_forces(bicycle: Bicycle, columns, rows, source=None) -> dict[str, np.ndarray]:
     """The :data:`FORCE_COLUMNS` from the recorded ground forces: each wheel's force split along its
     axle's horizontal projection and heading, the axles from the kinematics at the recorded states.
@@ -234,7 +247,7 @@ def _recorded_forces(bicycle: Bicycle, columns, rows, source=None) -> dict[str, 
     rF = bicycle.parameters.rF
     data, joint = bicycle.data, bicycle.tree.wheel_joint("front")
     for j, i in enumerate(rows):
-        q = np.array([columns[n][i] for n in COORDINATE_NAMES])
+        q = _recorded_state(bicycle, columns, i, source)[0]
         axles = wheel_axles(bicycle, q)
         a = axles["front"]
         d = np.array([-a[2] * a[0], -a[2] * a[1], 1.0 - a[2] ** 2]) / math.sqrt(max(1e-300, 1.0 - a[2] ** 2))
@@ -309,9 +322,8 @@ def contact_forces(bicycle: Bicycle, mode: str, loads, columns, *, every: int = 
     out["t"] = t[rows]
     worst, where = 0.0, None
     for j, i in enumerate(rows):
-        q = np.array([columns[n][i] for n in COORDINATE_NAMES])
-        qdot = np.array([columns[n][i] for n in RATE_NAMES])
-        y = ode.y_from_state(State(q=q, qdot=qdot))
+        q, qdot = _recorded_state(bicycle, columns, i, source)
+        y = ode.y_from_state(State(q=q, qdot=qdot, layout=bicycle.layout))
         ode.pitch_guess = float(q[INDEX["pitch"]])
         ev = ode.evaluate(float(t[i]), y)
         axles = wheel_axles(bicycle, q)

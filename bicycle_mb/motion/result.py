@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.contact import CONSTRAINT_ROWS
-from ..model.conventions import COORDINATE_NAMES, COORDINATES, RATE_NAMES
+from ..model.conventions import COORDINATE_NAMES, COORDINATES, Layout
 from ..model.dynamics import CONSTANT_ENERGY
 from ..model.kernels import OUTPUT_QUANTITIES
 
 __all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMN_MEANINGS",
-           "COLUMNS", "column_descriptions",
+           "COLUMNS", "column_descriptions", "columns_of",
            "ENERGY_BALANCE_TOLERANCE", "ENERGY_BALANCE_TOLERANCE_LOADED", "LOAD_COLUMNS", "SimulationResult"]
 
 
@@ -101,15 +101,15 @@ COLUMN_MEANINGS: dict[str, str] = {
     **{c.name: c.description for c in COORDINATES},
     **{c.rate_name: f"time derivative of {c.name}" for c in COORDINATES},
     "speed": "forward speed of the rear contact along the ground, -rR (pitch_rate + rear_wheel_rate)",
-    "kinetic_energy": "kinetic energy of the four bodies",
-    "potential_energy": "gravitational potential energy, -m g z of the total mass centre (zero on the ground plane)",
+    "kinetic_energy": "kinetic energy of every body",
+    "potential_energy": "gravitational potential energy, -m g z of the total mass centre (zero on the ground plane), plus the energy stored in the extra bodies' joint springs",
     "total_energy": "kinetic_energy + potential_energy",
     "holonomic_residual": "distance of the wheels' lowest points from the ground, the larger of the two (zero for the exact motion)",
     "nonholonomic_residual": "largest velocity residual of the contact constraints: slip at either contact (zero for the exact motion)",
     "rear_normal_force": "ground's normal force on the rear wheel, positive when pressing (-F_z)",
     "front_normal_force": "ground's normal force on the front wheel, positive when pressing (-F_z)",
     "drive_torque": "torque from the rear frame on the rear wheel: in constant-speed mode the one holding its rate",
-    "applied_power": "power of the applied loads and the drive torque",
+    "applied_power": "power of the applied loads, the drive torque and the extra bodies' joint dampers",
     "front_contact_x": "front contact point, forward ground coordinate",
     "front_contact_y": "front contact point, rightward ground coordinate",
     "rear_ground_force_x": "ground's force on the rear wheel along ground x (forward)",
@@ -124,15 +124,35 @@ COLUMN_MEANINGS: dict[str, str] = {
     "applied_force_x": "sum of the forces applied at points (loads.force), ground x (forward)",
     "applied_force_y": "sum of the forces applied at points (loads.force), ground y (right)",
     "applied_force_z": "sum of the forces applied at points (loads.force), ground z (down)",
-    "applied_work": "work of every applied load and the drive torque since t = 0, integrated with the motion",
+    "applied_work": "work of every applied load, the drive torque and the joint dampers since t = 0, integrated with the motion",
 }
 assert tuple(COLUMN_MEANINGS) == COLUMNS, set(COLUMN_MEANINGS) ^ set(COLUMNS)
 
 
+def columns_of(layout: Layout) -> tuple[str, ...]:
+    """The output columns of a model of coordinates ``layout``: :data:`COLUMNS` with its extra
+    coordinates after the Whipple's eight and their rates after the eight rates (the order of
+    :meth:`bicycle_mb.model.reduced_ode.ReducedODE.outputs`' row)."""
+    if not layout.extra:
+        return COLUMNS
+    n = len(COORDINATES)
+    rates = tuple(f"{name}_rate" for name in layout.extra)
+    return COLUMNS[:1 + n] + layout.extra + COLUMNS[1 + n:1 + 2 * n] + rates + COLUMNS[1 + 2 * n:]
+
+
+def _extra_description(name: str) -> dict[str, str]:
+    if name.endswith("_rate"):
+        return {"unit": "rad/s", "meaning": f"time derivative of {name[:-5]}"}
+    return {"unit": "rad", "meaning": f"angle of the body {name} on its revolute joint, right-handed about the "
+                                      f"joint's axis, zero in the reference configuration"}
+
+
 def column_descriptions(columns=COLUMNS) -> dict[str, dict[str, str]]:
-    """``{column: {"unit": ..., "meaning": ...}}`` for ``columns`` (by default every output column), in
-    order: the ``columns`` entry of ``summary.json``."""
-    return {name: {"unit": COLUMN_UNITS[name], "meaning": COLUMN_MEANINGS[name]} for name in columns}
+    """``{column: {"unit": ..., "meaning": ...}}`` for ``columns`` (by default every output column, or
+    :func:`columns_of` a model with extra coordinates), in order: the ``columns`` entry of
+    ``summary.json``."""
+    return {name: ({"unit": COLUMN_UNITS[name], "meaning": COLUMN_MEANINGS[name]} if name in COLUMN_UNITS
+                   else _extra_description(name)) for name in columns}
 
 #: The columns after the output row's: the applied torques (the scenario's and the controller's, N m),
 #: the controller's part, the sum of the forces applied at points (ground axes, N) and the work of every
@@ -212,8 +232,11 @@ class SimulationResult:
 
     @property
     def final(self) -> dict[str, float]:
-        """The final state by name: the eight coordinates and their rates."""
-        return {n: float(self.columns[n][-1]) for n in COORDINATE_NAMES + RATE_NAMES}
+        """The final state by name: the coordinates (the Whipple's eight and a model's extra ones) and
+        their rates."""
+        extra = (len(self.columns) - len(COLUMNS)) // 2  # (columns_of: each extra coordinate and its rate)
+        names = list(self.columns)[1:1 + 2 * (len(COORDINATES) + extra)]
+        return {k: float(self.columns[k][-1]) for k in names}
 
     @property
     def n_samples(self) -> int:
@@ -370,6 +393,6 @@ class SimulationResult:
             "mode": self.mode,
             "method": self.method,
             "settings": self.settings,
-            "columns": column_descriptions(),
+            "columns": column_descriptions(tuple(self.columns)),
         }
 

@@ -28,7 +28,7 @@ from ..model.control import ControllerError
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE, RowFailure
 from .limits import TIME_MATCH
-from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS
+from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS, columns_of
 
 __all__ = ["RowTable", "RowStats", "SampleFailure", "BLOCK_ROWS", "KEEP_ROWS", "PENDING_ROWS", "ROW_WIDTH"]
 
@@ -39,13 +39,16 @@ BLOCK_ROWS = 4096
 #: With a sink, the table kept in memory for the result (and its figures) is thinned to at most this
 #: many rows (about 7 MB).
 KEEP_ROWS = 20000
-#: A row: the time, the output row of :meth:`ReducedODE.outputs`, the load columns.
+#: A row: the time, the output row of :meth:`ReducedODE.outputs`, the load columns (the Whipple
+#: bicycle's width; a model with extra coordinates has :func:`columns_of` its layout).
 ROW_WIDTH = 1 + N_OUTPUTS + len(LOAD_COLUMNS)
-_LEAD = len(COLUMNS) - len(LOAD_COLUMNS)
-_COL = {name: i for i, name in enumerate(COLUMNS[:_LEAD])} | {name: 1 + N_OUTPUTS + i
-                                                             for i, name in enumerate(LOAD_COLUMNS)}
 #: The load columns but the work, by name: their place in a row's block after the outputs.
 _LOAD = {name: i for i, name in enumerate(LOAD_COLUMNS[:-1])}
+
+
+def _column_index(columns: tuple[str, ...]) -> dict[str, int]:
+    """Each column's place in a row (the columns are the row's entries, in order)."""
+    return {name: i for i, name in enumerate(columns)}
 
 
 class SampleFailure(Exception):
@@ -57,7 +60,8 @@ class RowStats:
     whose result keeps a thinned table only): the same quantities as the properties of
     :class:`bicycle_mb.motion.result.SimulationResult` computed from the whole columns."""
 
-    def __init__(self):
+    def __init__(self, columns: tuple[str, ...] = COLUMNS):
+        self._col = _column_index(columns)
         self.n = 0
         self.e0 = math.nan
         self.max_holonomic = -math.inf
@@ -71,14 +75,14 @@ class RowStats:
         if not len(rows):
             return
         if self.n == 0:
-            self.e0 = float(rows[0, _COL["total_energy"]])
+            self.e0 = float(rows[0, self._col["total_energy"]])
         self.n += len(rows)
         t = rows[:, 0]
-        self.max_holonomic = max(self.max_holonomic, float(np.max(rows[:, _COL["holonomic_residual"]])))
-        self.max_nonholonomic = max(self.max_nonholonomic, float(np.max(rows[:, _COL["nonholonomic_residual"]])))
-        e = rows[:, _COL["total_energy"]]
+        self.max_holonomic = max(self.max_holonomic, float(np.max(rows[:, self._col["holonomic_residual"]])))
+        self.max_nonholonomic = max(self.max_nonholonomic, float(np.max(rows[:, self._col["nonholonomic_residual"]])))
+        e = rows[:, self._col["total_energy"]]
         self.max_energy_deviation = max(self.max_energy_deviation, float(np.max(np.abs(e - self.e0))))
-        error = np.abs(e - self.e0 - rows[:, _COL["applied_work"]])
+        error = np.abs(e - self.e0 - rows[:, self._col["applied_work"]])
         self.max_balance = max(self.max_balance, float(np.max(error)))
         if self.first_balance_violation is None:
             bad = np.flatnonzero(error / abs(self.e0) > ENERGY_BALANCE_TOLERANCE)
@@ -86,7 +90,7 @@ class RowStats:
                 self.first_balance_violation = float(t[bad[0]])
         for wheel, force in self.first_negative.items():
             if force is None:
-                n = rows[:, _COL[f"{wheel}_normal_force"]]
+                n = rows[:, self._col[f"{wheel}_normal_force"]]
                 idx = np.flatnonzero(n < 0.0)
                 if idx.size:
                     self.first_negative[wheel] = (float(t[idx[0]]), float(n[idx[0]]))
@@ -115,23 +119,28 @@ class RowTable:
         The integrated system; its loads at the time of a flush are those of the current segment.
     capacity : int
         Expected number of rows (the in-memory table grows beyond it by doubling).
-    sink : callable (rows: ndarray (k, ROW_WIDTH)) -> None, optional
+    sink : callable (rows: ndarray (k, len(columns))) -> None, optional
         Receives every row, in blocks, in order; then the memory is bounded (module docstring).
     """
 
     def __init__(self, ode: ReducedODE, capacity: int, sink=None):
         self.ode = ode
         self.sink = sink
+        #: The run's columns (:func:`~bicycle_mb.motion.result.columns_of` the model's layout): a row's entries.
+        self.columns = columns_of(ode.layout)
+        self._col = _column_index(self.columns)
+        self._n_out = n_out = ode.n_outputs
+        width = 1 + n_out + len(LOAD_COLUMNS)
         n_state = len(ode.names) + (1 if ode.with_work else 0)
         self._pt = np.empty(PENDING_ROWS)
         self._py = np.empty((PENDING_ROWS, n_state))
         self._pitch = np.empty(PENDING_ROWS)
         self._np = 0
-        self._rows = np.empty((BLOCK_ROWS if sink is not None else max(int(capacity), 1) + 8, ROW_WIDTH))
+        self._rows = np.empty((BLOCK_ROWS if sink is not None else max(int(capacity), 1) + 8, width))
         self._n = 0  # rows evaluated and held in _rows (with a sink: not yet handed over, but the first)
         self._t_last = math.nan
-        self.stats = RowStats() if sink is not None else None
-        self._kept = np.empty((KEEP_ROWS if sink is not None else 0, ROW_WIDTH))
+        self.stats = RowStats(self.columns) if sink is not None else None
+        self._kept = np.empty((KEEP_ROWS if sink is not None else 0, width))
         self._n_kept, self._stride, self._n_sent = 0, 1, 0
 
     # recording ----------------------------------------------------------------------------------
@@ -172,6 +181,7 @@ class RowTable:
         # One compiled pass for the batch where no load applies (ReducedODE.output_rows): a PD law's
         # steer torque is its only load then.
         batch = ode.rows_in_one_pass
+        n_out = self._n_out
         try:
             k = 0
             while k < m:
@@ -179,18 +189,18 @@ class RowTable:
                     self._make_room()
                 j = min(m - k, len(self._rows) - self._n)
                 block = self._rows[self._n: self._n + j]
-                outs, ts, ys = block[:, 1:1 + N_OUTPUTS], self._pt[k: k + j], self._py[k: k + j]
+                outs, ts, ys = block[:, 1:1 + n_out], self._pt[k: k + j], self._py[k: k + j]
                 block[:, 0] = ts
                 block[:, -1] = ys[:, -1] if ode.with_work else math.nan
                 if fixed is not None:
-                    block[:, 1 + N_OUTPUTS:-1] = fixed
+                    block[:, 1 + n_out:-1] = fixed
                 if batch:  # one compiled pass
                     try:
                         steer = ode.output_rows(ts, ys, self._pitch[k: k + j], block, 1)
                     except RowFailure as exc:
                         self._fail(exc.index, float(ts[exc.index]), exc)
                     if fixed is None:  # the PD law's torque: the steer torque and the controller's
-                        loads = block[:, 1 + N_OUTPUTS:-1]
+                        loads = block[:, 1 + n_out:-1]
                         loads[:] = 0.0
                         loads[:, _LOAD["steer_torque"]] = loads[:, _LOAD["control_steer_torque"]] = steer
                     self._n += j
@@ -203,7 +213,7 @@ class RowTable:
                     except (ConfigurationError, ControllerError) as exc:
                         self._fail(i, t, exc)
                     if fixed is None:
-                        block[i, 1 + N_OUTPUTS:-1] = self._load_columns(ode.last_loads, ode.control)
+                        block[i, 1 + n_out:-1] = self._load_columns(ode.last_loads, ode.control)
                 self._n += j
                 k += j
         finally:
@@ -264,7 +274,7 @@ class RowTable:
 
     @property
     def last_row(self) -> np.ndarray:
-        """The last evaluated row (after :meth:`flush`), its first ``len(COLUMNS)``... see ``columns``."""
+        """The last evaluated row (after :meth:`flush`): its entries are :attr:`columns`."""
         return self._rows[self._n - 1]
 
     def finish(self) -> tuple[np.ndarray, dict]:
@@ -279,5 +289,5 @@ class RowTable:
             rows = self._kept[: self._n_kept]
             if last is not None and (not self._n_kept or rows[-1, 0] != last[0]):
                 rows = np.concatenate([rows, last[None]])
-        columns = {name: rows[:, i].copy() for name, i in _COL.items()}
-        return columns["t"], {name: columns[name] for name in COLUMNS}
+        columns = {name: rows[:, i].copy() for name, i in self._col.items()}
+        return columns["t"], columns

@@ -16,6 +16,8 @@ an unknown key is an error)::
     yaw = 0.0
     lean_rate = 0.5
     steer_rate = 0.0
+    # upper_body = 0.1                                # an assembled model's extra coordinate (its body's
+    # upper_body_rate = 0.0                           # name) and its rate; missing means 0
 
     [initial.steady_turn]                             # optional: start on a steady turn (see below)
     lean = 0.3                                        # rad
@@ -230,11 +232,12 @@ class _Reader:
         shown = "" if value is _MISSING else f" = {value!r}"
         return ScenarioError(f"{self.path}: {key}{shown}: {problem}")
 
-    def table(self, data: dict, name: str) -> dict:
+    def table(self, data: dict, name: str, extra: tuple[str, ...] = ()) -> dict:
+        """``data``'s table ``name`` (empty if absent), its keys those of :data:`KEYS` and ``extra``."""
         value = data.get(name.rpartition(".")[2], {})
         if not isinstance(value, dict):
             raise self.error(name, value, "must be a table ([" + name + "])")
-        allowed = KEYS[name]
+        allowed = KEYS[name] + tuple(extra)
         for k, v in value.items():
             if k not in allowed:
                 raise self.error(f"{name}.{k}", v, f"unknown key; [{name}] takes {', '.join(allowed)}")
@@ -358,10 +361,12 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
                      what="a finite speed in m/s")
     fall_lean = r.number(data, "", "fall_lean", DEFAULTS["fall_lean"], check=_finite, what="an angle in rad")
 
-    t_initial = r.table(data, "initial")
+    # An assembled model's extra coordinates and rates are initial values too (upper_body, upper_body_rate).
+    extra = tuple(k for n in parameters.layout.extra for k in (n, f"{n}_rate"))
+    t_initial = r.table(data, "initial", extra)
     initial = {k: r.number(t_initial, "initial", k, 0.0, check=_finite,
                            what="finite (rad/s)" if k.endswith("_rate") else "finite (rad)")
-               for k in KEYS["initial"] if k != "steady_turn"}
+               for k in KEYS["initial"] + extra if k != "steady_turn"}
     if steady is not None:
         for k in ("lean", "steer"):
             if k in t_initial:

@@ -80,6 +80,7 @@ __all__ = [
     "METHODS",
     "DEFAULTS",
     "INITIAL_NAMES",
+    "initial_names",
     "COLUMNS",
     "COLUMN_UNITS",
     "COMPLETED",
@@ -135,6 +136,12 @@ DEFAULTS: dict[str, object] = {
 #: Initial values a run takes (rad, rad/s); the rear-wheel rate comes from ``speed``.
 INITIAL_NAMES: tuple[str, ...] = ("lean", "steer", "yaw", "lean_rate", "steer_rate")
 
+
+def initial_names(layout) -> tuple[str, ...]:
+    """The initial values a run of a model of coordinates ``layout`` takes: :data:`INITIAL_NAMES`, then
+    each extra coordinate and its rate (``upper_body``, ``upper_body_rate``)."""
+    return INITIAL_NAMES + tuple(k for n in layout.extra for k in (n, f"{n}_rate"))
+
 #: Largest constraint residuals accepted in the initial state (m, m/s).
 _START_TOLERANCE = 1e-10
 
@@ -147,9 +154,10 @@ def _check_settings(bicycle: Bicycle, mode, duration, speed, initial, loads, met
         raise ValueError(f"unknown mode {mode!r}; the modes are {', '.join(MODES)}")
     if method not in METHODS:
         raise ValueError(f"unknown integration method {method!r}; the methods are {', '.join(METHODS)}")
-    unknown = [k for k in initial if k not in INITIAL_NAMES]
+    names = initial_names(bicycle.layout)
+    unknown = [k for k in initial if k not in names]
     if unknown:
-        raise ValueError(f"unknown initial value {unknown[0]!r}; the initial values are {', '.join(INITIAL_NAMES)}")
+        raise ValueError(f"unknown initial value {unknown[0]!r}; the initial values are {', '.join(names)}")
     base, pulse = loads, None
     if isinstance(loads, LoadSchedule):
         base = loads.base
@@ -286,7 +294,8 @@ def simulate(bicycle: Bicycle, *, mode: str, duration: float, speed: float,
     status, message = stepper.run(y0)
     t, columns = stepper.columns()
     settings = {
-        "duration": duration, "speed": speed, "initial": {k: float(initial.get(k, 0.0)) for k in INITIAL_NAMES},
+        "duration": duration, "speed": speed,
+        "initial": {k: float(initial.get(k, 0.0)) for k in initial_names(bicycle.layout)},
         "rtol": rtol, "atol": atol, "max_step": max_step, "sample_interval": sample_interval,
         "fall_lean": fall_lean, "rear_wheel_rate_initial": rear_rate,
         "max_steps": limits.max_steps, "max_samples": limits.max_samples, "motion_rate": limits.rate,
@@ -326,5 +335,6 @@ def run_scenario(scenario, *, progress: Callable[[float, float], None] | None = 
 
 
 def _show(initial: Mapping[str, float]) -> str:
-    return ", ".join(f"{k} = {initial.get(k, 0.0)!r}" for k in INITIAL_NAMES)
+    return ", ".join(f"{k} = {initial.get(k, 0.0)!r}" for k in INITIAL_NAMES + tuple(k for k in initial
+                                                                                     if k not in INITIAL_NAMES))
 

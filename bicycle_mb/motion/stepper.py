@@ -22,7 +22,7 @@ from ..model.reduced_ode import ReducedODE
 from ..model.control import ControllerError
 from ..model.kernels.entry import bind_on_first_call
 from .limits import MAX_SAMPLES
-from .result import COLUMNS, COMPLETED, FAILED, FELL, INTERRUPTED, SINGULAR
+from .result import COMPLETED, FAILED, FELL, INTERRUPTED, SINGULAR
 from .rows import RowTable, SampleFailure
 
 __all__ = ["NEAR_SINGULAR_RCOND", "Stepper", "SampleFailure", "fast_dense", "lsoda_work"]
@@ -106,7 +106,7 @@ class Stepper:
     @property
     def _last_row(self) -> np.ndarray:
         self.table.flush()
-        return self.table.last_row[: len(COLUMNS)]
+        return self.table.last_row
 
     def _sample_until(self, t_new: float, dense) -> None:
         """Record the samples k * dt in (previous, t_new] from a step's dense output (a solver whose
@@ -281,7 +281,7 @@ class Stepper:
         configuration where the dependent-rate block of the constraints is singular: the motion is not
         determined by the independent speeds there, and a step across it is meaningless.  Stop at t_old."""
         self._record(t_old, y_old)
-        row = dict(zip(COLUMNS, self._last_row.tolist()))
+        row = dict(zip(self.table.columns, self._last_row.tolist()))
         how = ("turned singular" if crossed else "became nearly singular")
         why = ("the determinant of the dependent-rate block changed sign" if crossed else
                f"the reciprocal condition number of the dependent-rate block fell below {NEAR_SINGULAR_RCOND:g}")

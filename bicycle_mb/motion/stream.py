@@ -17,13 +17,16 @@ from ..errors import OutputError
 from . import output as _output  # its helpers, looked up at each use (the soak's faults replace the flush)
 from .output import TEMP_PREFIX, TRAJECTORY_FILE
 
+from .result import COLUMNS
+
 __all__ = ["TrajectoryStream"]
 
 
 class TrajectoryStream:
     """``trajectory.csv`` written while a run goes, so that a long run does not hold its table in
     memory: pass it as ``rows`` to :func:`bicycle_mb.motion.simulate.simulate` (it is called with each
-    block of rows, columns in :data:`~bicycle_mb.motion.result.COLUMNS` order) and then to
+    block of rows, columns in the order of ``columns``: :data:`~bicycle_mb.motion.result.COLUMNS`, or
+    :func:`~bicycle_mb.motion.result.columns_of` a model with extra coordinates) and then to
     :func:`~bicycle_mb.motion.output.write_results`, which renames it into place.
 
     The rows go to a temporary file in the output folder (:data:`TEMP_PREFIX`), never to
@@ -36,7 +39,7 @@ class TrajectoryStream:
     Raises OutputError naming ``trajectory.csv`` when the temporary file cannot be created or written.
     """
 
-    def __init__(self, folder):
+    def __init__(self, folder, columns: tuple[str, ...] = COLUMNS):
         self.path = Path(folder) / TRAJECTORY_FILE
         try:
             fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f"{TEMP_PREFIX}{os.getpid()}-",
@@ -46,7 +49,7 @@ class TrajectoryStream:
         self._file = os.fdopen(fd, "wb")
         self.n_rows = 0
         self._guard(lambda: (hasattr(os, "fchmod") and os.fchmod(self._file.fileno(), _output._default_mode()),
-                             self._file.write(_output._CSV_HEADER)))
+                             self._file.write(_output.csv_header(columns))))
 
     def _guard(self, action):
         try:
@@ -56,7 +59,7 @@ class TrajectoryStream:
             raise OutputError(self.path, exc.strerror or str(exc)) from None
 
     def __call__(self, rows: np.ndarray) -> None:
-        """Append ``rows`` (shape (k, len(COLUMNS)))."""
+        """Append ``rows`` (shape (k, len(columns)))."""
         if self._file is None:
             raise ValueError(f"{self.path}: the stream is closed")
         self._guard(lambda: _output._csv_rows(self._file, rows))
