@@ -38,9 +38,10 @@ WELDED_UPPER_BODY = {k: v for k, v in UPPER_BODY.items() if k not in ("axis", "p
 BASKET = dict(name="basket", attached_to="front_frame", joint="revolute", axis=[0.6, 0.0, 0.8],
               point=[1.0, 0.0, -0.8], stiffness=30.0, damping=0.5, mass=3.0, mass_centre=[1.05, 0.0, -0.95],
               inertia={"xx": 0.05, "yy": 0.04, "zz": 0.03, "xz": 0.01})
-#: A pendulum on the rear frame turning about a lateral axis: a longitudinal coordinate.
+#: A pendulum on the rear frame turning about a lateral axis: a longitudinal coordinate, hanging straight
+#: down from its pivot (in equilibrium upright).
 PENDULUM = dict(name="pendulum", attached_to="rear_frame", joint="revolute", axis=[0.0, 1.0, 0.0],
-                point=[-0.2, 0.0, -0.6], stiffness=200.0, mass=5.0, mass_centre=[-0.25, 0.0, -0.3],
+                point=[-0.2, 0.0, -0.6], stiffness=200.0, mass=5.0, mass_centre=[-0.2, 0.0, -0.3],
                 inertia={"xx": 0.1, "yy": 0.1, "zz": 0.02, "xz": 0.0})
 #: An arm on the upper body, and a bag welded to the arm: a revolute joint on a revolute joint.
 ARM = dict(name="arm", attached_to="upper_body", joint="revolute", axis=[0.0, 0.0, 1.0], point=[0.5, 0.0, -1.3],
@@ -331,3 +332,56 @@ def test_a_scenario_sets_an_extra_coordinate_by_name_and_the_csv_names_its_colum
     bad = tmp_path / "bad.toml"
     bad.write_text(scenario.read_text().replace("upper_body = 0.1", "uper_body = 0.1"))
     assert main(["simulate", str(bad), "--out", str(tmp_path / "bad")]) == 2
+
+
+def test_the_linearization_of_a_free_rider_is_the_hand_derived_one():
+    """M and K0 of lean, steer and a free upper body on a fore-aft hip axis, by hand (paper axes, upright,
+    v = 0 for M).  The kinetic energy with the hip locked is the welded bicycle's, so the lean-steer block
+    is Appendix A of the frozen bicycle.  Lean turns the body about the ground x axis, the hip about a
+    parallel axis a distance d = 0.4 m below its mass centre (h = 1.25 m high, x_c = 0.3 m ahead):
+    ``M[lean, hip] = I_xx + m h d`` and ``M[hip, hip] = I_xx + m d^2``.  Steering at rest yaws the rear
+    frame at ``c cos(lam) / w`` per unit steer rate (the front contact may not slip sideways), which turns
+    the body about the vertical through the rear contact: ``M[steer, hip] = (c cos(lam) / w) (I_xz + m
+    x_c d)``.  The potential is ``m g (h_p cos(lean) + d cos(lean + hip))`` (``h_p`` the hip's height), so
+    ``K0[lean, hip] = K0[hip, hip] = -m d`` (per unit g, the paper's sign: ``K0[0, 0] = m_T z_T``).  Each
+    entry must agree within the linearizer's own bound plus 4 eps of the entry (its formula's rounding)."""
+    from bicycle_mb.linear.linearize import linearize
+
+    bike = model(UPPER_BODY)
+    p = bike.parameters
+    m, d, h, x_c, Ixx, Ixz = 40.0, 0.4, 1.25, 0.3, 2.0, 0.1
+    frozen = benchmark_coefficients(p.frozen)
+    expected_M = np.zeros((3, 3))
+    expected_M[:2, :2] = frozen.M
+    expected_M[0, 2] = expected_M[2, 0] = Ixx + m * h * d
+    expected_M[1, 2] = expected_M[2, 1] = p.c * math.cos(p.lam) / p.w * (Ixz + m * x_c * d)
+    expected_M[2, 2] = Ixx + m * d ** 2
+    lin = linearize(bike, speed=5.0)
+    eps = np.finfo(float).eps
+    assert np.all(np.abs(lin.coefficients.M - expected_M) <= lin.error_estimate["M"] + 4 * eps * np.abs(expected_M))
+    K0 = lin.coefficients.K0
+    for i, j in ((0, 2), (2, 0), (2, 2)):
+        assert abs(K0[i, j] - (-m * d)) <= lin.error_estimate["K0"][i, j] + 4 * eps * m * d, (i, j, K0[i, j])
+    assert np.all(np.abs(K0[:2, :2] - frozen.K0) <= lin.error_estimate["K0"][:2, :2] + 4 * eps * np.abs(frozen.K0))
+    # The state matrix of the M, C1, K0, K2 form is the one differentiated directly.
+    sm = lateral_state_matrix(bike, speed=5.0)
+    assert np.all(np.abs(lin.coefficients.state_matrix(5.0) - sm.A)
+                  <= sm.A_bound + lin.speed_check.assembled_bound + 64 * eps * np.abs(sm.A).max(axis=1, keepdims=True))
+
+
+def test_a_joint_spring_in_the_lateral_motion_leaves_no_coefficient_form_and_says_so():
+    from bicycle_mb.linear.linearize import NoCoefficientForm, linearize
+
+    with pytest.raises(NoCoefficientForm, match="upper_body takes the lateral equations out of the form"):
+        linearize(model(dict(UPPER_BODY, stiffness=10.0)))
+    # A sprung longitudinal joint (about y) leaves the lateral equations alone: they keep the form, and
+    # to first order the pendulum (hanging in equilibrium) moves laterally with the rear frame: they are
+    # Appendix A of the frozen bicycle, within the linearizer's bound and the allowance of 1e-13 that
+    # verify gives the Whipple's coefficients.
+    bike = model(PENDULUM)
+    lin = linearize(bike, speed=4.0)
+    assert lin.coefficients.M.shape == (2, 2) and lin.speed_check.passed
+    frozen = benchmark_coefficients(bike.parameters.frozen)
+    for name in ("M", "C1", "K0", "K2"):
+        got, want = getattr(lin.coefficients, name), getattr(frozen, name)
+        assert np.all(np.abs(got - want) <= lin.error_estimate[name] + 1e-13 * np.abs(want).max()), name

@@ -148,6 +148,27 @@ def cmd_eig(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_state_matrix(bike, args) -> int:
+    """``linearize`` of a model whose joint springs or dampers leave no ``M, C1, K0, K2`` form: the lateral
+    state matrix at ``--speed`` with its bounds."""
+    from ..linear.state_matrix import lateral_state_matrix
+
+    sm = lateral_state_matrix(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
+    if args.json:
+        print(json.dumps(sm.as_dict()))
+        return 0
+    print(f"{sm.model}: {sm.mode} linearization at v = {sm.speed:g} m/s ({args.levels} Richardson levels, "
+          f"{sm.n_evaluations} evaluations).  Its joint springs or dampers leave the lateral equations without the "
+          f"form M q'' + v C1 q' + (g K0 + v^2 K2) q = f: the first-order state matrix z' = A z + B u instead, "
+          f"z = [{', '.join(sm.state_names)}], u = the torques on [{', '.join(sm.coordinates)}] (N m); +- bounds "
+          f"the error of each entry")
+    for label, value, err in (("A", sm.A, sm.A_bound), ("B", sm.B, sm.B_bound)):
+        for i, name in enumerate(sm.state_names):
+            cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(value.shape[1]))
+            print(f"  {label if i == 0 else '':<2} {name:<20s} {cells}")
+    return 0
+
+
 def add_linearize_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "linearize", help="recover M, C1, K0, K2 from the nonlinear model by finite differences",
@@ -180,23 +201,28 @@ def run_linearize(args) -> int:
         raise BicycleError(f"--step {args.step!r} must be positive and --levels {args.levels!r} non-negative")
     if args.control:
         return run_closed_loop_linearize(args)
-    from ..linear.linearize import linearize
+    from ..linear.linearize import linearize, springs_in_the_lateral_motion
     from ..model.dynamics import Bicycle
 
     bike = Bicycle.from_file(model_path(args.model))
+    if springs_in_the_lateral_motion(bike.parameters):
+        return _print_state_matrix(bike, args)
     lin = linearize(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
     check = lin.speed_check
+    names = bike.parameters.lateral_coordinates
     if args.json:
-        print(json.dumps(lin.as_dict()))
+        print(json.dumps({**lin.as_dict(), "method": "numerical", "coordinates": list(names)}))
     else:
         print(f"{lin.model}: {lin.mode} linearization, C1 and K2 extracted at v_r = {lin.reference_speed:.6g} m/s "
               f"(step {lin.step:g}, {lin.levels} Richardson levels, {lin.n_evaluations} evaluations); "
               f"+- bounds the error of each entry")
+        if len(names) > 2:
+            print(f"  q = [{', '.join(names)}] (rad), f = the torques on them (N m)")
         for name in ("M", "C1", "K0", "K2"):
             value, err = getattr(lin.coefficients, name), lin.error_estimate[name]
-            for i in range(2):
+            for i in range(len(names)):
                 label = name if i == 0 else ""
-                cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(2))
+                cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(len(names)))
                 print(f"  {label:<3} {cells}")
         print(f"state matrix at v = {lin.speed:g} m/s, linearized there, against the one assembled from M, C1, K0, "
               f"K2: largest difference {check.ratio:.2g} of the sum of their bounds "

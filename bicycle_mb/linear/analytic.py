@@ -17,7 +17,8 @@ __all__ = ["LinearCoefficients", "benchmark_coefficients", "AppendixNotApplicabl
 
 @dataclass(frozen=True)
 class LinearCoefficients:
-    """The four 2x2 coefficient matrices of the linearized lean-steer equations.
+    """The four 2x2 coefficient matrices of the linearized lean-steer equations (k x k for a model with
+    lateral extra coordinates, which follow lean and steer: :mod:`bicycle_mb.linear.linearize`).
 
     Attributes
     ----------
@@ -50,13 +51,15 @@ class LinearCoefficients:
         return v * self.C1
 
     def state_matrix(self, speed) -> np.ndarray:
-        """First-order state matrix for ``[lean, steer, lean_rate, steer_rate]``, shape ``(..., 4, 4)``."""
+        """First-order state matrix for ``[lean, steer, lean_rate, steer_rate]``, shape ``(..., 4, 4)`` (for
+        ``k`` coordinates, those and their rates: ``(..., 2k, 2k)``)."""
         speed = np.asarray(speed, dtype=float)
         Minv = np.linalg.inv(self.M)
-        A = np.zeros(speed.shape + (4, 4))
-        A[..., 0:2, 2:4] = np.eye(2)
-        A[..., 2:4, 0:2] = -Minv @ self.stiffness(speed)
-        A[..., 2:4, 2:4] = -Minv @ self.damping(speed)
+        k = self.M.shape[0]
+        A = np.zeros(speed.shape + (2 * k, 2 * k))
+        A[..., :k, k:] = np.eye(k)
+        A[..., k:, :k] = -Minv @ self.stiffness(speed)
+        A[..., k:, k:] = -Minv @ self.damping(speed)
         return A
 
 

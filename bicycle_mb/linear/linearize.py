@@ -82,13 +82,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analytic import LinearCoefficients
-from ..model.conventions import LINEAR_COORDINATES
 from ..model.dynamics import CONSTANT_SPEED, Bicycle, Loads, check_mode
 from ..model.parameters import BicycleParameters
 from ..model.reduced_ode import ReducedODE
 from .finite_difference import richardson_derivative
 
-__all__ = ["Linearization", "SpeedCheck", "linearize", "central_difference", "reference_speed", "MATRIX_NAMES"]
+__all__ = ["Linearization", "SpeedCheck", "linearize", "central_difference", "reference_speed", "MATRIX_NAMES",
+           "NoCoefficientForm", "springs_in_the_lateral_motion"]
 
 MATRIX_NAMES = ("M", "C1", "K0", "K2")
 _EPS = np.finfo(float).eps
@@ -102,6 +102,21 @@ _LOAD_STEP = 1.0
 #: value is exact up to round-off at any level, and one level's correction checks that (a model
 #: nonlinear there would show it as truncation) while weighing the noise least (module docstring).
 _EXACT_LEVELS = 1
+
+
+#: The load of each Whipple lateral coordinate (an extra one's is its joint torque).
+_WHIPPLE_TORQUES = {"lean": "lean_torque", "steer": "steer_torque"}
+
+
+class NoCoefficientForm(ValueError):
+    """A model whose lateral equations have no ``M, C1, K0, K2`` form (a joint spring or damper in them)."""
+
+
+def springs_in_the_lateral_motion(parameters: BicycleParameters) -> tuple[str, ...]:
+    """The lateral extra coordinates whose joints have a spring or a damper."""
+    lateral = set(parameters.lateral_coordinates)
+    return tuple(b.name for b in parameters.bodies
+                 if b.joint == "revolute" and b.name in lateral and (b.stiffness or b.damping))
 
 
 def reference_speed(parameters: BicycleParameters) -> float:
@@ -229,7 +244,9 @@ class _Jacobians:
         rate = -speed / p.rR
         self.ode = ReducedODE(bicycle, mode, loads=Loads(), rear_wheel_rate=rate)
         self.y0 = self.ode.y_from_state(bicycle.state(rear_wheel_rate=rate))
-        self.out = [self.ode.index[f"{n}_rate"] for n in LINEAR_COORDINATES]
+        #: The lateral coordinates (lean, steer and a model's lateral extra ones) and their loads.
+        self.names = bicycle.parameters.lateral_coordinates
+        self.out = [self.ode.index[f"{n}_rate"] for n in self.names]
         self.step, self.levels = step, levels
 
     def _accel(self, y, loads=None):
@@ -256,20 +273,22 @@ class _Jacobians:
 
     def coordinates(self):
         """``Jq`` and its bound, shape (2, 2) each (1/s^2)."""
-        return self._stack(LINEAR_COORDINATES, self.levels)
+        return self._stack(self.names, self.levels)
 
     def rates(self):
         """``Ju`` and its bound, shape (2, 2) each (1/s).  Exactly linear in the rates (module
         docstring): :data:`_EXACT_LEVELS` suffice, the correction being the check of it."""
-        return self._stack([f"{n}_rate" for n in LINEAR_COORDINATES], _EXACT_LEVELS)
+        return self._stack([f"{n}_rate" for n in self.names], _EXACT_LEVELS)
 
     def loads(self):
         """``B = M^-1`` and its bound, shape (2, 2) each (1/(kg m^2)).  Affine in the loads, like the
         rates: :data:`_EXACT_LEVELS` with a step of :data:`_LOAD_STEP`."""
         cols = []
-        for name in ("lean_torque", "steer_torque"):
+        for name in self.names:
             def f(h, name=name):
-                return self._accel(self.y0, Loads(**{name: h}))
+                if name in _WHIPPLE_TORQUES:
+                    return self._accel(self.y0, Loads(**{_WHIPPLE_TORQUES[name]: h}))
+                return self._accel(self.y0, Loads(joint_torques=((name, h),)))
 
             cols.append(richardson_derivative(f, _LOAD_STEP, _EXACT_LEVELS))
         return np.column_stack([c.value for c in cols]), np.column_stack([c.bound for c in cols])
@@ -316,6 +335,12 @@ def linearize(bicycle: Bicycle, *, speed: float = 5.0, mode: str = CONSTANT_SPEE
         raise ValueError(f"speed = {speed!r} m/s: the reference motion needs a finite speed >= 0")
     if not (math.isfinite(step) and step > 0) or levels < 0:
         raise ValueError(f"step = {step!r} must be positive and levels = {levels!r} non-negative")
+    sprung = springs_in_the_lateral_motion(bicycle.parameters)
+    if sprung:
+        raise NoCoefficientForm(f"{bicycle.name}: the joint spring or damper of {', '.join(sprung)} takes the lateral "
+                                f"equations out of the form M q'' + v C1 q' + (g K0 + v^2 K2) q = f (a stiffness "
+                                f"that does not scale with g, a damping that does not scale with v): use the state "
+                                f"matrix (bicycle_mb.linear.state_matrix.lateral_state_matrix)")
     g = bicycle.parameters.g
     if not g > 0:
         raise ValueError(f"g = {g!r}: K0 is the stiffness per unit gravity and needs g > 0")
@@ -370,11 +395,12 @@ def _speed_check(coeffs: LinearCoefficients, errors: dict, v: float, Jq, eq, Ju,
     order their error is bounded by ``_product_bound(M^-1, e_Minv, K, e_K)`` (and likewise for ``D``),
     with ``e_Minv = |M^-1| e_M |M^-1| + gamma |M^-1| |M| |M^-1|``, ``e_K = g e_K0 + v^2 e_K2 + gamma |K|``.
     """
-    direct = np.zeros((4, 4))
-    direct[0:2, 2:4] = np.eye(2)
-    direct[2:4, 0:2], direct[2:4, 2:4] = Jq, Ju
-    bound = np.zeros((4, 4))
-    bound[2:4, 0:2], bound[2:4, 2:4] = eq, eu
+    k = Jq.shape[0]
+    direct = np.zeros((2 * k, 2 * k))
+    direct[:k, k:] = np.eye(k)
+    direct[k:, :k], direct[k:, k:] = Jq, Ju
+    bound = np.zeros((2 * k, 2 * k))
+    bound[k:, :k], bound[k:, k:] = eq, eu
     assembled = coeffs.state_matrix(v)
     Minv = np.linalg.inv(coeffs.M)
     aMinv = np.abs(Minv)
@@ -382,8 +408,8 @@ def _speed_check(coeffs: LinearCoefficients, errors: dict, v: float, Jq, eq, Ju,
     K, D = coeffs.stiffness(v), coeffs.damping(v)
     eK = coeffs.g * errors["K0"] + v**2 * errors["K2"] + _GAMMA * np.abs(K)
     eD = v * errors["C1"] + _GAMMA * np.abs(D)
-    assembled_bound = np.zeros((4, 4))
-    assembled_bound[2:4, 0:2] = _product_bound(Minv, eMinv, K, eK)
-    assembled_bound[2:4, 2:4] = _product_bound(Minv, eMinv, D, eD)
+    assembled_bound = np.zeros((2 * k, 2 * k))
+    assembled_bound[k:, :k] = _product_bound(Minv, eMinv, K, eK)
+    assembled_bound[k:, k:] = _product_bound(Minv, eMinv, D, eD)
     return SpeedCheck(speed=v, state_matrix=direct, bound=bound, assembled=assembled,
                       assembled_bound=assembled_bound)
