@@ -385,3 +385,42 @@ def test_a_joint_spring_in_the_lateral_motion_leaves_no_coefficient_form_and_say
     for name in ("M", "C1", "K0", "K2"):
         got, want = getattr(lin.coefficients, name), getattr(frozen, name)
         assert np.all(np.abs(got - want) <= lin.error_estimate[name] + 1e-13 * np.abs(want).max()), name
+
+
+def test_numerical_eigenvalues_of_the_whipple_bicycle_give_appendix_as_characteristic_speeds():
+    """The stable range from the numerical state matrices against Appendix A's (the quartic's roots):
+    the bisection's width (1e-9 m/s) plus the speed error the matrices' ~1e-12 error makes through the
+    real part's slope (about 1 per m/s here: ~1e-12), so 2e-9 m/s."""
+    from bicycle_mb.linear.eigen import characteristic_speeds
+    from bicycle_mb.linear.numerical_eigen import SPEED_TOLERANCE, numerical_eigenvalues
+
+    bike = Bicycle(benchmark_parameters())
+    numerical = numerical_eigenvalues(bike, np.linspace(0.0, 10.0, 21))
+    analytic = characteristic_speeds(benchmark_coefficients(bike.parameters)).stable_range
+    assert len(numerical.stable_range) == len(analytic) == 1
+    assert np.allclose(numerical.stable_range[0], analytic[0], rtol=0, atol=2 * SPEED_TOLERANCE)
+    kinds = [c["kind"] for c in numerical.crossings]
+    assert kinds == ["complex pair", "real"]  # the weave stabilizes, the capsize destabilizes
+
+
+def test_eig_of_an_assembled_model_is_numerical_and_says_so(tmp_path, capsys):
+    import json
+
+    from bicycle_mb.cli import main
+
+    model_file = tmp_path / "rider.toml"
+    base = benchmark_parameters()
+    lines = ["[meta]", 'name = "rider"', "[parameters]"] + [f"{k} = {v!r}" for k, v in base.as_dict().items()]
+    lines += ["[[bodies]]", 'name = "upper_body"', 'attached_to = "rear_frame"', 'joint = "revolute"',
+              "axis = [1.0, 0.0, 0.0]", "point = [0.3, 0.0, -0.85]", "stiffness = 800.0", "damping = 20.0",
+              "mass = 40.0", "mass_centre = [0.3, 0.0, -1.25]", "inertia = { xx = 2.0, yy = 1.7, zz = 1.1, xz = 0.1 }"]
+    model_file.write_text("\n".join(lines) + "\n")
+    assert main(["eig", str(model_file), "--speeds", "0:10:11", "--json", "--plot", str(tmp_path / "e.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "numerical" and out["coordinates"] == ["lean", "steer", "upper_body"]
+    assert len(out["eigenvalues"][0]) == 6 and (tmp_path / "e.png").stat().st_size > 0
+    assert main(["eig", "--speeds", "0:10:11", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == "analytic"
+    assert main(["linearize", str(model_file), "--json"]) == 0
+    matrix = json.loads(capsys.readouterr().out)
+    assert matrix["method"] == "numerical" and len(matrix["A"]) == 6

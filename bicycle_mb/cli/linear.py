@@ -99,6 +99,8 @@ def cmd_eig(args: argparse.Namespace) -> int:
     from ..linear.eigen import eigenvalues
 
     params = read_model(args.model)
+    if not params.is_whipple:
+        return _numerical_eig(params, args)
     try:
         result = eigenvalues(benchmark_coefficients(params), args.speeds)
     except ParameterError as exc:  # a valid parameter set whose linearized equations are degenerate
@@ -108,7 +110,7 @@ def cmd_eig(args: argparse.Namespace) -> int:
 
         plot_eigenvalues(result, args.plot, title=f"{params.name}: eigenvalues of the linearized equations")
     if args.json:
-        print_json({"model": params.name, **result.as_dict()})
+        print_json({"model": params.name, "method": "analytic", **result.as_dict()})
         return 0
     found = result.characteristic
     print(f"model: {params.name} ({params.path or 'embedded'})")
@@ -166,6 +168,39 @@ def _print_state_matrix(bike, args) -> int:
         for i, name in enumerate(sm.state_names):
             cells = "  ".join(f"{value[i, j]: .15e} (+-{err[i, j]:.1e})" for j in range(value.shape[1]))
             print(f"  {label if i == 0 else '':<2} {name:<20s} {cells}")
+    return 0
+
+
+def _numerical_eig(params, args) -> int:
+    """``eig`` of a model with extra coordinates: the eigenvalues of its numerical lateral state matrices
+    (:mod:`bicycle_mb.linear.numerical_eigen`)."""
+    from ..linear.numerical_eigen import numerical_eigenvalues
+    from ..model.dynamics import Bicycle
+
+    result = numerical_eigenvalues(Bicycle(params), args.speeds)
+    if args.plot:
+        from ..figures.eigenvalues import plot_numerical_eigenvalues
+
+        plot_numerical_eigenvalues(result, args.plot)
+    if args.json:
+        print_json(result.as_dict())
+        return 0
+    print(f"model: {params.name} ({params.path or 'embedded'})")
+    print(f"eigenvalues (1/s) of the lateral state matrix differentiated from the nonlinear model (numerical: the "
+          f"model has extra coordinates, {', '.join(params.layout.extra)}; Appendix A does not describe it), state "
+          f"[{', '.join(result.coordinates)}] and their rates, by decreasing real part")
+    for v, row in zip(result.speeds, result.eigenvalues):
+        print(f"{v:10.6g}  " + "  ".join(format_complex(z) for z in row))
+    print()
+    for c in result.crossings:
+        freq = f", frequency {c['frequency']!r} rad/s" if c["frequency"] is not None else ""
+        print(f"  {c['direction']} crossing of a {c['kind']} at v = {c['speed']!r} m/s{freq}")
+    if result.stable_range:
+        print(f"  self-stable (all real parts < 0): {', '.join(f'{a!r} to {b!r}' for a, b in result.stable_range)} m/s")
+    else:
+        print("  self-stable (all real parts < 0): nowhere in the searched range")
+    if args.plot:
+        print(f"figure written to {args.plot}")
     return 0
 
 
