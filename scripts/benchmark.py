@@ -39,7 +39,10 @@ package's modules from source: about 45 ms more on the development host.
 
 Ratios measured in the same run (``ratios``; they hold on a loaded machine where the absolute
 times do not): ``transient_rows_over_bare`` and ``rhs_over_pinocchio_calls`` (each mode, the ratio
-of the medians of the alternated timings) and ``simulate_process_over_interpreter``.
+of the medians of the alternated timings), ``simulate_process_over_interpreter``, and
+``rhs_one_joint_over_whipple`` (issue 23's target 1.3: the right-hand side of the benchmark with one
+sprung, damped revolute body, :func:`leaning_rider`, over the Whipple's, timed alternately; the median
+of the per-round quotients).
 
     python scripts/benchmark.py [--json] [--repeat N] [--empty-cache] [--studies | --only-studies]
                                 [--study-cases N] [--study-repeat N]
@@ -134,6 +137,39 @@ def time_rhs(bike: Bicycle, mode: str, repeat: int, n: int = 2000) -> tuple[list
         out.append((t1 - t0) / n)
         floor.append((t2 - t1) / n)
     return out, floor
+
+
+def leaning_rider() -> Bicycle:
+    """The benchmark bicycle with a 30 kg upper body on a sprung, damped fore-aft hip joint (the README's
+    worked revolute body): one extra coordinate, so the right-hand side's cost of a joint is measured."""
+    from bicycle_mb.model.bodies import read_bodies
+
+    upper = dict(name="upper_body", attached_to="rear_frame", joint="revolute", axis=[1.0, 0.0, 0.0],
+                 point=[0.3, 0.0, -0.85], stiffness=800.0, damping=20.0, mass=30.0, mass_centre=[0.3, 0.0, -1.2],
+                 inertia={"xx": 1.5, "yy": 1.2, "zz": 0.8, "xz": 0.3})
+    return Bicycle(benchmark_parameters().replace(bodies=read_bodies([upper], "benchmark")))
+
+
+def time_rhs_pair(whipple: Bicycle, assembled: Bicycle, mode: str, repeat: int, n: int = 2000) -> tuple[list, list]:
+    """One evaluation of each bicycle's right-hand side (s), alternated within each repetition so that
+    their ratio is measured under the same load."""
+    rate = -SPEED / whipple.parameters.rR
+    odes, ys = [], []
+    for bike in (whipple, assembled):
+        ode = ReducedODE(bike, mode, rear_wheel_rate=rate)
+        extra = {name: 0.05 for name in bike.layout.extra} | {f"{name}_rate": 0.1 for name in bike.layout.extra}
+        ys.append(ode.y_from_state(bike.state(lean=0.1, steer=0.05, lean_rate=0.5, steer_rate=0.2,
+                                              rear_wheel_rate=rate, **extra)))
+        ode(0.0, ys[-1])
+        odes.append(ode)
+    out = ([], [])
+    for _ in range(repeat):
+        for k, (ode, y) in enumerate(zip(odes, ys)):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                ode(0.0, y)
+            out[k].append((time.perf_counter() - t0) / n)
+    return out
 
 
 def _run_transient(bike: Bicycle, mode: str, repeat: int, **settings):
@@ -545,6 +581,7 @@ def main(argv=None) -> int:
                     help="runs of the linear study and interleaved rounds of the nonlinear one (default 3)")
     args = ap.parse_args(argv)
     bike = Bicycle(benchmark_parameters())
+    rider = leaning_rider()
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
     if args.only_studies:
         result = run_studies(args, say)
@@ -561,6 +598,11 @@ def main(argv=None) -> int:
         result["rhs"][k], result["spread"][f"rhs.{k}"] = _stats(rhs)
         result["rhs_pinocchio"][k], result["spread"][f"rhs_pinocchio.{k}"] = _stats(floor)
         ratios["rhs_over_pinocchio_calls"][k] = result["rhs"][k] / result["rhs_pinocchio"][k]
+        say(f"rhs {mode}, the benchmark with one revolute body")
+        plain, joint = time_rhs_pair(bike, rider, mode, args.repeat)
+        result.setdefault("rhs_one_joint", {})[k], result["spread"][f"rhs_one_joint.{k}"] = _stats(joint)
+        ratios.setdefault("rhs_one_joint_over_whipple", {})[k] = statistics.median(
+            j / w for w, j in zip(plain, joint))
         say(f"transient {mode}")
         samples, details = time_transient(bike, mode, args.repeat)
         result["transient"][k], result["spread"][f"transient.{k}"] = _stats(samples)
@@ -617,6 +659,8 @@ def main(argv=None) -> int:
     print(f"{'item':<34} {'median':>12} {'min':>12} {'max':>12}")
     rows = [(f"rhs {m}", result["rhs"][_key(m)], f"rhs.{_key(m)}") for m in MODES]
     rows += [(f"  its Pinocchio calls {m}", result["rhs_pinocchio"][_key(m)], f"rhs_pinocchio.{_key(m)}") for m in MODES]
+    rows += [(f"rhs {m}, one revolute body", result["rhs_one_joint"][_key(m)], f"rhs_one_joint.{_key(m)}")
+             for m in MODES]
     rows += [(f"transient {m}", result["transient"][_key(m)], f"transient.{_key(m)}") for m in MODES]
     rows += [(f"  without rows {m}", result["transient_bare"][_key(m)], f"transient_bare.{_key(m)}") for m in MODES]
     rows += [(f"linearize {m}", result["linearize"][_key(m)], f"linearize.{_key(m)}") for m in MODES]
@@ -649,7 +693,9 @@ def main(argv=None) -> int:
     r = result["ratios"]
     print("ratios (same run): rows/no rows " + ", ".join(f"{m} {r['transient_rows_over_bare'][_key(m)]:.2f}" for m in MODES)
           + "; rhs/its Pinocchio calls " + ", ".join(f"{m} {r['rhs_over_pinocchio_calls'][_key(m)]:.2f}" for m in MODES)
-          + f"; simulate process/python -c pass {r['simulate_process_over_interpreter']:.1f}")
+          + f"; simulate process/python -c pass {r['simulate_process_over_interpreter']:.1f}"
+          + "; rhs with one revolute body/Whipple's "
+          + ", ".join(f"{m} {r['rhs_one_joint_over_whipple'][_key(m)]:.2f}" for m in MODES))
     print("PD law in the right-hand side (same run): zero gains/uncontrolled "
           + ", ".join(f"{m} {r['transient_controlled_over_uncontrolled'][_key(m)]:.2f}" for m in MODES)
           + "; the scenario's gains/uncontrolled "
@@ -704,7 +750,9 @@ TARGETS = {"rhs": 25e-6, "transient": 30e-3, "linearize": 50e-3, "eig_sweep_1000
            "verify_process": 5.0}
 #: Issue 17's targets on ratios measured in the same run (at most).
 RATIO_TARGETS = {"transient_rows_over_bare": 1.3, "rhs_over_pinocchio_calls": 2.0,
-                 "transient_controlled_over_uncontrolled": 1.3}
+                 "transient_controlled_over_uncontrolled": 1.3,
+                 # issue 23: a model with one extra joint costs at most 1.3x the Whipple's right-hand side
+                 "rhs_one_joint_over_whipple": 1.3}
 
 
 def _targets(result: dict) -> dict:

@@ -234,14 +234,25 @@ def test_verify_passes_on_an_assembled_bicycle_and_the_published_state_does_not_
 
 def test_the_readme_example_loads(tmp_path):
     """The README's worked model-file block, appended to the benchmark's file, is a valid model with a
-    rider of 40 kg."""
+    rider of 40 kg and an upper body on a hip joint, on which the two paths agree and the two modes'
+    lateral state matrices agree (verify's own checks)."""
     readme = (MODELS.parent / "README.md").read_text(encoding="utf-8")
     block = re.search(r"<!-- bodies-example:begin -->\s*```toml\n(.*?)```", readme, re.S).group(1)
     text = (MODELS / "meijaard2007_benchmark.toml").read_text(encoding="utf-8")
     path = tmp_path / "example.toml"
     path.write_text(text + "\n" + "\n".join(line.strip() for line in block.splitlines()) + "\n", encoding="utf-8")
     p = load_model(path)
-    assert [(b.name, b.mass) for b in p.bodies] == [("rider", 40.0)]
+    assert [(b.name, b.mass) for b in p.bodies] == [("rider", 40.0), ("upper_body", 30.0)]
+    assert p.layout.extra == ("upper_body",) and p.lateral_coordinates == ("lean", "steer", "upper_body")
+    from bicycle_mb.verification.assembled import assembled_linear_checks
+    from bicycle_mb.verification.nonlinear_checks import paths_agree_check, random_states
+
+    bike = Bicycle(p)
+    assert paths_agree_check(bike, random_states(bike, n=4)).passed
+    checks, _ = assembled_linear_checks(bike, 5.0, {n: n for n in ("linearization_constant_energy",
+                                                                   "linearization_constant_speed", "eigenvalues",
+                                                                   "characteristic_speeds")})
+    assert {c.name: c.passed for c in checks}["modes"] is True
 
 
 def test_fold_onto_a_light_frame_takes_the_weighted_mean():

@@ -166,6 +166,10 @@ def test_the_spring_energy_is_potential_and_its_power_is_not_applied():
             state = bike.state(**kwargs)
             ref, row = bike.evaluate(state, mode=mode), ode.evaluate(0.0, ode.y_from_state(state))
             assert row.potential_energy == pytest.approx(ref.potential_energy, rel=1e-13)
+            # The load-free evaluation's own joint torques (ReducedODE's scalar path) against the
+            # reference path's generalized loads: the accelerations of the same equations, to round-off.
+            scale = float(np.max(np.abs(ref.qddot)))
+            assert np.max(np.abs(row.qddot - ref.qddot)) <= 1e-12 * scale, (mode, row.qddot - ref.qddot)
             assert row.applied_power == pytest.approx(ref.applied_power, rel=1e-12, abs=1e-9)
 
 

@@ -119,7 +119,8 @@ def test_benchmark_json_has_the_issue_keys():
     # performance lives in the benchmark, not in tests).
     assert set(data["targets"]) == {"rhs", "transient", "linearize", "eig_sweep_1000", "simulate_process",
                                     "steady_turn", "turn_family_100", "verify_process", "light_commands", "transient_rows_over_bare",
-                                    "rhs_over_pinocchio_calls", "transient_controlled_over_uncontrolled"}
+                                    "rhs_over_pinocchio_calls", "transient_controlled_over_uncontrolled",
+                                    "rhs_one_joint_over_whipple"}
     for name, item in data["targets"].items():
         value, target = (item["worst_ratio"], item["target_ratio"]) if "target_ratio" in item else (
             item["worst_median_s"], item["target_s"])
@@ -129,6 +130,10 @@ def test_benchmark_json_has_the_issue_keys():
                               "rhs_over_pinocchio_calls": ("rhs", "rhs_pinocchio")}.items():
         for mode in ("constant_energy", "constant_speed"):
             assert data["ratios"][ratio][mode] == pytest.approx(data[num][mode] / data[den][mode], rel=1e-12)
+    # Issue 23: the right-hand side of the benchmark with one revolute body, timed alternately with the
+    # Whipple's; the ratio is the median of the per-round quotients.
+    for mode in ("constant_energy", "constant_speed"):
+        assert data["rhs_one_joint"][mode] > 0 and data["ratios"]["rhs_one_joint_over_whipple"][mode] > 0
     assert data["ratios"]["simulate_process_over_interpreter"] == pytest.approx(
         data["simulate_process"] / data["interpreter"], rel=1e-12)
     assert set(data["light_commands"]) == {"analytic", "eig", "help"}

@@ -46,7 +46,7 @@ from .parameters import BicycleParameters, benchmark_parameters, load_model
 from .tree import BODY_JOINTS, BicycleTree, build_tree
 
 __all__ = ["MODES", "CONSTANT_ENERGY", "CONSTANT_SPEED", "SINGULAR_RCOND", "NO_LOADS", "NO_FORCE", "Loads", "State",
-           "Evaluation", "Bicycle", "PointForce", "check_mode", "describe_configuration"]
+           "Evaluation", "Bicycle", "PointForce", "check_mode", "describe_configuration", "singular_constraints"]
 
 CONSTANT_ENERGY = "constant-energy"
 CONSTANT_SPEED = "constant-speed"
@@ -478,9 +478,13 @@ def _solve_dependent(A_i: np.ndarray, A: np.ndarray, q: np.ndarray):
     lu, piv, X, info = dgesv(A.take(_I_DEP, axis=1), A_i)
     pivots = [abs(p) for p in lu.diagonal().tolist()]
     if info != 0 or not min(pivots) > SINGULAR_RCOND * max(pivots):
-        rcond = min(pivots) / max(pivots) if max(pivots) > 0 else 0.0
-        raise ConfigurationError(
-            f"the rolling constraints are singular at {describe_configuration(q)} (pivot ratio {rcond:.2g}): the front "
-            f"wheel's rolling direction no longer determines the motion (handlebar turned about 90 degrees "
-            f"or more from straight ahead?)")
+        raise singular_constraints(q, min(pivots) / max(pivots) if max(pivots) > 0 else 0.0)
     return lu, piv, X
+
+
+def singular_constraints(q: np.ndarray, ratio: float) -> ConfigurationError:
+    """The error for constraint rows at ``q`` whose dependent block has the pivot ratio ``ratio`` (both paths)."""
+    return ConfigurationError(
+        f"the rolling constraints are singular at {describe_configuration(q)} (pivot ratio {ratio:.2g}): the front "
+        f"wheel's rolling direction no longer determines the motion (handlebar turned about 90 degrees "
+        f"or more from straight ahead?)")

@@ -18,7 +18,7 @@ from . import kernels
 from .contact import PITCH_TOLERANCE
 from .conventions import INDEX
 from .dynamics import (CONSTANT_SPEED, NO_FORCE, NO_LOADS, SINGULAR_RCOND, Bicycle, Evaluation, Loads, State,
-                       check_mode, describe_configuration)
+                       check_mode, describe_configuration, singular_constraints)
 from ..errors import ConfigurationError
 from .control import PDController, controller_torques
 from .kernels.entry import bind_on_first_call
@@ -104,6 +104,13 @@ class ReducedODE:
         self.quantities_at, self.multipliers_at, self.n_outputs = kernels.output_layout(layout.n)
         self._springs = self.bicycle.springs
         self._free_of_loads = not self._springs.any
+        # The joints' springs and dampers as plain floats, for the load-free evaluations' few scalar
+        # operations (JointSprings' array form costs ~40 us an evaluation; the same formula, the same
+        # rounding: -k (a - a0) - c a').
+        sp = self._springs
+        self._joints = tuple(zip(sp.index.tolist(), sp.stiffness.tolist(), sp.rest_angle.tolist(),
+                                 sp.damping.tolist()))
+        self._joint_tau = np.zeros(layout.n)
         self._nq = len(self.coordinates)
         self._nu = len(self.speeds)
         tree, p = self.bicycle.tree, self.bicycle.parameters
@@ -262,11 +269,7 @@ class ReducedODE:
         return y
 
     def _singular(self, ratio: float) -> ConfigurationError:
-        """The error for constraint rows whose dependent block has pivot ratio ``ratio``."""
-        return ConfigurationError(
-            f"the rolling constraints are singular at {describe_configuration(self._q)} (pivot ratio {ratio:.2g}): the "
-            f"front wheel's rolling direction no longer determines the motion (handlebar turned about 90 "
-            f"degrees or more from straight ahead?)")
+        return singular_constraints(self._q, ratio)
 
     def _work_rate(self, tau: np.ndarray, ydot: np.ndarray) -> None:
         """The applied loads' power into the with-work state's derivative (and :attr:`power`): the
@@ -296,11 +299,18 @@ class ReducedODE:
             raise self._singular(ratio)
         _crba(model, data, q)
         _nonLinearEffects(model, data, q, qdot)
-        if self.loads is NO_LOADS and self.controller is None and self._free_of_loads:
-            tau = self._no_tau
+        if self.loads is NO_LOADS and self.controller is None:
+            tau = self._no_tau if self._free_of_loads else self._joint_torques()
             self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
             return tau
         return self._applied_tau(t, y)
+
+    def _joint_torques(self) -> np.ndarray:
+        """The joints' spring and damper torques at the configured state (no other load applies)."""
+        tau, q, qdot = self._joint_tau, self._q, self._qdot
+        for i, k, a0, c in self._joints:
+            tau[i] = -k * (q[i] - a0) - c * qdot[i]
+        return tau
 
     def _applied_tau(self, t: float, y: np.ndarray) -> np.ndarray:
         """The generalized forces of the applied loads and of the controller at the configured state,
@@ -357,8 +367,8 @@ class ReducedODE:
                 raise self._singular(ratio)
             _crba(model, data, q)
             _nonLinearEffects(model, data, q, qdot)
-            if self.loads is NO_LOADS and self.controller is None and self._free_of_loads:
-                tau = self._no_tau
+            if self.loads is NO_LOADS and self.controller is None:
+                tau = self._no_tau if self._free_of_loads else self._joint_torques()
                 self._tau, self._external, self._loads = tau, NO_FORCE, NO_LOADS
             else:
                 tau = self._applied_tau(t, y)
