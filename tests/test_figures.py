@@ -371,3 +371,85 @@ def test_recorded_loads_are_not_guessed(loaded_folder, tmp_path):
     (tmp_path / SUMMARY_FILE).write_text(json.dumps(summary))
     with pytest.raises(ScenarioError, match=r"summary.json: scenario.loads.air_density = None"):
         load_run(tmp_path).loads()
+
+
+# ------------------------------------------------------------------------------------------------
+# An assembled model: its extra bodies are drawn from the tree's placements
+
+
+def _assembled() -> Bicycle:
+    """The benchmark with a welded rider, an upper body leaning on it about a fore-aft hip axis and a
+    basket on the front frame turning about a tilted axis (values illustrative)."""
+    from bicycle_mb.model.bodies import read_bodies
+    from bicycle_mb.model.parameters import benchmark_parameters
+
+    tables = [
+        dict(name="rider", attached_to="rear_frame", joint="fixed", mass=40.0, mass_centre=[0.25, 0.0, -1.15],
+             inertia={"xx": 3.1, "yy": 2.9, "zz": 1.2, "xz": 0.4}),
+        dict(name="upper_body", attached_to="rider", joint="revolute", axis=[1.0, 0.0, 0.0], point=[0.3, 0.0, -0.85],
+             stiffness=800.0, mass=30.0, mass_centre=[0.3, 0.0, -1.2],
+             inertia={"xx": 1.5, "yy": 1.2, "zz": 0.8, "xz": 0.3}),
+        dict(name="basket", attached_to="front_frame", joint="revolute", axis=[0.6, 0.0, 0.8], point=[1.0, 0.0, -0.8],
+             mass=3.0, mass_centre=[1.05, 0.0, -0.95], inertia={"xx": 0.05, "yy": 0.04, "zz": 0.03, "xz": 0.01}),
+    ]
+    base = benchmark_parameters()
+    return Bicycle(base.replace(bodies=read_bodies(tables, "test")))
+
+
+def _rotation(axis, angle: float) -> np.ndarray:
+    """Rodrigues' rotation about the unit ``axis`` by ``angle`` (right-handed)."""
+    k = np.asarray(axis, dtype=float)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * K @ K
+
+
+def test_placements_of_an_assembled_model_place_every_body_as_the_file_does():
+    """Upright, every body is where the model file puts it (Table 1's four, B without the rider, and the
+    extras), the masses add up to the total, a revolute joint sits at its point along its axis; with the
+    upper body turned by a (lean and steer zero) its mass centre is the file's rotated about the hip axis
+    by a (Rodrigues), to round-off."""
+    bike = _assembled()
+    p = bike.parameters
+    pose = body_placements(bike, bike.state().q)
+    assert list(pose.masses) == [*BODIES, "rider", "upper_body", "basket"]
+    assert math.isclose(sum(pose.masses.values()), p.total_mass, rel_tol=1e-15)
+    assert pose.masses["rear_frame"] == p.mB and np.allclose(pose.mass_centres["rear_frame"], [p.xB, 0, p.zB],
+                                                             atol=1e-15)
+    for body in p.bodies:
+        assert pose.masses[body.name] == body.mass
+        assert np.allclose(pose.mass_centres[body.name], body.mass_centre, atol=1e-15), body.name
+        assert np.allclose(pose.inertias[body.name], body.inertia_tensor(), atol=1e-14), body.name
+        joint = pose.joints[body.name]
+        if body.joint == "revolute":
+            assert np.allclose(joint.anchor, body.point, atol=1e-15) and np.allclose(joint.axis, body.axis, atol=1e-15)
+        else:
+            assert joint.axis is None and np.allclose(joint.anchor, pose.mass_centres[body.attached_to])
+    a = 0.4
+    q = bike.state(upper_body=a).q
+    assert q[bike.layout.index["lean"]] == 0.0
+    turned = body_placements(bike, q)
+    hip = np.array([0.3, 0.0, -0.85])
+    centre = hip + _rotation([1.0, 0.0, 0.0], a) @ (np.array([0.3, 0.0, -1.2]) - hip)
+    # (the pitch is 0 with lean and steer 0: the front contact does not depend on the upper body)
+    assert np.allclose(turned.mass_centres["upper_body"], centre, atol=1e-15)
+    assert np.allclose(turned.mass_centres["rider"], [0.25, 0.0, -1.15], atol=1e-15)
+
+
+def test_draw_and_animate_an_assembled_model(tmp_path):
+    """The drawing and every animation view run on an assembled model; each frame carries a link per
+    extra body ending at its mass centre."""
+    from bicycle_mb.figures.animation import frame_geometry
+
+    bike = _assembled()
+    with Image.open(draw_bicycle(bike, tmp_path / "assembled.png")) as image:
+        assert image.format == "PNG" and image.size[0] > 800
+    result = simulate(bike, mode="constant-energy", duration=0.3, speed=4.0,
+                      initial={"lean_rate": 0.5, "upper_body": 0.1})
+    assert result.status == "completed"
+    geo = frame_geometry(bike, result.columns, len(result.t) - 1)
+    assert set(geo.links) == {"rider", "upper_body", "basket"}
+    for body, link in geo.links.items():
+        assert np.array_equal(link[1], geo.mass_centres[body])
+    for view in VIEWS:
+        animator = Animator(bike, result.columns, view=view)
+        assert animator.draw(animator.n_frames - 1).row == len(result.t) - 1

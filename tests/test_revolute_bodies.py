@@ -62,6 +62,9 @@ MODELS = {
     "basket": (BASKET,),
     "pendulum": (PENDULUM,),
     "chain": (dict(UPPER_BODY, stiffness=600.0), ARM, BAG),
+    # Joints on both frames, listed out of the tree's depth-first order (the arm's parent before the
+    # basket): Pinocchio's mass matrix is only right with each joint's descendants contiguous.
+    "both frames": (dict(UPPER_BODY, stiffness=600.0), BASKET, ARM),
 }
 
 
@@ -81,6 +84,27 @@ def test_a_revolute_body_adds_its_coordinate_and_speed_after_the_whipple_ones():
     assert y[cs.index["upper_body"]] == 0.2 and y[cs.index["arm_rate"]] == -0.5
     # The joint's rate is free: no contact constraint involves it (the rows' columns are zero).
     assert bike.state(upper_body_rate=0.7).rate("upper_body") == 0.7
+
+
+def test_the_extra_coordinates_follow_the_tree_depth_first():
+    """Front-frame joints first, then the rear frame's, each followed by what it carries: the file order
+    upper_body, basket, arm (arm on upper_body) becomes basket, upper_body, arm, and the mass matrix is
+    the kinetic energy's (1/2 u^T M u = Pinocchio's kinetic energy from the body velocities, which does
+    not use the joint order; they differed by 1 % when the joints were added in the file's order)."""
+    import pinocchio as pin
+
+    bike = model(*MODELS["both frames"])
+    assert bike.layout.extra == ("basket", "upper_body", "arm")
+    rng = np.random.default_rng(7)
+    for name in MODELS:
+        m = model(*MODELS[name]).model
+        d = m.createData()
+        for _ in range(3):
+            q, v = rng.normal(size=m.nq) * 0.5, rng.normal(size=m.nv)
+            M = pin.crba(m, d, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            T = pin.computeKineticEnergy(m, d, q, v)
+            assert abs(0.5 * v @ M @ v - T) <= 1e-13 * T, name
 
 
 def test_the_joint_angle_turns_the_body_right_handed_about_its_axis():

@@ -4,7 +4,8 @@ the Pillow writer (MP4 by ffmpeg where it is installed).
 Each frame shows one recorded sample of ``trajectory.csv`` (the sample nearest the frame's time, so
 every drawn state is a state the simulation computed, never an interpolation that would lift a wheel
 off the ground): both wheels as circles in their planes, the rear frame and the front frame (fork) as
-lines through the axles, the steer axis, the mass centres, the ground tracks of both contacts up to
+lines through the axles, the steer axis, the mass centres (an assembled model's extra bodies too, each
+with a link from where it is attached, in the colours of the ``draw`` figure), the ground tracks of both contacts up to
 that time, the clock and the lean and steer angles.  The geometry is the simulation's own
 (:func:`bicycle_mb.model.placements.body_placements`: the Pinocchio tree and the wheel contact layer
 at the recorded coordinates), so the drawn wheels touch the ground at the recorded contact points.
@@ -29,7 +30,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from ..model.placements import BODIES, WHEELS, body_placements
+from ..model.placements import WHEELS, body_placements
+from .drawing import EXTRA_COLORS
 
 __all__ = ["VIEWS", "FrameGeometry", "frame_count", "frame_rows", "frame_geometry", "Animator", "write_animation",
            "ffmpeg_available"]
@@ -93,7 +95,11 @@ class FrameGeometry:
     steer_axis : ndarray, shape (2, 3)
         The steer axis from where it meets the ground (or the lower head point) to the upper head point.
     mass_centres : dict
-        Body -> mass centre, ndarray shape (3,); ``masses`` body -> kg.
+        Body -> mass centre, ndarray shape (3,); ``masses`` body -> kg (every body of the placements,
+        an assembled model's extra bodies included).
+    links : dict
+        Extra body -> its schematic link from where it is attached to its mass centre, ndarray shape
+        (2, 3) (:class:`bicycle_mb.model.placements.JointPose`).
     tracks : dict
         ``"rear"``, ``"front"`` -> the recorded contact points up to this sample, ndarray shape (row + 1, 3).
     """
@@ -110,6 +116,7 @@ class FrameGeometry:
     steer_axis: np.ndarray
     mass_centres: dict
     masses: dict
+    links: dict
     tracks: dict
 
 
@@ -128,7 +135,8 @@ def frame_geometry(bicycle, columns: Mapping[str, np.ndarray], row: int) -> Fram
         yaw=float(columns["yaw"][row]), wheels={w: pose.wheels[w].circle(CIRCLE_POINTS) for w in WHEELS},
         contacts={w: pose.wheels[w].contact for w in WHEELS}, rear_frame=pose.rear_frame_lines,
         front_frame=pose.front_frame_lines, steer_axis=np.array([axis_start, pose.head_top]),
-        mass_centres=pose.mass_centres, masses=pose.masses, tracks=tracks)
+        mass_centres=pose.mass_centres, masses=pose.masses,
+        links={b: j.link(pose.mass_centres[b]) for b, j in pose.joints.items()}, tracks=tracks)
 
 
 def _clock(geo: FrameGeometry) -> str:
@@ -210,8 +218,11 @@ class Animator:
             "steer_axis": self._line(color=_COLORS["axis"], lw=0.9, ls="--", label="steer axis"),
             "contacts": self._line(color="k", ls="none", marker="x", ms=5, label="contact points"),
         }
+        for i, body in enumerate(first.links):
+            self.artists[f"link_{body}"] = self._line(color=EXTRA_COLORS[i % len(EXTRA_COLORS)], lw=2.0,
+                                                      label=f"{body} (link to its mass centre)")
         heaviest = max(first.masses.values()) or 1.0
-        for i, body in enumerate(BODIES):
+        for i, body in enumerate(first.masses):
             m = first.masses[body]
             size = 3.0 + 7.0 * math.sqrt(m / heaviest)
             self.artists[f"com_{body}"] = self._line(color="k", ls="none", marker="o", ms=size, mfc="w", mew=1.2,
@@ -288,7 +299,9 @@ class Animator:
         self._put("front_frame", geo.front_frame, geo)
         self._put("steer_axis", geo.steer_axis, geo)
         self._put("contacts", np.array([geo.contacts["rear"], geo.contacts["front"]]), geo)
-        for body in BODIES:
+        for body, link in geo.links.items():
+            self._put(f"link_{body}", link, geo)
+        for body in geo.masses:
             point = geo.mass_centres[body] if geo.masses[body] > 0 else np.full(3, np.nan)
             self._put(f"com_{body}", point[None, :], geo)
         self._camera(geo, centre)

@@ -1,5 +1,8 @@
 """A side view of a bicycle in the reference configuration, with its geometry, mass centres and
-inertia ellipses, dimensioned (matplotlib, Agg canvas).
+inertia ellipses, dimensioned (matplotlib, Agg canvas).  An assembled model's extra bodies are drawn
+as the four are (mass centre, ellipse, a row of the table), each with a schematic link from where it
+is attached (a revolute joint's point, drawn as a ring with its axis dash-dotted, or a welded body's
+parent's mass centre) to its mass centre; the rear frame B is then Table 1's, without them.
 
 Seen from the bicycle's right (x forward to the right, height -z up, y towards the viewer).  Every
 drawn point comes from the model's own kinematics at the upright reference configuration
@@ -30,7 +33,7 @@ from matplotlib.patches import Arc, Circle, Ellipse
 
 from ..model.placements import BODIES, WHEELS, body_placements
 
-__all__ = ["inertia_ellipse", "draw_bicycle", "ELLIPSE_CONVENTION"]
+__all__ = ["inertia_ellipse", "draw_bicycle", "body_styles", "ELLIPSE_CONVENTION", "EXTRA_COLORS"]
 
 #: The caption's sentence on the inertia ellipses.
 ELLIPSE_CONVENTION = ("Inertia ellipses: central ellipse of inertia of each body in the x-z plane: centred on the mass "
@@ -42,6 +45,22 @@ _SYMBOLS = {"rear_frame": "B", "rear_wheel": "R", "front_frame": "H", "front_whe
 _NAMES = {"rear_frame": "rear frame and rider", "rear_wheel": "rear wheel", "front_frame": "front frame",
           "front_wheel": "front wheel"}
 _COLORS = {"rear_frame": "0.3", "rear_wheel": "C0", "front_frame": "C3", "front_wheel": "C1"}
+#: The colours of extra bodies, in the model file's order (cycled).
+EXTRA_COLORS = ("C2", "C4", "C5", "C6", "C8", "C9")
+
+
+def body_styles(pose) -> dict[str, tuple[str, str, str]]:
+    """``body -> (symbol, name, colour)`` for every body of the placements: the four of the paper by their
+    symbols, an assembled model's extra bodies by their names (the rear frame B is then the one of Table 1,
+    without them)."""
+    extra = [b for b in pose.masses if b not in _SYMBOLS]
+    styles = {b: (_SYMBOLS[b], _NAMES[b] if not extra or b != "rear_frame" else "rear frame", _COLORS[b])
+              for b in BODIES}
+    for k, body in enumerate(extra):
+        joint = pose.joints[body]
+        how = "revolute on" if joint.joint == "revolute" else "welded to"
+        styles[body] = (body, f"{how} {joint.attached_to}", EXTRA_COLORS[k % len(EXTRA_COLORS)])
+    return styles
 
 
 def inertia_ellipse(inertia: np.ndarray, mass: float) -> tuple[float, float, float] | None:
@@ -159,10 +178,26 @@ def draw_bicycle(bicycle, path, *, title: str | None = None) -> Path:
     ax_dims.text(0.0, 1.0, "\n".join(lines), transform=ax_dims.transAxes, ha="left", va="top", fontsize=8,
                  linespacing=1.5)
 
+    # extra bodies: a schematic link from where each is attached to its mass centre, a revolute joint's
+    # point (a ring) and axis (its direction in the x-z plane; a ring alone for an axis along y)
+    styles = body_styles(pose)
+    for body, joint in pose.joints.items():
+        color = styles[body][2]
+        ax.plot(*np.array([_h(pt) for pt in joint.link(pose.mass_centres[body])]).T, color=color, lw=2.0)
+        if joint.axis is not None:
+            ax.plot(*_h(joint.anchor), marker="o", ms=7, mfc="w", mec=color, mew=1.6, zorder=6)
+            if math.hypot(joint.axis[0], joint.axis[2]) > 0.5:
+                ends = [joint.anchor - 0.12 * joint.axis, joint.anchor + 0.12 * joint.axis]
+                ax.plot(*np.array([_h(pt) for pt in ends]).T, color=color, lw=1.0, ls="-.")
+    if pose.joints:
+        ax.plot([], [], marker="o", ms=7, mfc="w", mec="0.3", mew=1.6, ls="-.", color="0.3",
+                label="revolute joint: point and axis")
+
     # mass centres and inertia ellipses
     heaviest = max(pose.masses.values()) or 1.0
     heights = [-pt[2] for pt in (*pose.mass_centres.values(), pose.head_top)] + [2 * rear.radius, 2 * front.radius]
-    for body in BODIES:
+    for body in pose.masses:
+        symbol, _, color = styles[body]
         m = pose.masses[body]
         if not m > 0.0:
             continue
@@ -172,15 +207,15 @@ def draw_bicycle(bicycle, path, *, title: str | None = None) -> Path:
             a, b, angle = ellipse
             heights.append(cy + math.hypot(a * math.sin(angle), b * math.cos(angle)))  # the ellipse's top
             ax.add_patch(Ellipse((cx, cy), 2 * a, 2 * b, angle=math.degrees(angle), fill=True, alpha=0.18,
-                                 color=_COLORS[body], lw=0.0))
+                                 color=color, lw=0.0))
             ax.add_patch(Ellipse((cx, cy), 2 * a, 2 * b, angle=math.degrees(angle), fill=False,
-                                 color=_COLORS[body], lw=1.0))
+                                 color=color, lw=1.0))
         size = 6.0 + 8.0 * math.sqrt(m / heaviest)
         ax.plot(cx, cy, marker="o", ms=size, mfc="w", mec="k", mew=1.3, zorder=5)
         ax.plot(cx, cy, marker="+", ms=size, color="k", mew=1.0, zorder=6)
-        dx = 0.06 if body != "rear_wheel" else -0.06
+        dx = -0.06 if body == "rear_wheel" or (body in pose.joints and list(pose.joints).index(body) % 2 == 0) else 0.06
         point = " (point mass)" if ellipse is None else ""
-        ax.text(cx + dx, cy + 0.05, f"{_SYMBOLS[body]}: {m:.4g} kg{point}", fontsize=8, zorder=7,
+        ax.text(cx + dx, cy + 0.05, f"{symbol}: {m:.4g} kg{point}", fontsize=8, zorder=7,
                 ha="left" if dx > 0 else "right", va="bottom",
                 bbox=dict(facecolor="w", edgecolor="none", alpha=0.75, pad=1.0))
 
@@ -205,12 +240,14 @@ def _table(ax, pose) -> None:
     """Mass, mass centre and inertia of each body (from the placements, ground axes) as a table."""
     header = ["body", "m (kg)", "x (m)", "z (m)", "Ixx", "Iyy", "Izz", "Ixz"]
     rows = []
-    for body in BODIES:
+    styles = body_styles(pose)
+    for body in pose.masses:
         I, c = pose.inertias[body], pose.mass_centres[body]
         values = [f"{v + 0.0:.6g}" for v in (pose.masses[body], c[0], c[2], I[0, 0], I[1, 1], I[2, 2], I[0, 2])]
         if not pose.masses[body] > 0.0:
             values[1:3] = ["massless", "-"]
-        rows.append([f"{_SYMBOLS[body]}: {_NAMES[body]}", *values])
+        symbol, name, _ = styles[body]
+        rows.append([f"{symbol}: {name}", *values])
     table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center",
                      colWidths=[0.26] + [0.105] * 7)
     table.auto_set_font_size(False)

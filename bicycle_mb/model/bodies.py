@@ -266,8 +266,26 @@ def parent_carrier(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:
 
 
 def revolute_names(bodies: tuple[ExtraBody, ...]) -> tuple[str, ...]:
-    """The extra coordinates of a model: its revolute bodies' names, in the file's order."""
-    return tuple(b.name for b in bodies if b.joint == "revolute")
+    """The extra coordinates of a model: its revolute bodies' names in the order of the tree's joints,
+    which is depth first: first those the front frame carries, then those the rear frame carries, each
+    joint followed by the joints it carries (a joint's descendants are contiguous, as Pinocchio's
+    algorithms require: its composite-rigid-body mass matrix fills each joint's subtree as one block);
+    siblings keep the model file's order (so a file that lists a front-frame body after a rear-frame
+    one, or a body's children after a later sibling, gets its coordinates in this order, not the file's)."""
+    revolute = [b for b in bodies if b.joint == "revolute"]
+    children: dict[str, list[str]] = {}
+    for b in revolute:
+        children.setdefault(parent_carrier(b, bodies), []).append(b.name)
+    order: list[str] = []
+
+    def visit(name: str) -> None:
+        for child in children.get(name, ()):
+            order.append(child)
+            visit(child)
+
+    visit("front_frame")  # the steer joint's subtree comes first: it precedes the rear frame's extras
+    visit("rear_frame")
+    return tuple(order)
 
 
 def whipple_parent(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:

@@ -117,7 +117,9 @@ LOAD_NAMES: dict[str, str] = {
 @dataclass(frozen=True)
 class Layout:
     """The coordinates of one model: the Whipple bicycle's eight (:data:`COORDINATE_NAMES`), then one per
-    extra body on a revolute joint, in the model file's order (``extra``).
+    extra body on a revolute joint (``extra``), in the multibody tree's depth-first order: those the front
+    frame carries, then those the rear frame carries, each followed by the joints it carries
+    (:func:`bicycle_mb.model.bodies.revolute_names`).
 
     Every array of coordinates or rates of that model has this order; modules that define array
     layouts read positions from :attr:`index`, everything else goes through names."""

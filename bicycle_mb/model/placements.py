@@ -1,5 +1,6 @@
-"""Where the four bodies are at a configuration, for drawing: wheels, axles, contact points, steer
-axis, mass centres, inertia tensors and schematic frame lines.
+"""Where the bodies are at a configuration, for drawing: wheels, axles, contact points, steer axis,
+mass centres, inertia tensors, schematic frame lines, and an assembled model's extra bodies with their
+joints.
 
 Everything comes from the simulation's own kinematics: Pinocchio's placements of the tree
 (:mod:`bicycle_mb.model.tree`, ``pin.computeJointJacobians`` at the given coordinates) and the wheel
@@ -24,9 +25,9 @@ import numpy as np
 import pinocchio as pin
 
 from .contact import wheel_contact
-from .tree import BODY_JOINTS
 
-__all__ = ["WheelPose", "BodyPlacements", "body_placements", "wheel_axles", "BODIES", "WHEELS", "HEAD_TOP_HEIGHT_IN_WHEEL_DIAMETERS"]
+__all__ = ["WheelPose", "JointPose", "BodyPlacements", "body_placements", "wheel_axles", "BODIES", "WHEELS",
+           "HEAD_TOP_HEIGHT_IN_WHEEL_DIAMETERS"]
 
 #: The four bodies, in the order of the paper (rear frame with rider B, rear wheel R, front frame H,
 #: front wheel F); names of :data:`bicycle_mb.model.tree.BODY_JOINTS`.
@@ -70,6 +71,26 @@ class WheelPose:
 
 
 @dataclass(frozen=True)
+class JointPose:
+    """An extra body's attachment (paper axes, m): the line from where it is attached to its mass centre,
+    and for a revolute joint the joint's point and unit axis.
+
+    ``anchor`` is the joint's point for a revolute body and its parent's mass centre for a welded one (a
+    schematic link, like the frame lines); ``axis`` is None for a welded body.
+    """
+
+    body: str
+    attached_to: str
+    joint: str
+    anchor: np.ndarray
+    axis: np.ndarray | None
+
+    def link(self, centre: np.ndarray) -> np.ndarray:
+        """The schematic link anchor -> mass centre, shape (2, 3)."""
+        return np.array([self.anchor, centre])
+
+
+@dataclass(frozen=True)
 class BodyPlacements:
     """The bicycle at one configuration, for drawing (paper axes, m, kg, kg m^2).
 
@@ -80,11 +101,15 @@ class BodyPlacements:
     wheels : dict
         ``"rear"``, ``"front"`` -> :class:`WheelPose`.
     mass_centres : dict
-        Body name (:data:`BODIES`) -> mass centre, ndarray shape (3,).
+        Body name -> mass centre, ndarray shape (3,): the four of :data:`BODIES` (each as Table 1 gives
+        it: the rear frame B without the bodies welded to it), then the model's extra bodies in the model
+        file's order.
     masses : dict
-        Body name -> mass (kg).
+        Body name -> mass (kg); the masses add up to the bicycle's total mass.
     inertias : dict
         Body name -> inertia tensor about the mass centre in ground axes, ndarray shape (3, 3).
+    joints : dict
+        Extra body name -> :class:`JointPose` (empty for a Whipple bicycle).
     steer_axis_direction : ndarray, shape (3,)
         Unit vector along the steer axis, pointing down (the steer joint's axis).
     steer_axis_ground : ndarray, shape (3,) or None
@@ -103,6 +128,7 @@ class BodyPlacements:
     mass_centres: dict
     masses: dict
     inertias: dict
+    joints: dict
     steer_axis_direction: np.ndarray
     steer_axis_ground: np.ndarray | None
     head_low: np.ndarray
@@ -131,13 +157,21 @@ def body_placements(bicycle, q) -> BodyPlacements:
         wheels[w] = WheelPose(wheel=w, centre=c.centre, axle=c.axle, radius=r, contact=c.point,
                               contact_direction=c.offset / r)
     centres, masses, inertias = {}, {}, {}
-    for body in BODIES:
-        jid = tree.joint_ids[BODY_JOINTS[body]]
-        placement, inertia = data.oMi[jid], model.inertias[jid]
+    for body, joint, inertia in tree.body_inertias:
+        placement = data.oMi[tree.joint_ids[joint]]
         centres[body] = placement.act(np.array(inertia.lever))
         masses[body] = float(inertia.mass)
         R = placement.rotation
         inertias[body] = R @ np.array(inertia.inertia) @ R.T
+    joints = {}
+    for body in tree.parameters.bodies:
+        if body.joint == "revolute":
+            placement = data.oMi[tree.joint_ids[body.name]]
+            anchor, axis = np.array(placement.translation), np.array(placement.rotation[:, 2])
+        else:
+            anchor, axis = centres[body.attached_to], None
+        joints[body.name] = JointPose(body=body.name, attached_to=body.attached_to, joint=body.joint, anchor=anchor,
+                                      axis=axis)
 
     steer = data.oMi[tree.joint_ids["steer"]]
     axis = np.array(steer.rotation[:, 2])
@@ -152,7 +186,8 @@ def body_placements(bicycle, q) -> BodyPlacements:
     head_top = head_low - length * axis
     rear_axle = wheels["rear"].centre
     return BodyPlacements(
-        q=q, wheels=wheels, mass_centres=centres, masses=masses, inertias=inertias, steer_axis_direction=axis,
+        q=q, wheels=wheels, mass_centres=centres, masses=masses, inertias=inertias, joints=joints,
+        steer_axis_direction=axis,
         steer_axis_ground=ground, head_low=head_low, head_top=head_top,
         rear_frame_lines=np.array([rear_axle, head_low, head_top, rear_axle]),
         front_frame_lines=np.array([head_top, head_low, wheels["front"].centre]))

@@ -10,7 +10,9 @@ layout, the one of :mod:`bicycle_mb.model.conventions`)::
                 -> front_wheel (about the front axle) body F
       (body B is attached to the pitch joint)
       then one revolute joint per extra body on a revolute joint (:mod:`bicycle_mb.model.bodies`), a
-      child of the joint its parent moves with, in the model file's order.
+      child of the joint its parent moves with, depth first (the front frame's, then the rear frame's:
+      :func:`~bicycle_mb.model.bodies.revolute_names`; Pinocchio's algorithms need each joint's
+      descendants to follow it contiguously, which :func:`build_tree` checks).
 
 Because the pitch joint sits ``rR`` from the rear contact point along the leaned frame's z axis (the
 unit vector in the rear wheel plane perpendicular to the axle), ``x`` and ``y`` are exactly the rear
@@ -50,6 +52,16 @@ def axis_frame(axis: np.ndarray) -> np.ndarray:
     return np.column_stack([e1, e2, axis])
 
 
+def _check_depth_first(model: pin.Model) -> None:
+    """Each joint's descendants follow it contiguously (the order Pinocchio's algorithms assume)."""
+    descendants = {i: {i} for i in range(model.njoints)}
+    for i in range(model.njoints - 1, 0, -1):
+        descendants[model.parents[i]] |= descendants[i]
+    for i in range(1, model.njoints):
+        if descendants[i] != set(range(i, i + len(descendants[i]))):
+            raise AssertionError(f"joint {model.names[i]}'s subtree is not contiguous: {sorted(descendants[i])}")
+
+
 def _rot_y(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -79,6 +91,10 @@ class BicycleTree:
         The rear and front wheels' support masks as columns.
     constraint_row_masks : ndarray, shape (5, n)
         The support mask of each rolling-constraint row's wheel (rear, rear, front, front, front).
+    body_inertias : tuple
+        ``(body name, joint name, pinocchio.Inertia)`` of every body as it was placed on its joint (in the
+        joint's frame): the four Whipple bodies, then the extra bodies in the model file's order
+        (Pinocchio keeps only each joint's sum; drawings show the bodies one by one).
     """
 
     parameters: BicycleParameters
@@ -89,6 +105,7 @@ class BicycleTree:
     support_masks: dict
     wheel_support_masks: np.ndarray
     constraint_row_masks: np.ndarray
+    body_inertias: tuple = ()
 
     def create_data(self) -> pin.Data:
         return self.model.createData()
@@ -134,15 +151,21 @@ def build_tree(p: BicycleParameters) -> BicycleTree:
     ids["front_wheel"] = model.addJoint(ids["steer"], pin.JointModelRY(),
                                         pin.SE3(R_steer.T, R_steer.T @ (front_centre - steer_point)), "front_wheel")
 
+    placed = []
+
+    def place(body: str, joint: str, inertia: pin.Inertia) -> None:
+        model.appendBodyToJoint(ids[joint], inertia, identity)
+        placed.append((body, joint, inertia.copy()))
+
     B_com = np.array([p.xB, 0.0, p.zB]) - rear_axle
-    model.appendBodyToJoint(ids["pitch"], pin.Inertia(p.mB, B_com, p.inertia_rear_frame()), identity)
+    place("rear_frame", "pitch", pin.Inertia(p.mB, B_com, p.inertia_rear_frame()))
     # The rear frame's mass centre in the paper's sense (welded bodies included): where drag acts.
     rear_frame_com = np.array([p.whipple.xB, 0.0, p.whipple.zB]) - rear_axle
-    model.appendBodyToJoint(ids["rear_wheel"], pin.Inertia(p.mR, np.zeros(3), p.inertia_rear_wheel()), identity)
+    place("rear_wheel", "rear_wheel", pin.Inertia(p.mR, np.zeros(3), p.inertia_rear_wheel()))
     front_frame_com = R_steer.T @ (np.array([p.xH, 0.0, p.zH]) - steer_point)
     IH_local = R_steer.T @ p.inertia_front_frame() @ R_steer
-    model.appendBodyToJoint(ids["steer"], pin.Inertia(p.mH, front_frame_com, IH_local), identity)
-    model.appendBodyToJoint(ids["front_wheel"], pin.Inertia(p.mF, np.zeros(3), p.inertia_front_wheel()), identity)
+    place("front_frame", "steer", pin.Inertia(p.mH, front_frame_com, IH_local))
+    place("front_wheel", "front_wheel", pin.Inertia(p.mF, np.zeros(3), p.inertia_front_wheel()))
     # Extra bodies.  Each joint frame that carries bodies, by what moves with it, as (joint, the frame's
     # rotation and origin in the reference configuration, paper axes): B's and H's are the pitch joint's
     # (world-aligned, at the rear axle) and the steer joint's (turned by R_steer, at steer_point).  A
@@ -150,24 +173,29 @@ def build_tree(p: BicycleParameters) -> BicycleTree:
     # along the body's axis, at the body's point (a revolute joint about z: its angle right-handed about
     # the axis).  A welded body sits on its carrier's joint (Pinocchio adds the inertias of the bodies on
     # one joint), placed as B and H are.
-    frames = {"rear_frame": (ids["pitch"], np.eye(3), rear_axle), "front_frame": (ids["steer"], R_steer, steer_point)}
-    for body in p.bodies:
+    frames = {"rear_frame": ("pitch", np.eye(3), rear_axle), "front_frame": ("steer", R_steer, steer_point)}
+    # The revolute joints in the layout's (depth-first) order, then every body on its carrier.
+    by_name = {b.name: b for b in p.bodies}
+    for body in (*(by_name[n] for n in p.layout.extra), *(b for b in p.bodies if b.joint == "fixed")):
         if body.joint == "revolute":
             parent, R_parent, o_parent = frames[parent_carrier(body, p.bodies)]
             R = axis_frame(np.array(body.axis))
             point = np.array(body.point)
-            ids[body.name] = model.addJoint(parent, pin.JointModelRZ(),
+            ids[body.name] = model.addJoint(ids[parent], pin.JointModelRZ(),
                                             pin.SE3(R_parent.T @ R, R_parent.T @ (point - o_parent)), body.name)
-            frames[body.name] = (ids[body.name], R, point)
+            frames[body.name] = (body.name, R, point)
         joint, R, origin = frames[carrier(body, p.bodies)]
         lever = R.T @ (np.array(body.mass_centre) - origin)
-        model.appendBodyToJoint(joint, pin.Inertia(body.mass, lever, R.T @ body.inertia_tensor() @ R), identity)
+        place(body.name, joint, pin.Inertia(body.mass, lever, R.T @ body.inertia_tensor() @ R))
 
     layout = p.layout
     names = tuple(model.names)[1:]
     assert names == layout.names and model.nq == model.nv == layout.n, names
     for name, jid in ids.items():
         assert model.joints[jid].idx_q == layout.index[name]
+    _check_depth_first(model)
+    order = {b.name: k for k, b in enumerate(p.bodies)}
+    placed = placed[:4] + sorted(placed[4:], key=lambda entry: order[entry[0]])  # the file's order
     masks = {}
     for name, jid in ids.items():
         mask = np.zeros(model.nv)
@@ -182,4 +210,4 @@ def build_tree(p: BicycleParameters) -> BicycleTree:
     row_masks.flags.writeable = False
     return BicycleTree(parameters=p, model=model, joint_ids=ids, rear_frame_com=rear_frame_com,
                        steer_axis_point=steer_point, support_masks=masks,
-                       wheel_support_masks=wheel_masks, constraint_row_masks=row_masks)
+                       wheel_support_masks=wheel_masks, constraint_row_masks=row_masks, body_inertias=tuple(placed))
