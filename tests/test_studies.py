@@ -420,3 +420,113 @@ def test_a_study_names_its_model_as_a_scenario_does(tmp_path):
     (tmp_path / "nul.toml").write_text('model = "a\\u0000b.toml"\n' + LINEAR)
     with pytest.raises(StudyError, match="NUL"):
         load_study(tmp_path / "nul.toml")
+
+
+# ---------------------------------------------------------------------------------------------
+# Studies of assembled models: any body's number by its dotted name
+
+RIDER = ('\n[[bodies]]\nname = "rider"\nattached_to = "rear_frame"\njoint = "fixed"\nmass = {rider_mass!r}\n'
+         'mass_centre = [0.25, 0.0, -1.15]\ninertia = {{ xx = 3.1, yy = 2.9, zz = 1.2, xz = 0.4 }}\n')
+UPPER_BODY = ('\n[[bodies]]\nname = "upper_body"\nattached_to = "rider"\njoint = "revolute"\naxis = [1.0, 0.0, 0.0]\n'
+              'point = [0.3, 0.0, -0.85]\nstiffness = {stiffness!r}\ndamping = 20.0\nmass = 30.0\n'
+              'mass_centre = [0.3, 0.0, -1.2]\ninertia = {{ xx = 1.5, yy = 1.2, zz = 0.8, xz = 0.3 }}\n')
+
+
+def assembled_model(path: Path, rider_mass: float = 40.0, stiffness: float | None = 800.0) -> Path:
+    """The benchmark with a welded rider and (unless ``stiffness`` is None) a sprung upper body on it, as
+    a model file written out with the given values (the study's oracle: no with_values involved)."""
+    text = BENCHMARK.read_text() + RIDER.format(rider_mass=rider_mass)
+    if stiffness is not None:
+        text += UPPER_BODY.format(stiffness=stiffness)
+    path.write_text(text)
+    return path
+
+
+def test_a_nonlinear_study_varies_a_bodys_keys_as_model_files_would(tmp_path):
+    """Each case of a study varying the upper body's stiffness and the rider's mass is the run of a
+    model file with those values written in it, to the bit (the same equations, the same steps)."""
+    from bicycle_mb.motion.scenario import load_scenario
+    from bicycle_mb.motion.simulate import run_scenario
+
+    model = assembled_model(tmp_path / "rider.toml")
+    study_path = tmp_path / "stiffness.toml"
+    study_path.write_text(f'model = "{model.as_posix()}"\nkind = "nonlinear"\n[vary]\n'
+                          '"bodies.upper_body.stiffness" = [400.0, 1600.0]\nbodies.rider.mass = [30.0, 50.0]\n'
+                          '[scenario]\nmode = "constant-energy"\nduration = 0.6\nspeed = 5.0\n'
+                          '[scenario.initial]\nlean_rate = 0.4\nupper_body = 0.05\n')
+    study = load_study(study_path)
+    assert study.model_keys() == ("bodies.upper_body.stiffness", "bodies.rider.mass")
+    run_study(study, tmp_path / "out", scheduler="serial")
+    rows = csv_rows(tmp_path / "out")
+    assert [r["status"] for r in rows] == ["completed"] * 4
+    for row in rows:
+        stiffness, mass = float(row["bodies.upper_body.stiffness"]), float(row["bodies.rider.mass"])
+        case_model = assembled_model(tmp_path / f"case{row['case']}.toml", rider_mass=mass, stiffness=stiffness)
+        scenario = tmp_path / f"case{row['case']}_scenario.toml"
+        scenario.write_text(f'model = "{case_model.as_posix()}"\nmode = "constant-energy"\nduration = 0.6\n'
+                            'speed = 5.0\n[initial]\nlean_rate = 0.4\nupper_body = 0.05\n')
+        result = run_scenario(load_scenario(scenario))
+        assert float(row["max_abs_lean"]) == float(np.max(np.abs(result["lean"])))
+        assert float(row["energy_drift_relative"]) == result.energy_drift_relative
+    # the stiffness changes the motion (the case is not the base model run four times)
+    assert len({row["max_abs_lean"] for row in rows}) == 4
+
+
+def test_a_linear_study_varies_a_welded_bodys_mass_as_appendix_a_of_the_folded_model(tmp_path, capsys):
+    model = assembled_model(tmp_path / "rider.toml", stiffness=None)
+    study_path = tmp_path / "mass.toml"
+    study_path.write_text(f'model = "{model.as_posix()}"\nkind = "linear"\n[vary]\n"bodies.rider.mass" = [20.0, 60.0]\n'
+                          '[speeds]\nfrom = 0.0\nto = 10.0\nn = 21\n')
+    run_study(load_study(study_path), tmp_path / "out", scheduler="serial")
+    rows = csv_rows(tmp_path / "out")
+    for row in rows:
+        case_model = assembled_model(tmp_path / f"case{row['case']}.toml", rider_mass=float(row["bodies.rider.mass"]),
+                                     stiffness=None)
+        assert main(["eig", str(case_model), "--speeds", "0:10:21", "--json"]) == 0
+        eig = json.loads(capsys.readouterr().out)
+        assert row["weave_speed"] == repr(eig["weave_speed"]) and row["capsize_speed"] == repr(eig["capsize_speed"])
+    assert rows[0]["weave_speed"] != rows[1]["weave_speed"]
+
+
+def test_a_bad_body_key_or_value_is_refused_or_fails_its_case(tmp_path):
+    model = assembled_model(tmp_path / "rider.toml")
+    scenario = '[scenario]\nmode = "constant-energy"\nduration = 0.2\nspeed = 5.0\n'
+    cases = {
+        '"bodies.cyclist.mass" = [1.0]': "no such body",  # (not a body of the model)
+        '"bodies.rider.stiffness" = [1.0]': "vary.bodies.rider.stiffness = 1.0: not a number of this model",
+        '"bodies.upper_body.axis.x" = [1.0]': "vary.bodies.upper_body.axis.x",
+    }
+    for vary, expected in cases.items():
+        path = tmp_path / "bad.toml"
+        path.write_text(f'model = "{model.as_posix()}"\nkind = "nonlinear"\n[vary]\n{vary}\n{scenario}')
+        with pytest.raises(StudyError) as info:
+            load_study(path)
+        message = str(info.value)
+        assert str(path) in message and (expected in message or "not a number of this model" in message), message
+    path = tmp_path / "linear.toml"
+    path.write_text(f'model = "{model.as_posix()}"\nkind = "linear"\n[vary]\n"bodies.rider.mass" = [20.0]\n'
+                    '[speeds]\nfrom = 0.0\nto = 1.0\nn = 2\n')
+    with pytest.raises(StudyError, match="extra coordinates .upper_body.*linear study takes Appendix A"):
+        load_study(path)
+    # A value the body cannot take is a failed case naming the key and the value, as a bad symbol is.
+    path.write_text(f'model = "{model.as_posix()}"\nkind = "nonlinear"\n[vary]\n'
+                    f'"bodies.upper_body.damping" = [10.0, -1.0]\n{scenario}')
+    run_study(load_study(path), tmp_path / "out", scheduler="serial")
+    rows = csv_rows(tmp_path / "out")
+    assert [r["status"] for r in rows] == ["completed", "failed"]
+    assert "bodies.upper_body.damping = -1.0" in rows[1]["message"], rows[1]["message"]
+
+
+def test_the_fingerprint_holds_the_bodies_so_resume_cannot_reuse_another_models_results(tmp_path):
+    """Two model files at one path that differ only in a body's number give two digests (a resume
+    compares them)."""
+    text = ('kind = "nonlinear"\n[vary]\nlam = [0.31]\n[scenario]\nmode = "constant-energy"\nduration = 0.2\n'
+            'speed = 5.0\n')
+    digests = []
+    for mass in (40.0, 41.0):
+        model = assembled_model(tmp_path / f"rider{mass}.toml", rider_mass=mass, stiffness=None)
+        model_copy = tmp_path / "rider.toml"
+        model_copy.write_text(model.read_text())
+        (tmp_path / "study.toml").write_text(f'model = "{model_copy.as_posix()}"\n' + text)
+        digests.append(load_study(tmp_path / "study.toml").fingerprint())
+    assert digests[0] != digests[1]

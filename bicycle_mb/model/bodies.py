@@ -33,7 +33,8 @@ from ..errors import ParameterError
 from . import parameter_ranges as ranges
 from .conventions import COORDINATE_NAMES, RATE_NAMES
 
-__all__ = ["ExtraBody", "read_bodies", "fold", "carrier", "parent_carrier", "revolute_names", "WHIPPLE_BODIES", "JOINT_KINDS", "BODY_KEYS"]
+__all__ = ["ExtraBody", "read_bodies", "fold", "carrier", "parent_carrier", "revolute_names", "body_value_keys",
+           "set_body_values", "WHIPPLE_BODIES", "JOINT_KINDS", "BODY_KEYS", "BODY_VALUE_KEYS"]
 
 #: The Whipple bodies an extra body may be attached to, and the benchmark symbol of each.
 WHIPPLE_BODIES = {"rear_frame": "B", "front_frame": "H"}
@@ -94,6 +95,15 @@ class ExtraBody:
         """The rotational inertia about the mass centre, shape (3, 3), paper axes (kg m^2)."""
         xx, yy, zz, xz = self.inertia
         return ranges.planar_tensor(xx, xz, yy, zz)
+
+    def as_table(self) -> dict:
+        """The body as a ``[[bodies]]`` table of a model file (:func:`read_bodies` reads it back)."""
+        table = {"name": self.name, "attached_to": self.attached_to, "joint": self.joint, "mass": self.mass,
+                 "mass_centre": list(self.mass_centre), "inertia": dict(zip(INERTIA_KEYS, self.inertia))}
+        if self.joint == "revolute":
+            table.update(axis=list(self.axis), point=list(self.point), stiffness=self.stiffness,
+                         rest_angle=self.rest_angle, damping=self.damping)
+        return table
 
 
 def _number(table: dict, key: str, where: str, source: str | None) -> float:
@@ -245,6 +255,64 @@ def read_bodies(tables, source: str | None = None) -> tuple[ExtraBody, ...]:
                                  f"scratch holds up to {8 + MAX_REVOLUTE} coordinates)", source=source,
                                  key=f"bodies.{body.name}.joint", value=body.joint)
     return tuple(bodies.values())
+
+
+#: The numbers of a body that a study or an override may set, by the dotted name that follows
+#: ``bodies.<name>.`` (a vector's x and z components by name; its y is 0, and an axis stays a unit vector
+#: so it is not among them).  The last five belong to a revolute joint.
+BODY_VALUE_KEYS = ("mass", "inertia.xx", "inertia.yy", "inertia.zz", "inertia.xz", "mass_centre.x", "mass_centre.z",
+                   "point.x", "point.z", "stiffness", "rest_angle", "damping")
+_COMPONENTS = {"x": 0, "z": 2}
+
+
+def body_value_keys(bodies: tuple[ExtraBody, ...]) -> tuple[str, ...]:
+    """Every ``bodies.<name>.<key>`` of :data:`BODY_VALUE_KEYS` that the model's bodies have."""
+    keys = []
+    for b in bodies:
+        own = BODY_VALUE_KEYS if b.joint == "revolute" else tuple(k for k in BODY_VALUE_KEYS if k not in REVOLUTE_VALUES)
+        keys += [f"bodies.{b.name}.{k}" for k in own]
+    return tuple(keys)
+
+
+REVOLUTE_VALUES = ("point.x", "point.z", "stiffness", "rest_angle", "damping")
+
+
+def set_body_values(bodies: tuple[ExtraBody, ...], values: dict, source: str | None = None) -> tuple[ExtraBody, ...]:
+    """The bodies with some numbers changed: ``values`` maps ``bodies.<name>.<key>`` (``key`` one of
+    :data:`BODY_VALUE_KEYS`) to a number.  The changed bodies are read again as a model file's are, so a
+    value the file could not hold (a negative mass, an inertia that is not positive definite) is
+    refused with the same message.
+
+    Raises
+    ------
+    ParameterError
+        Naming the key and the value: an unknown body or key, or a value the body cannot take.
+    """
+    tables = [b.as_table() for b in bodies]
+    by_name = {t["name"]: t for t in tables}
+    for key, value in values.items():
+        parts = key.split(".")
+        name = parts[1] if len(parts) >= 3 and parts[0] == "bodies" else None
+        if name not in by_name:
+            known = ", ".join(by_name) or "none"
+            raise ParameterError(f"{key} = {value!r}: no such body (the model's extra bodies: {known})", source=source,
+                                 key=key, value=value)
+        table, rest = by_name[name], ".".join(parts[2:])
+        allowed = body_value_keys(tuple(b for b in bodies if b.name == name))
+        if key not in allowed:
+            raise ParameterError(f"{key} = {value!r}: not a number of the body {name} that can be set; it has "
+                                 f"{', '.join(k.split('.', 2)[2] for k in allowed)}", source=source, key=key, value=value)
+        if rest.startswith(("inertia.", "mass_centre.", "point.")):
+            group, part = rest.split(".")
+            if group == "inertia":
+                table["inertia"] = dict(table["inertia"], **{part: value})
+            else:
+                vector = list(table[group])
+                vector[_COMPONENTS[part]] = value
+                table[group] = vector
+        else:
+            table[rest] = value
+    return read_bodies(tables, source)
 
 
 def carrier(body: ExtraBody, bodies: tuple[ExtraBody, ...]) -> str:

@@ -37,7 +37,7 @@ from ..errors import ParameterError, ParameterWarning
 from ..textfile import read_text
 from . import parameter_ranges as ranges
 from .bicycleparameters_txt import parse_bicycleparameters_txt
-from .bodies import ExtraBody, fold, read_bodies, revolute_names
+from .bodies import ExtraBody, body_value_keys, fold, read_bodies, revolute_names, set_body_values
 from .conventions import Layout
 from .composite import composite_quantities
 
@@ -111,6 +111,33 @@ class BicycleParameters:
         """The 26 parameters as a ``{symbol: value}`` dict, in Table 1's order."""
         return {k: getattr(self, k) for k in PARAMETER_NAMES}
 
+    def with_values(self, values: dict, source: str | None = None) -> "BicycleParameters":
+        """A copy with model numbers changed by name: the 26 symbols (``mB``, ``lam`` ...) and the extra
+        bodies' numbers ``bodies.<name>.<key>`` (:data:`bicycle_mb.model.bodies.BODY_VALUE_KEYS`:
+        ``bodies.upper_body.stiffness``, ``bodies.rider.mass`` ...), validated again as a model file's.
+
+        Raises
+        ------
+        ParameterError
+            Naming the key and the value: a key that is neither, or a value the model cannot take.
+        """
+        symbols = {k: v for k, v in values.items() if k in PARAMETER_NAMES}
+        body_values = {k: v for k, v in values.items() if k not in PARAMETER_NAMES}
+        for key, value in body_values.items():
+            if not key.startswith("bodies."):
+                raise ParameterError(f"{key} = {value!r}: not a model key (the 26 symbols {', '.join(PARAMETER_NAMES)}, "
+                                     f"or bodies.<name>.<key> of an extra body)", source=source, key=key, value=value)
+        for key, value in symbols.items():
+            ranges.as_double(key, value, source)
+        changed = self.replace(**symbols) if symbols else self
+        if body_values:
+            changed = replace(changed, bodies=set_body_values(self.bodies, body_values, source))
+        return changed
+
+    def model_keys(self) -> tuple[str, ...]:
+        """Every name :meth:`with_values` takes for this model: the 26 symbols, then its bodies' keys."""
+        return PARAMETER_NAMES + body_value_keys(self.bodies)
+
     def replace(self, **changes) -> "BicycleParameters":
         """A copy with some parameters changed (validated again; the changed ones lose their
         uncertainties)."""
@@ -158,7 +185,8 @@ class BicycleParameters:
         """The coordinates of the lateral subsystem about upright straight running: lean, steer, then
         every revolute body whose axis lies in the plane of symmetry (a body turning about an axis along
         y moves in that plane: it belongs to the longitudinal motion)."""
-        return ("lean", "steer") + tuple(b.name for b in self.bodies if b.joint == "revolute" and b.axis[1] == 0.0)
+        in_plane = {b.name for b in self.bodies if b.joint == "revolute" and b.axis[1] == 0.0}
+        return ("lean", "steer") + tuple(n for n in self.layout.extra if n in in_plane)
 
     @property
     def is_whipple(self) -> bool:

@@ -61,7 +61,7 @@ def run_linear_chunk(chunk: LinearChunk) -> list[CaseRecord]:
     records: list[CaseRecord] = []
     for case, values in chunk.cases:
         try:
-            coeffs = benchmark_coefficients(chunk.parameters.replace(**values))
+            coeffs = benchmark_coefficients(chunk.parameters.with_values(values))
         except _ERRORS as exc:
             records.append(_failed(case, values, str(exc), len(speeds)))
             continue

@@ -3,7 +3,8 @@
 A case's scenario is the study's ``[scenario]`` table with the case's scenario keys set (dotted names),
 validated by :func:`bicycle_mb.motion.scenario.scenario_from_dict` (the scenario files' own parser, so
 every key it knows can be varied) and run by :func:`bicycle_mb.motion.simulate.run_scenario`.  Varied
-model symbols replace the study's parameters (validated again).  Statuses are the run's own, passed
+model keys (symbols and the extra bodies' ``bodies.<name>.<key>``) replace the study's parameters
+(:meth:`~bicycle_mb.model.parameters.BicycleParameters.with_values`, validated again).  Statuses are the run's own, passed
 through; a case that cannot start (invalid values, inconsistent initial conditions) is ``failed``.
 
 Bisection (``[bisect] key, low, high, tolerance``): the largest value of ``key`` in [low, high] for which
@@ -20,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import BicycleError
-from ..model.parameters import PARAMETER_NAMES, BicycleParameters
+from ..model.parameters import BicycleParameters
 from ..motion.scenario import scenario_from_dict
 from .records import COMPLETED, FAILED, CaseRecord
-from .spec import Bisect, set_dotted
+from .spec import Bisect, is_model_key, set_dotted
 
 __all__ = ["NONLINEAR_QUANTITIES", "BISECT_QUANTITIES", "NonlinearChunk", "run_nonlinear_chunk",
            "warm_up_nonlinear"]
@@ -52,14 +53,14 @@ def _run(chunk: NonlinearChunk, values: dict) -> tuple[str, str, dict, bool]:
     """One run with ``values`` set: (status, message, quantities, success)."""
     from ..motion.simulate import run_scenario
 
-    symbols = {k: v for k, v in values.items() if k in PARAMETER_NAMES}
+    model_values = {k: v for k, v in values.items() if is_model_key(k)}
     data = chunk.scenario
     for key, value in values.items():
-        if key not in PARAMETER_NAMES:
+        if not is_model_key(key):
             data = set_dotted(data, key, value)
     empty = dict.fromkeys(NONLINEAR_QUANTITIES)
     try:
-        parameters = chunk.parameters.replace(**symbols) if symbols else chunk.parameters
+        parameters = chunk.parameters.with_values(model_values) if model_values else chunk.parameters
         scenario = scenario_from_dict(data, source=chunk.source, parameters=parameters)
         result = run_scenario(scenario)
     except (BicycleError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:

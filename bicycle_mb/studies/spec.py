@@ -33,12 +33,18 @@ Format (SI units; an unknown key is an error)::
     high = 5.0
     tolerance = 0.01
 
-A varied key is one of the 26 model symbols (``c``, ``lam``, ``mB`` ...) or, in a nonlinear study, any
+A varied key is a model key: one of the 26 model symbols (``c``, ``lam``, ``mB`` ...) or a number of an
+extra body by its dotted name ``bodies.<name>.<key>`` (``bodies.upper_body.stiffness``,
+``bodies.rider.mass``, ``bodies.rider.inertia.xx``; the keys of
+:data:`bicycle_mb.model.bodies.BODY_VALUE_KEYS`), or, in a nonlinear study, any
 scenario key by its dotted name (``speed``, ``initial.lean_rate``, ``loads.drag_area`` ...); TOML's
 dotted keys and quoted names (``"initial.lean_rate" = ...``) are the same thing here.  Scenario keys are
 checked by the scenario parser itself (:func:`bicycle_mb.motion.scenario.scenario_from_dict`), so every
 key it accepts can be varied.  Each varied scenario value (of more than 64, the smallest and largest) is
-checked on its own before anything runs; model symbols only for being finite numbers.  A case whose
+checked on its own before anything runs; model keys for naming a number the model has, and their values
+for being finite numbers.  A linear study takes the Appendix A formulas, so its model is a Whipple
+bicycle in the paper's sense (welded extra bodies are folded in; a model with extra coordinates is
+refused: vary it in a nonlinear study, or run ``eig`` on each variant).  A case whose
 parameter set is invalid (a negative mass, an inertia that breaks the triangle inequality) or whose
 combination of values is invalid is a failed case, not an error.  Every error is a
 :class:`~bicycle_mb.errors.StudyError` naming the study file, the key and the value.
@@ -133,9 +139,9 @@ class Study:
         """``{key: value}`` of one case."""
         return {k: float(v) for k, v in zip(self.keys, self.cases[case])}
 
-    def symbol_keys(self) -> tuple[str, ...]:
-        """The varied keys that are model symbols."""
-        return tuple(k for k in self.keys if k in PARAMETER_NAMES)
+    def model_keys(self) -> tuple[str, ...]:
+        """The varied keys that are model keys (:func:`is_model_key`)."""
+        return tuple(k for k in self.keys if is_model_key(k))
 
     def fingerprint(self) -> str:
         """A digest of everything the results depend on: equal for the same study, whatever the path."""
@@ -144,7 +150,14 @@ class Study:
             "cases": self.cases.tolist(), "speeds": None if self.speeds is None else self.speeds.tolist(),
             "scenario": self.scenario, "bisect": None if self.bisect is None else vars(self.bisect),
         }
+        if self.parameters.bodies:  # only then, so a Whipple study's digest stays what earlier results hold
+            content["bodies"] = [body.as_table() for body in self.parameters.bodies]
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def is_model_key(key: str) -> bool:
+    """True for a key of the model (a symbol or ``bodies.<name>.<key>``), False for a scenario key."""
+    return key in PARAMETER_NAMES or key.startswith("bodies.")
 
 
 def set_dotted(data: dict, key: str, value) -> dict:
@@ -338,12 +351,21 @@ def load_study(path: str | Path) -> Study:
 
     vary = r.table(data, "vary")
     keys, cases, grid = _cases(r, vary)
+    model_keys = parameters.model_keys()
     for key, column in zip(keys, cases.T):
-        if key in PARAMETER_NAMES:
+        if is_model_key(key):
+            if key not in model_keys:
+                bodies = [k for k in model_keys if k.startswith("bodies.")]
+                raise r.error(f"vary.{key}", float(column[0]), "not a number of this model's extra bodies; "
+                              f"they have {', '.join(bodies) if bodies else 'none (the model has no extra body)'}")
             continue
         if kind == "linear":
-            raise r.error(f"vary.{key}", float(column[0]), "a linear study varies model symbols only: "
-                          f"{', '.join(PARAMETER_NAMES)}")
+            raise r.error(f"vary.{key}", float(column[0]), "a linear study varies model keys only: "
+                          f"{', '.join(model_keys)}")
+    if kind == "linear" and not parameters.is_whipple:
+        raise r.error("kind", kind, f"the model {model_value!r} has extra coordinates "
+                      f"({', '.join(parameters.layout.extra)}); a linear study takes Appendix A, which describes "
+                      f"the Whipple bicycle: use kind = \"nonlinear\", or bicycle-mb eig on each variant")
     speeds = scenario = bisect = None
     if kind == "linear":
         for k in ("scenario", "bisect"):
@@ -370,6 +392,8 @@ def load_study(path: str | Path) -> Study:
             raise r.error("scenario.model", scenario["model"], "the study's model is used; remove it")
         if "bisect" in data:
             bisect = _bisect(r, r.table(data, "bisect", ("key", "low", "high", "tolerance")), keys)
+            if is_model_key(bisect.key) and bisect.key not in model_keys:
+                raise r.error("bisect.key", bisect.key, f"not a key of the model; it has {', '.join(model_keys)}")
         _check_scenario(path, model, parameters, scenario, keys, cases, bisect)
     return Study(path=path, description=description, kind=kind, model=model, parameters=parameters, keys=keys,
                  cases=cases, grid=grid, speeds=speeds, scenario=scenario, bisect=bisect)
@@ -394,8 +418,8 @@ def _check_scenario(path: Path, model: Path, parameters: BicycleParameters, scen
     own (the smallest and largest of more than 64), through the scenario parser: its errors name the
     study file, the key and the value."""
     base = {**scenario, "model": str(model)}
-    varied = [(k, cases[:, i]) for i, k in enumerate(keys) if k not in PARAMETER_NAMES]
-    if bisect is not None and bisect.key not in PARAMETER_NAMES:
+    varied = [(k, cases[:, i]) for i, k in enumerate(keys) if not is_model_key(k)]
+    if bisect is not None and not is_model_key(bisect.key):
         varied.append((bisect.key, np.array([bisect.low, bisect.high])))
     for k, column in varied:
         base = _set(path, base, k, float(column[0]))
