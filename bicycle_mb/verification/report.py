@@ -10,6 +10,7 @@ import math
 from ..model.dynamics import MODES
 from ..linear.linearize import MATRIX_NAMES
 from .verify import VerificationReport, digits
+from .small_deviation import MAX_GROWTH
 
 __all__ = ["format_table", "coefficient_table"]
 
@@ -34,6 +35,11 @@ def format_table(report: VerificationReport) -> str:
             coef = c.details.get("eps_squared_coefficient", {})
             extra = (f"; eps^2 coefficient at {coef['eps']:g}: {coef['integrated']:.10g} (integrated), "
                      f"{coef['reference']:.10g} (reference)") if coef else ""
+            T, asked = c.details.get("duration"), c.details.get("requested_duration")
+            if T is not None and asked is not None and T < asked:
+                extra += (f"; runs of {T:.3g} s, not {asked:g} s: the upright motion is unstable at "
+                          f"{c.details['fastest_growth_rate']:.3g} 1/s, and the linear solution may grow at most "
+                          f"{MAX_GROWTH:g}-fold")
             lines.append(f"{c.name}: scaled differences by perturbation ({pairs}); order {c.details['order']:.3f}{extra}")
         case = c.details.get("binding_case")
         if case is not None and "cases" in c.details and case < len(c.details["cases"]):

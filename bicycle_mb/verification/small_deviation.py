@@ -61,6 +61,13 @@ SMALL_DEVIATION_ATOL_PER_EPS = 1e-13
 EPS_CUBIC = 1e-2
 ORDER_RANGE = (1.8, 2.2)
 SAFETY = 10.0
+#: The most the linear solution may grow over the runs, ``exp(max Re lambda T)``: where the upright
+#: motion is unstable faster than ``ln(MAX_GROWTH) / duration`` (a free upper body falls at about 7 1/s)
+#: the runs are shortened to ``T = ln(MAX_GROWTH) / max Re lambda``, so that the perturbed motion stays
+#: small: the eps^2 law's own correction is ``O((eps G)^2)`` relative, 1e-2 at eps = 1e-3 and
+#: ``G = 100``, which moves the fitted order by about 0.004 of its accepted 0.2.  Unstable by less (every
+#: shipped Whipple bicycle is verified at a self-stable speed), the runs keep their duration.
+MAX_GROWTH = 100.0
 
 
 def linear_response(coeffs, speed: float, x0: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -105,7 +112,9 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
     over its :attr:`~bicycle_mb.model.parameters.BicycleParameters.lateral_coordinates`), whose
     coordinates are then the ones compared.
 
-    Returns the sample times, the scaled histories of the lateral coordinates (lean and steer for the
+    The runs last ``duration`` (s), or less where the upright motion is unstable fast
+    (:data:`MAX_GROWTH`).  Returns the duration run, the one asked for and the largest real part of the
+    linear equations' eigenvalues (1/s), the sample times, the scaled histories of the lateral coordinates (lean and steer for the
     Whipple bicycle) ``/ eps`` per mode and perturbation, the linear solution (scaled), for each
     perturbation the largest scaled difference between the modes and between the nonlinear and linear
     solutions, and under ``"cubic"`` the same two differences at :data:`EPS_CUBIC` from both paths with
@@ -121,6 +130,11 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
     else:
         linear_model = np.asarray(state_matrix, float)
     rate = -speed / bicycle.parameters.rR
+    A = linear_model if isinstance(linear_model, np.ndarray) else linear_model.state_matrix(speed)
+    fastest = float(np.linalg.eigvals(A).real.max())
+    requested = duration
+    if fastest * duration > math.log(MAX_GROWTH):
+        duration = math.log(MAX_GROWTH) / fastest
     times = np.linspace(0.0, duration, n_samples)
     x0 = np.zeros(2 * k)
     x0[k] = 1.0  # the lean rate
@@ -154,12 +168,11 @@ def small_deviation_runs(bicycle: Bicycle, *, speed: float, perturbations, durat
             steps = max(steps, n)
         cubic[path] = dict(zip(("modes_difference", "linear_difference"), _differences(hist, linear)))
         cubic[path]["n_steps"] = steps
-    A = linear_model if isinstance(linear_model, np.ndarray) else linear_model.state_matrix(speed)
-    real = [np.linalg.eigvals(A).real.max()]
-    cubic["growth"] = float(max(1.0, math.exp(max(real) * duration)))
+    cubic["growth"] = float(max(1.0, math.exp(fastest * duration)))
     cubic["scale"] = float(np.max(np.abs(linear_full))) + 1.0
     cubic["n_components"] = len(ReducedODE(bicycle, CONSTANT_ENERGY).names)
-    return {"speed": speed, "perturbations": list(perturbations), "times": times, "linear": linear,
+    return {"speed": speed, "perturbations": list(perturbations), "duration": duration,
+            "requested_duration": requested, "fastest_growth_rate": fastest, "times": times, "linear": linear,
             "histories": histories, "modes_difference": modes_diff, "linear_difference": linear_diff,
             "stats": stats, "cubic": cubic}
 
@@ -189,6 +202,8 @@ def small_deviation_checks(small: dict) -> list:
                    "resolved": resolved.tolist(), "step_tolerance": step_tolerance,
                    "digits": [-math.log10(d) if d > 0 else 16.0 for d in diffs], "order": order,
                    "order_range": list(ORDER_RANGE), "order_ok": order_ok,
+                   "duration": small.get("duration"), "requested_duration": small.get("requested_duration"),
+                   "fastest_growth_rate": small.get("fastest_growth_rate"),
                    "eps_squared_coefficient": {"eps": cubic["eps"], "integrated": got / cubic["eps"] ** 2,
                                                "reference": ref / cubic["eps"] ** 2}}
         passed = bool(worst <= threshold and order_ok)
