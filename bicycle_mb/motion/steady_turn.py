@@ -161,6 +161,12 @@ class TurnEquations:
     """
 
     def __init__(self, bicycle: Bicycle):
+        extra = bicycle.parameters.layout.extra
+        if extra:
+            raise SteadyTurnError(
+                f"{bicycle.name}: steady turns hold lean, steer and speed only; this model has extra coordinates "
+                f"({', '.join(extra)}), whose steady angles this version does not solve (weld the joint, "
+                f"joint = \"fixed\", for the turns of the rigid bicycle)")
         self.bicycle = bicycle
         self.rR = bicycle.parameters.rR
         self._loads = Loads()
