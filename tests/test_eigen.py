@@ -408,7 +408,7 @@ def test_characteristic_speeds_are_brentq_roots_to_full_precision():
                            if p.suffix in (".toml", ".txt")):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                coeffs = benchmark_coefficients(load_model(path))
+                coeffs = benchmark_coefficients(load_model(path).frozen)  # a leaning rider's hip locked
             wide, narrow = characteristic_speeds(coeffs, 0.0, 10.0), characteristic_speeds(coeffs, 0.0, 10.0, n=37)
             assert (wide.weave_speed, wide.capsize_speed) == (narrow.weave_speed, narrow.capsize_speed), path.name
     finally:

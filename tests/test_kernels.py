@@ -249,7 +249,7 @@ def test_chain_placement_equals_pinocchio_forward_kinematics(model):
     data = bike.model.createData()
     H = np.zeros((4, 4))
     for _ in range(20):
-        q = rng.uniform(-3.0, 3.0, size=N_COORDINATES)
+        q = rng.uniform(-3.0, 3.0, size=bike.model.nq)
         pin.forwardKinematics(bike.model, data, q)
         kernels.chain_placement(q, ws["front_chain"], ws["front_placements"], ws["front_kinds"], H)
         np.testing.assert_allclose(H, data.oMi[bike.tree.wheel_joint("front")].homogeneous, rtol=0, atol=1e-14)
@@ -294,7 +294,7 @@ def test_chain_placement_equals_the_full_products_bitwise(model):
     chains += [(ws["body_chains"][b, :n], ws["body_placements"][b, :n], ws["body_kinds"][b, :n])
                for b, n in enumerate(ws["body_lengths"])]
     for _ in range(10):
-        q = rng.uniform(-3.0, 3.0, size=N_COORDINATES)
+        q = rng.uniform(-3.0, 3.0, size=bike.model.nq)
         for chain, placements, kinds in chains:
             kernels.chain_placement(q, chain, placements, kinds, H)
             expected = _full_product_placement(q, chain, placements, kinds)
@@ -339,8 +339,8 @@ def test_mass_centre_equals_pinocchio(model):
     rng = np.random.default_rng(40)
     data = bike.model.createData()
     for _ in range(10):
-        q = rng.uniform(-2.0, 2.0, size=N_COORDINATES)
-        v, a = rng.normal(size=N_COORDINATES) * 5, rng.normal(size=N_COORDINATES) * 20
+        q = rng.uniform(-2.0, 2.0, size=bike.model.nq)
+        v, a = rng.normal(size=bike.model.nv) * 5, rng.normal(size=bike.model.nv) * 20
         pin.computeJointJacobians(bike.model, data, q)
         z, az = kernels.mass_centre_z(q, v, a, data.J, w["body_chains"], w["body_lengths"], w["body_placements"],
                                       w["body_kinds"], w["body_masses"], w["body_levers"], np.zeros(64))

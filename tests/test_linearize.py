@@ -1,5 +1,6 @@
 """The finite-difference linearizer against the analytic Appendix A coefficients, and its error bound."""
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,13 +11,25 @@ from bicycle_mb import LinearCoefficients, benchmark_coefficients
 from bicycle_mb.linear.bound_check import bound_ratios, extended_coefficients
 from bicycle_mb.linear.linearize import MATRIX_NAMES, central_difference, linearize
 from bicycle_mb.model.dynamics import MODES, Bicycle
+from bicycle_mb.model.parameters import load_model
 from bicycle_mb.model.random_bicycles import random_parameters
 from bicycle_mb.model.reduced_ode import ReducedODE
 from bicycle_mb.verification.verify import relative_errors
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 # Every shipped bicycle: the two benchmarks and the measured BicycleParameters bicycles.
-MODEL_FILES = sorted(p.name for p in MODELS.iterdir() if p.suffix in (".toml", ".txt"))
+
+
+def _appendix_a_models() -> list[str]:
+    """The shipped files Appendix A describes (not the leaning riders, whose hip adds a coordinate:
+    tests/test_rider_lean.py checks those against BicycleParameters)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return [name for name in sorted(p.name for p in MODELS.iterdir() if p.suffix in (".toml", ".txt"))
+                if load_model(MODELS / name).is_whipple]
+
+
+MODEL_FILES = _appendix_a_models()
 
 # Issue target: every nonzero coefficient to 1e-13 relative, zero ones below 1e-13 of their matrix's
 # largest entry.  Measured worst: 3.8e-15 (benchmark), 1.6e-14 (simplified), 2e-15 to 4.5e-15 (the

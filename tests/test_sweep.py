@@ -61,7 +61,8 @@ def _assert_same_reading(sparse, dense):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_bicycles_sparse_equals_dense(name):
-    coeffs = benchmark_coefficients(load_model(MODELS / name))
+    # Appendix A of each shipped bicycle, a leaning rider's joint locked (its rigid-rider bicycle).
+    coeffs = benchmark_coefficients(load_model(MODELS / name).frozen)
     for v_min, v_max, n in RANGES:
         sparse = characteristic_speeds(coeffs, v_min, v_max, n)
         assert sparse == characteristic_speeds(coeffs, v_min, v_max, n, coarse_step=1)

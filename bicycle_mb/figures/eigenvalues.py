@@ -19,7 +19,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from ..errors import BicycleError  # noqa: E402
 from ..linear.eigen import EigenResult  # noqa: E402
 
-__all__ = ["MODE_COLORS", "UNNAMED_COLOR", "draw_eigenvalues", "plot_eigenvalues", "plot_numerical_eigenvalues",
+__all__ = ["MODE_COLORS", "UNNAMED_COLOR", "draw_eigenvalues", "draw_numerical_eigenvalues", "plot_eigenvalues",
+           "plot_numerical_eigenvalues",
            "supported_formats"]
 
 #: Colour of each mode in every figure.
@@ -175,32 +176,38 @@ def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Pat
     return path
 
 
+def draw_numerical_eigenvalues(ax, result) -> None:
+    """Draw a :class:`bicycle_mb.linear.numerical_eigen.NumericalEigen` on ``ax``: real parts as dots
+    (black), imaginary parts of the complex ones as small grey dots, the self-stable ranges shaded and
+    the crossing speeds marked.  (Unnamed: a model with extra coordinates has no Appendix A branches to
+    name.)"""
+    v = np.repeat(result.speeds, result.eigenvalues.shape[1])
+    ev = result.eigenvalues.ravel()
+    for k, (a, b) in enumerate(result.stable_range):
+        ax.axvspan(a, b, color="tab:green", alpha=0.12, lw=0, label="self-stable" if k == 0 else None)
+    complex_ = ev.imag != 0
+    ax.plot(v[complex_], np.abs(ev.imag[complex_]), ".", ms=2.5, color=UNNAMED_COLOR, label="|imaginary part|")
+    ax.plot(v, ev.real, ".", ms=3.0, color="k", label="real part")
+    for c in result.crossings:
+        kind = "a real eigenvalue" if c["kind"] == "real" else "a complex pair"
+        ax.axvline(c["speed"], color="tab:red" if c["kind"] == "real" else "tab:blue", lw=0.8, ls="--",
+                   label=f"v = {c['speed']:.4f} m/s: {kind} crosses zero")
+    ax.axhline(0.0, color="0.3", lw=0.6)
+    ax.set_xlabel("forward speed v (m/s)")
+    ax.set_ylabel("eigenvalues (1/s)")
+    finite = ev[np.isfinite(ev)]
+    if finite.size:  # every oscillation shown; the fast real (castering-like) ones may leave the bottom
+        top = 1.05 * max(1.0, float(np.abs(finite.imag).max()), float(finite.real.max()))
+        ax.set_ylim(max(float(finite.real.min()), -top) - 0.5, top)
+
+
 def plot_numerical_eigenvalues(result, path, title: str | None = None) -> Path:
-    """The eigenvalues of a :class:`bicycle_mb.linear.numerical_eigen.NumericalEigen` against speed: real
-    parts as dots (black), imaginary parts of the complex ones as small grey dots, the self-stable ranges
-    shaded and the crossing speeds marked.  (Unnamed: a model with extra coordinates has no Appendix A
-    branches to name.)"""
+    """The eigenvalues of a :class:`bicycle_mb.linear.numerical_eigen.NumericalEigen` against speed
+    (:func:`draw_numerical_eigenvalues`), written to a file."""
     path = _output_path(path)
     fig, ax = plt.subplots(figsize=(7.0, 4.8), layout="constrained")
     try:
-        v = np.repeat(result.speeds, result.eigenvalues.shape[1])
-        ev = result.eigenvalues.ravel()
-        for k, (a, b) in enumerate(result.stable_range):
-            ax.axvspan(a, b, color="tab:green", alpha=0.12, lw=0, label="self-stable" if k == 0 else None)
-        complex_ = ev.imag != 0
-        ax.plot(v[complex_], np.abs(ev.imag[complex_]), ".", ms=2.5, color=UNNAMED_COLOR, label="|imaginary part|")
-        ax.plot(v, ev.real, ".", ms=3.0, color="k", label="real part")
-        for c in result.crossings:
-            kind = "a real eigenvalue" if c["kind"] == "real" else "a complex pair"
-            ax.axvline(c["speed"], color="tab:red" if c["kind"] == "real" else "tab:blue", lw=0.8, ls="--",
-                       label=f"v = {c['speed']:.4f} m/s: {kind} crosses zero")
-        ax.axhline(0.0, color="0.3", lw=0.6)
-        ax.set_xlabel("forward speed v (m/s)")
-        ax.set_ylabel("eigenvalues (1/s)")
-        finite = ev[np.isfinite(ev)]
-        if finite.size:  # every oscillation shown; the fast real (castering-like) ones may leave the bottom
-            top = 1.05 * max(1.0, float(np.abs(finite.imag).max()), float(finite.real.max()))
-            ax.set_ylim(max(float(finite.real.min()), -top) - 0.5, top)
+        draw_numerical_eigenvalues(ax, result)
         ax.set_title(title or f"{result.model}: eigenvalues of the lateral state matrix (numerical)", fontsize=10)
         fig.legend(fontsize=8, loc="outside lower center", ncols=2)
         fig.savefig(path, dpi=150)
