@@ -1,6 +1,8 @@
 """``eig --control FILE`` and ``linearize --control FILE``: the closed loop of the linearized
-equations with a ``[control]`` steer-torque law (any TOML file with a ``[control]`` table, a scenario
-included)."""
+equations with a ``[control]`` torque law (any TOML file with a ``[control]`` table, a scenario
+included).  A plain Whipple bicycle closes Appendix A's equations; a model with extra coordinates
+closes its numerical lateral state matrix (``A + B [P D]``, :func:`bicycle_mb.linear.closed_loop.state_closed_loop`),
+with a law that may read its extra coordinates and drive a joint (a rider's hip)."""
 
 from __future__ import annotations
 
@@ -9,17 +11,19 @@ import math
 
 import numpy as np
 
-from ..linear.analytic import benchmark_coefficients
 import sys
 
+from ..errors import ScenarioError
+from ..linear.analytic import benchmark_coefficients
 from ..motion.scenario_loads import load_control_file
 from .registry import PROG, format_complex, model_path, print_json, read_model
 
 __all__ = ["CONTROL_HELP", "run_closed_loop_eig", "run_closed_loop_linearize"]
 
 CONTROL_HELP = ("TOML file with a [control] table (a scenario file will do): use the closed loop of the "
-                "linearized equations with its steer-torque law T = k_lean (lean - reference_lean) + "
-                "k_lean_rate lean_rate + k_steer steer + k_steer_rate steer_rate (N m)")
+                "linearized equations with its torque law T = k_lean (lean - reference_lean) + "
+                "k_lean_rate lean_rate + k_steer steer + k_steer_rate steer_rate (N m), plus gains on an "
+                "assembled model's extra coordinates, on the steer or the joint named by control.actuator")
 
 
 def _law_and_model(args):
@@ -39,18 +43,47 @@ def _gains(law) -> dict:
     """The law's settings for the output; ``saturation`` None where there is none (JSON has no inf)."""
     gains = {k: getattr(law, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean")}
     gains["saturation"] = law.saturation if math.isfinite(law.saturation) else None
+    if not law.is_steer_law:
+        gains["actuator"] = law.actuator
+        for name, angle_gain, rate_gain in law.extra:
+            gains[name], gains[f"{name}_rate"] = angle_gain, rate_gain
     return gains
 
 
-def _stable_ranges(coeffs, law, speeds: np.ndarray, eigs: np.ndarray) -> list[list[float]]:
+def _checked(law, control_file, parameters):
+    """The law, checked against the model it closes: its extra gains and actuator must be the model's
+    lateral coordinates (ScenarioError naming the control file, key and value otherwise)."""
+    lateral = parameters.lateral_coordinates
+    for name, angle_gain, _ in law.extra:
+        if name not in lateral:
+            raise ScenarioError(f"{control_file}: control.gains.{name} = {angle_gain!r}: {parameters.name} has no "
+                                f"lateral coordinate {name!r} (its lateral coordinates: {', '.join(lateral)})")
+    if law.actuator != "steer" and law.actuator not in lateral:
+        raise ScenarioError(f"{control_file}: control.actuator = {law.actuator!r}: {parameters.name} has no lateral "
+                            f"joint {law.actuator!r} (its lateral coordinates: {', '.join(lateral)})")
+    return law
+
+
+def _numerical_eigenvalues(bike, law, speeds):
+    """Closed-loop eigenvalues (sorted by real part, then imaginary) of an assembled model at each speed."""
+    from ..linear.closed_loop import state_closed_loop
+    from ..linear.state_matrix import lateral_state_matrix
+
+    def eig(v: float) -> np.ndarray:
+        ev = np.linalg.eigvals(state_closed_loop(lateral_state_matrix(bike, speed=float(v)), law))
+        return ev[np.lexsort((ev.imag, ev.real))]
+
+    return eig, np.array([eig(v) for v in speeds])
+
+
+def _stable_ranges(eig, speeds: np.ndarray, eigs: np.ndarray) -> list[list[float]]:
     """Speed intervals where every closed-loop eigenvalue has a negative real part: runs of sampled
-    speeds, each end refined to where the largest real part crosses zero (brentq)."""
+    speeds, each end refined to where the largest real part crosses zero (brentq); ``eig(v)`` gives the
+    eigenvalues at one speed."""
     from scipy.optimize import brentq  # (here: scipy.optimize alone would double the light commands' start-up)
 
-    from ..linear.closed_loop import closed_loop_eigenvalues
-
     def margin(v: float) -> float:
-        return float(closed_loop_eigenvalues(coeffs, law, [v]).real.max())
+        return float(np.max(eig(v).real))
 
     stable = eigs.real.max(axis=1) < 0
     ranges, k = [], 0
@@ -73,24 +106,42 @@ def run_closed_loop_eig(args: argparse.Namespace) -> int:
 
     law, model = _law_and_model(args)
     params = read_model(model)
-    coeffs = benchmark_coefficients(params)
+    law = _checked(law, args.control, params)
     speeds = np.asarray(args.speeds, dtype=float)
-    eigs = closed_loop_eigenvalues(coeffs, law, speeds)
-    ranges = _stable_ranges(coeffs, law, speeds, eigs)
+    if params.is_whipple and law.is_steer_law:
+        coeffs = benchmark_coefficients(params)
+        method, n = "analytic", 4
+
+        def eig(v):
+            return closed_loop_eigenvalues(coeffs, law, [v])[0]
+
+        eigs = closed_loop_eigenvalues(coeffs, law, speeds)
+    else:
+        from ..model.dynamics import Bicycle
+
+        method, n = "numerical", 2 * len(params.lateral_coordinates)
+        eig, eigs = _numerical_eigenvalues(Bicycle(params), law, speeds)
+    ranges = _stable_ranges(eig, speeds, eigs)
     if args.plot:
         from ..figures.closed_loop import plot_closed_loop_eigenvalues
 
         plot_closed_loop_eigenvalues(speeds, eigs, args.plot, ranges,
                                      title=f"{params.name}: closed loop with {args.control}")
     if args.json:
-        print_json({"model": params.name, "control": _gains(law), "speeds": speeds.tolist(),
+        print_json({"model": params.name, "method": method, "coordinates": list(params.lateral_coordinates),
+                    "control": _gains(law), "speeds": speeds.tolist(),
                     "eigenvalues": [[[float(z.real), float(z.imag)] for z in row] for row in eigs],
                     "stable_range": ranges})
         return 0
     print(f"model: {params.name} ({params.path or 'embedded'}); control: {args.control}")
-    print("closed-loop eigenvalues (1/s) of M s^2 + (v C1 - D) s + g K0 + v^2 K2 - P, sorted by real part; "
-          f"gains {_gains(law)}")
-    print(f"{'v (m/s)':>10}  " + "  ".join(f"{'eigenvalue ' + str(i + 1):>36}" for i in range(4)))
+    if method == "analytic":
+        print("closed-loop eigenvalues (1/s) of M s^2 + (v C1 - D) s + g K0 + v^2 K2 - P, sorted by real part; "
+              f"gains {_gains(law)}")
+    else:
+        print(f"closed-loop eigenvalues (1/s) of A + B [P D], the numerical lateral state matrix of "
+              f"({', '.join(params.lateral_coordinates)}) and their rates closed by the law, sorted by real part; "
+              f"gains {_gains(law)}")
+    print(f"{'v (m/s)':>10}  " + "  ".join(f"{'eigenvalue ' + str(i + 1):>36}" for i in range(n)))
     for v, row in zip(speeds, eigs):
         print(f"{v:>10.6g}  " + "  ".join(f"{format_complex(z):>36}" for z in row))
     print()
@@ -109,24 +160,38 @@ def run_closed_loop_linearize(args: argparse.Namespace) -> int:
 
     law, model = _law_and_model(args)
     bike = Bicycle.from_file(model_path(model))
+    law = _checked(law, args.control, bike.parameters)
     numeric, error = numerical_closed_loop(bike, law, speed=args.speed, mode=args.mode, step=args.step,
                                            levels=args.levels)
-    analytic = closed_loop_state_matrix(benchmark_coefficients(bike.parameters), law, args.speed)
-    difference = float(np.max(np.abs(numeric - analytic)))
-    eig_n, eig_a = np.linalg.eigvals(numeric), np.linalg.eigvals(analytic)
+    if bike.parameters.is_whipple and law.is_steer_law:
+        reference = closed_loop_state_matrix(benchmark_coefficients(bike.parameters), law, args.speed)
+        state, method = list(STATE_NAMES), "analytic"
+        what = "the analytic closed loop from M, C1, K0, K2 and the gains"
+    else:
+        from ..linear.closed_loop import state_closed_loop
+        from ..linear.state_matrix import lateral_state_matrix
+
+        matrix = lateral_state_matrix(bike, speed=args.speed, mode=args.mode, step=args.step, levels=args.levels)
+        reference = state_closed_loop(matrix, law)
+        state, method = list(matrix.state_names), "numerical"
+        what = "A + B [P D] from the open-loop lateral state matrix and the gains"
+    difference = float(np.max(np.abs(numeric - reference)))
+    eig_n, eig_a = np.linalg.eigvals(numeric), np.linalg.eigvals(reference)
     if args.json:
-        print_json({"model": bike.name, "mode": args.mode, "speed": args.speed, "control": _gains(law),
-                    "state": list(STATE_NAMES), "numerical": numeric.tolist(), "error_estimate": error.tolist(),
-                    "analytic": analytic.tolist(), "max_difference": difference,
+        print_json({"model": bike.name, "mode": args.mode, "speed": args.speed, "method": method,
+                    "control": _gains(law), "state": state, "numerical": numeric.tolist(),
+                    "error_estimate": error.tolist(), "analytic" if method == "analytic" else "open_loop_closed":
+                    reference.tolist(), "max_difference": difference,
                     "eigenvalues": [[float(z.real), float(z.imag)] for z in np.sort_complex(eig_n)]})
         return 0
     print(f"{bike.name}: closed loop with {args.control}, {args.mode} linearization at v = {args.speed:g} m/s")
-    print(f"state matrix of [{', '.join(STATE_NAMES)}] (1/s, 1/s^2): finite differences of the nonlinear model "
-          f"(+- error estimate) and the analytic closed loop from M, C1, K0, K2 and the gains")
-    for i, name in enumerate(STATE_NAMES):
-        cells = "  ".join(f"{numeric[i, j]: .12e} (+-{error[i, j]:.0e})" for j in range(4))
-        print(f"  {name:<10} {cells}")
-    print(f"largest difference from the analytic closed loop: {difference:.3g}")
+    print(f"state matrix of [{', '.join(state)}] (1/s, 1/s^2): finite differences of the nonlinear closed loop "
+          f"(+- error estimate) and {what}")
+    for i, name in enumerate(state):
+        cells = "  ".join(f"{numeric[i, j]: .12e} (+-{error[i, j]:.0e})" for j in range(len(state)))
+        print(f"  {name:<16} {cells}")
+    label = "analytic" if method == "analytic" else "A + B [P D]"
+    print(f"largest difference from {label}: {difference:.3g}")
     print("eigenvalues (1/s): " + ", ".join(format_complex(z) for z in np.sort_complex(eig_n))
-          + f"  (analytic: {', '.join(format_complex(z) for z in np.sort_complex(eig_a))})")
+          + f"  ({label}: {', '.join(format_complex(z) for z in np.sort_complex(eig_a))})")
     return 0

@@ -2,11 +2,14 @@
 linear steer-torque law (PD) of scenarios' ``[control]`` tables.
 
 A controller is any callable ``controller(t, state) -> {"steer_torque": T, "lean_torque": L}`` (N m;
-either key may be left out).  ``state`` maps names to values at the evaluated state: the eight
+either key may be left out; on an assembled model also ``"<joint>_torque"`` for a revolute body's
+joint, ``"upper_body_torque"``).  ``state`` maps names to values at the evaluated state: the eight
 coordinates of :mod:`bicycle_mb.model.conventions` (rad, m), an assembled model's extra ones, and their
-rates ``<name>_rate`` (rad/s, m/s).  The torques are added to the applied ones (steer torque between the frames about the steer
-axis, lean torque on the rear frame about its heading axis; signs of the paper: positive to the
-right).  The integrator sees the closed loop as one smooth system.
+rates ``<name>_rate`` (rad/s, m/s).  The torques are added to the applied ones (steer torque between the
+frames about the steer axis, lean torque on the rear frame about its heading axis, a joint torque on the
+body about its joint's axis and its reaction on the parent; signs of the paper: positive to the right,
+a joint's by the right-hand rule about its axis).  The integrator sees the closed loop as one smooth
+system.
 """
 
 from __future__ import annotations
@@ -20,10 +23,12 @@ import numpy as np
 from ..errors import BicycleError
 from .conventions import INDEX, WHIPPLE_LAYOUT, Layout, describe_configuration
 
-__all__ = ["StateView", "PDController", "ControllerError", "CONTROL_OUTPUTS", "controller_torques"]
+__all__ = ["StateView", "PDController", "ControllerError", "CONTROL_OUTPUTS", "controller_torques", "STEER"]
 
-#: The torques a controller may return.
+#: The torques a controller may return (and ``<joint>_torque`` on an assembled model).
 CONTROL_OUTPUTS = ("lean_torque", "steer_torque")
+#: The default actuator of a :class:`PDController`: the steer torque.
+STEER = "steer"
 
 
 class ControllerError(BicycleError):
@@ -60,13 +65,16 @@ class StateView(Mapping):
 
 @dataclass(frozen=True)
 class PDController:
-    """Steer torque from the lean and steer and their rates, with no hidden sign::
+    """One torque from the lean and steer, any extra coordinates, and their rates, with no hidden sign::
 
-        T = lean * (lean_angle - reference_lean) + lean_rate * lean_angle' + steer * steer_angle
-            + steer_rate * steer_angle'
+        u = lean * (lean_angle - reference_lean) + lean_rate * lean_angle' + steer * steer_angle
+            + steer_rate * steer_angle' + sum over extra: angle_gain * angle + rate_gain * angle'
 
-    clipped to ``[-saturation, saturation]``.  Gains in N m/rad (``lean``, ``steer``) and N m s/rad
-    (``lean_rate``, ``steer_rate``); ``reference_lean`` in rad; ``saturation`` in N m (inf: none).
+    clipped to ``[-saturation, saturation]``, applied by ``actuator``: ``"steer"`` (the steer torque) or
+    the name of a revolute body (the torque at its joint: a rider's hip torque).  Gains in N m/rad
+    (``lean``, ``steer``, an extra angle's) and N m s/rad (the rates'); ``reference_lean`` in rad;
+    ``saturation`` in N m (inf: none).  ``extra`` holds ``(coordinate, angle_gain, rate_gain)`` per extra
+    coordinate the law reads (an assembled model's, :mod:`bicycle_mb.model.bodies`).
     """
 
     lean: float = 0.0
@@ -75,6 +83,8 @@ class PDController:
     steer_rate: float = 0.0
     reference_lean: float = 0.0
     saturation: float = math.inf
+    actuator: str = STEER
+    extra: tuple = ()
 
     def __post_init__(self):
         for name in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean"):
@@ -82,19 +92,60 @@ class PDController:
                 raise ValueError(f"{name} = {getattr(self, name)!r} must be finite")
         if not self.saturation > 0:
             raise ValueError(f"saturation = {self.saturation!r} must be positive (inf for none)")
+        if not isinstance(self.actuator, str) or not self.actuator:
+            raise ValueError(f"actuator = {self.actuator!r} must be 'steer' or a revolute body's name")
+        extra = tuple(tuple(term) for term in self.extra)
+        for term in extra:
+            if not (len(term) == 3 and isinstance(term[0], str) and all(math.isfinite(g) for g in term[1:])):
+                raise ValueError(f"extra: {term!r} must be (coordinate, finite angle gain, finite rate gain)")
+        names = [term[0] for term in extra]
+        if len(set(names)) != len(names) or {"lean", "steer"} & set(names):
+            raise ValueError(f"extra: {names!r}: each extra coordinate at most once, not lean or steer")
+        object.__setattr__(self, "extra", tuple((n, float(a), float(r)) for n, a, r in extra))
 
-    def __call__(self, t: float, state: Mapping) -> dict:
+    @property
+    def is_steer_law(self) -> bool:
+        """True for the Whipple law: the steer torque from lean and steer alone (what the compiled row
+        pass and Appendix A's closed loop take)."""
+        return self.actuator == STEER and not self.extra
+
+    def coordinates(self) -> tuple[str, ...]:
+        """The coordinates the law reads beyond lean and steer, and its actuator if that is a joint."""
+        names = tuple(n for n, _, _ in self.extra)
+        return names + ((self.actuator,) if self.actuator != STEER and self.actuator not in names else ())
+
+    def value(self, state: Mapping) -> float:
+        """The law's torque (N m) at ``state`` (a mapping by name, :class:`StateView`), saturated."""
         torque = (self.lean * (state["lean"] - self.reference_lean) + self.lean_rate * state["lean_rate"]
                   + self.steer * state["steer"] + self.steer_rate * state["steer_rate"])
-        return {"steer_torque": min(max(torque, -self.saturation), self.saturation)}
+        for name, angle_gain, rate_gain in self.extra:
+            torque += angle_gain * state[name] + rate_gain * state[f"{name}_rate"]
+        return min(max(torque, -self.saturation), self.saturation)
 
-    def feedback_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The unsaturated law as ``f = P q + D q' + f0`` on ``q = [lean, steer]``, ``f = [lean torque,
-        steer torque]``: returns ``P`` (N m/rad), ``D`` (N m s/rad), ``f0`` (N m), each for the
-        linearized equations ``M q'' + v C1 q' + (g K0 + v^2 K2) q = f``."""
-        P = np.array([[0.0, 0.0], [self.lean, self.steer]])
-        D = np.array([[0.0, 0.0], [self.lean_rate, self.steer_rate]])
-        f0 = np.array([0.0, -self.lean * self.reference_lean])
+    def __call__(self, t: float, state: Mapping) -> dict:
+        key = "steer_torque" if self.actuator == STEER else f"{self.actuator}_torque"
+        return {key: self.value(state)}
+
+    def feedback_matrices(self, coordinates: tuple = ("lean", "steer")) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The unsaturated law as ``f = P q + D q' + f0`` on ``q = coordinates`` (default lean and steer;
+        an assembled model's lateral coordinates), ``f`` the torques on them (the lean torque, the
+        steer torque, the joints' torques): returns ``P`` (N m/rad), ``D`` (N m s/rad), ``f0`` (N m).
+        For the linearized equations ``M q'' + v C1 q' + (g K0 + v^2 K2) q = f`` (or ``z' = A z + B f``).
+        Raises ValueError if the law reads or drives a coordinate not in ``coordinates``."""
+        index = {name: i for i, name in enumerate(coordinates)}
+        missing = [n for n in ("lean", "steer") + self.coordinates() if n not in index]
+        if missing:
+            raise ValueError(f"the control law reads or drives {missing[0]!r}, not one of the lateral coordinates "
+                             f"{', '.join(coordinates)}")
+        k = len(coordinates)
+        row = index["steer" if self.actuator == STEER else self.actuator]
+        P, D, f0 = np.zeros((k, k)), np.zeros((k, k)), np.zeros(k)
+        P[row, index["lean"]], P[row, index["steer"]] = self.lean, self.steer
+        D[row, index["lean"]], D[row, index["steer"]] = self.lean_rate, self.steer_rate
+        for name, angle_gain, rate_gain in self.extra:
+            P[row, index[name]] += angle_gain
+            D[row, index[name]] += rate_gain
+        f0[row] = -self.lean * self.reference_lean
         return P, D, f0
 
 
@@ -102,31 +153,35 @@ _I_LEAN, _I_STEER = INDEX["lean"], INDEX["steer"]
 
 
 def controller_torques(controller, t: float, q: np.ndarray, qdot: np.ndarray, x: float, y: float,
-                       layout: Layout = WHIPPLE_LAYOUT) -> tuple[float, float]:
+                       layout: Layout = WHIPPLE_LAYOUT) -> tuple[float, float, tuple]:
     """The lean and steer torques (N m) of ``controller`` at the evaluated state ``q``, ``qdot`` (the rear
-    contact at ``x``, ``y``).  Raises ControllerError if the controller fails or returns anything but
-    finite torques."""
-    unknown = ()
-    if type(controller) is PDController:  # the scenarios' law: the same formula, without the mapping
+    contact at ``x``, ``y``), and its joint torques as ``((index in q, N m), ...)`` (empty for a law on
+    the steer).  Raises ControllerError if the controller fails or returns anything but finite torques
+    on the model's joints."""
+    unknown, joints = (), ()
+    if type(controller) is PDController and controller.is_steer_law:  # the scenarios' law, without the mapping
         c = controller
         lean = 0.0
         steer = (c.lean * (q[_I_LEAN] - c.reference_lean) + c.lean_rate * qdot[_I_LEAN] + c.steer * q[_I_STEER]
                  + c.steer_rate * qdot[_I_STEER])
         steer = min(max(steer, -c.saturation), c.saturation)
     else:
+        outputs = CONTROL_OUTPUTS + tuple(f"{n}_torque" for n in layout.extra)
         try:
             out = controller(t, StateView(q, qdot, x, y, layout))
             lean = float(out.get("lean_torque", 0.0))
             steer = float(out.get("steer_torque", 0.0))
-            unknown = [k for k in out if k not in CONTROL_OUTPUTS]
+            unknown = [k for k in out if k not in outputs]
+            joints = tuple((layout.index[n], float(out[f"{n}_torque"])) for n in layout.extra if f"{n}_torque" in out)
         except ControllerError:
             raise
         except Exception as exc:  # the user's code: report what it raised, with the time
             raise ControllerError(f"the controller failed at t = {t:.6g} s: {type(exc).__name__}: {exc}") from None
-    if unknown:
-        raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
-                              f"{' and '.join(CONTROL_OUTPUTS)} (N m)")
-    if not (math.isfinite(lean) and math.isfinite(steer)):
-        raise ControllerError(f"the controller returned lean_torque = {lean!r}, steer_torque = {steer!r} N m at "
-                              f"t = {t:.6g} s ({describe_configuration(q)}): torques must be finite")
-    return lean, steer
+        if unknown:
+            raise ControllerError(f"the controller returned {unknown[0]!r}; it may return "
+                                  f"{', '.join(outputs[:-1])} and {outputs[-1]} (N m)")
+    if not (math.isfinite(lean) and math.isfinite(steer) and all(math.isfinite(v) for _, v in joints)):
+        raise ControllerError(f"the controller returned lean_torque = {lean!r}, steer_torque = {steer!r}"
+                              + "".join(f", {layout.names[i]}_torque = {v!r}" for i, v in joints)
+                              + f" N m at t = {t:.6g} s ({describe_configuration(q)}): torques must be finite")
+    return lean, steer, joints

@@ -333,13 +333,15 @@ class ReducedODE:
         """``tau`` plus the controller's torques at the evaluated state; raises ControllerError if the
         controller fails or returns anything but finite torques."""
         ws = self._ws[0]
-        lean, steer = controller_torques(self.controller, t, self._q, self._qdot, float(ws["x0"]), float(ws["y0"]),
-                                         self.layout)
+        lean, steer, joints = controller_torques(self.controller, t, self._q, self._qdot, float(ws["x0"]),
+                                                 float(ws["y0"]), self.layout)
         self._control = (lean, steer)
         controlled = self._control_tau
         controlled[:] = tau
         controlled[_I_LEAN] += lean
         controlled[_I_STEER] += steer
+        for i, torque in joints:
+            controlled[i] += torque
         return controlled
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -453,10 +455,10 @@ class ReducedODE:
     def rows_in_one_pass(self) -> bool:
         """Whether :meth:`output_rows` takes this system's states: its :attr:`loads` (fixed, not a
         schedule) apply none, its model has no joint spring or damper and its :attr:`controller` is None or a
-        :class:`~bicycle_mb.model.control.PDController`."""
+        :class:`~bicycle_mb.model.control.PDController` on the steer alone (``is_steer_law``)."""
         loads, controller = self.loads, self.controller
         return (self._free_of_loads and not callable(loads) and (loads is NO_LOADS or not loads.any)
-                and (controller is None or type(controller) is PDController))
+                and (controller is None or (type(controller) is PDController and controller.is_steer_law)))
 
     def output_rows(self, t: np.ndarray, y: np.ndarray, pitch: np.ndarray, rows: np.ndarray,
                     first_column: int = 0) -> np.ndarray:

@@ -216,7 +216,9 @@ class Scenario:
                       **{f"{s.load}_series": s.as_dict() for s in self.series}},
             "control": None if self.control is None else {"kind": "pd", **{
                 k: getattr(self.control, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean",
-                                                      "saturation")}},
+                                                      "saturation")}, **({} if self.control.is_steer_law else {
+                "actuator": self.control.actuator,
+                "extra_gains": {n: {"angle": a, "rate": r} for n, a, r in self.control.extra}})},
             "integrator": {"method": self.method, "rtol": self.rtol, "atol": self.atol, "max_step": self.max_step},
             "output": {"sample_interval": self.sample_interval, "plots": self.plots},
         }
@@ -392,7 +394,7 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
     forces = parse_forces(path, t_loads["force"]) if "force" in t_loads else ()
     series = tuple(parse_series(path, t_loads[f"{load}_series"], load)
                    for load in ("steer_torque", "lean_torque") if f"{load}_series" in t_loads)
-    control = parse_control(path, data["control"]) if "control" in data else None
+    control = parse_control(path, data["control"], parameters.layout) if "control" in data else None
 
     t_int = r.table(data, "integrator")
     if "method" in t_int and not isinstance(t_int["method"], str):

@@ -19,15 +19,18 @@ Format (SI units; an unknown key is an error naming file, key and value)::
                                       # steer_torque (or lean_torque), N m; t strictly increasing;
                                       # linear between samples, held at the first and last value
 
-    [control]                       # steer-torque feedback inside the right-hand side
+    [control]                       # torque feedback inside the right-hand side
     kind = "pd"
     reference_lean = 0.0            # rad (optional)
     saturation = 20.0               # N m (optional; none by default)
+    actuator = "steer"              # optional: "steer" (default) or a revolute body (its joint torque)
     [control.gains]                 # T = lean (lean - reference_lean) + lean_rate lean' + steer steer
     lean = 80.0                     #     + steer_rate steer'  (N m/rad, N m s/rad; no hidden sign)
     lean_rate = 18.0
     steer = -18.0
     steer_rate = -2.0
+    # upper_body = 0.0              # an assembled model's extra coordinate and its rate, both or
+    # upper_body_rate = 0.0         # neither: + upper_body angle + upper_body_rate angle'
 
 The forces and torques are added to the constant ``[loads]``; their power goes into the energy
 balance (the work is integrated with the motion).
@@ -42,7 +45,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ScenarioError
-from ..model.control import PDController
+from ..model.control import STEER, PDController
+from ..model.conventions import Layout
 from ..textfile import read_text
 
 __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
@@ -51,7 +55,7 @@ __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS
 BODIES = ("rear_frame", "front_frame", "rear_wheel", "front_wheel")
 FORCE_KEYS = ("body", "point", "direction", "magnitude", "start", "duration", "shape")
 SERIES_KEYS = ("file",)
-CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation")
+CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation", "actuator")
 GAIN_KEYS = ("lean", "lean_rate", "steer", "steer_rate")
 _SHAPES = ("rectangle", "half-sine")
 
@@ -203,8 +207,11 @@ def parse_series(path: Path, table, load: str) -> SeriesSpec:
     return SeriesSpec(load=load, file=resolved, times=times, values=values)
 
 
-def parse_control(path: Path, table) -> PDController:
-    """The ``[control]`` table as a :class:`~bicycle_mb.model.control.PDController`."""
+def parse_control(path: Path, table, layout: Layout | None = None) -> PDController:
+    """The ``[control]`` table as a :class:`~bicycle_mb.model.control.PDController`.  With the model's
+    ``layout``, gains on its extra coordinates and an actuator at one of its joints are accepted (and
+    checked to be the model's); without it (a control file read before its model), any such name is
+    taken and checked when the law is used on a model."""
     _keys(path, table, "control", CONTROL_KEYS)
     kind = table.get("kind")
     if kind != "pd":
@@ -213,20 +220,43 @@ def parse_control(path: Path, table) -> PDController:
     if gains is None:
         raise _fail(path, "control.gains", None, "missing (required): [control.gains] lean, lean_rate, steer, "
                                                  "steer_rate")
-    _keys(path, gains, "control.gains", GAIN_KEYS)
+    if not isinstance(gains, dict):
+        raise _fail(path, "control.gains", gains, "must be a table of gains")
+    extra_names = None if layout is None else layout.extra
+    extra_keys = [k for k in gains if k not in GAIN_KEYS]
+    for key in extra_keys:
+        name = key[:-5] if key.endswith("_rate") else key
+        if extra_names is not None and name not in extra_names:
+            known = ", ".join(GAIN_KEYS + tuple(n + s for n in extra_names for s in ("", "_rate")))
+            raise _fail(path, f"control.gains.{key}", gains[key], f"unknown key; the gains of this model are {known}")
+        if extra_names is None and not (isinstance(name, str) and name.isidentifier()):
+            raise _fail(path, f"control.gains.{key}", gains[key], "unknown key")
     missing = [k for k in GAIN_KEYS if k not in gains]
+    for key in extra_keys:  # an extra coordinate's pair: both or neither
+        name = key[:-5] if key.endswith("_rate") else key
+        missing += [k for k in (name, f"{name}_rate") if k not in gains and k not in missing]
     if missing:  # no silent zero gain: a forgotten gain is a mistake more often than a choice
-        raise _fail(path, f"control.gains.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)} "
+        raise _fail(path, f"control.gains.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)}, and "
+                                                              f"an extra coordinate's angle and rate gains together "
                                                               f"(0 for a term the law does not use)")
     values = {k: _number(path, f"control.gains.{k}", gains[k],
-                         what="a finite number (a gain in N m/rad or N m s/rad)") for k in GAIN_KEYS}
+                         what="a finite number (a gain in N m/rad or N m s/rad)") for k in gains}
+    extra = tuple((n, values[n], values[f"{n}_rate"]) for n in dict.fromkeys(
+        k[:-5] if k.endswith("_rate") else k for k in extra_keys))
     reference = _number(path, "control.reference_lean", table.get("reference_lean", 0.0),
                         check=lambda v: abs(v) < math.pi / 2, what="a lean angle in rad, |reference_lean| < pi/2")
     saturation = math.inf
     if "saturation" in table:
         saturation = _number(path, "control.saturation", table["saturation"], check=lambda v: v > 0,
                              what="a positive, finite torque in N m")
-    return PDController(**values, reference_lean=reference, saturation=saturation)
+    actuator = table.get("actuator", STEER)
+    choices = None if extra_names is None else (STEER,) + extra_names
+    if not isinstance(actuator, str) or (choices is not None and actuator not in choices) or not actuator:
+        raise _fail(path, "control.actuator", actuator,
+                    f"must be {' or '.join(repr(c) for c in choices)}" if choices is not None
+                    else "must be 'steer' or a revolute body's name")
+    return PDController(**{k: values[k] for k in GAIN_KEYS}, reference_lean=reference, saturation=saturation,
+                        actuator=actuator, extra=extra)
 
 
 def load_control(path) -> PDController:
