@@ -309,10 +309,9 @@ def test_family_bad_input(bike):
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_every_shipped_model(path):
     bike = Bicycle.from_file(path)
-    if not bike.parameters.is_whipple:  # a leaning rider: refused by name, not searched in vain
-        for call in (lambda: steady_turns(bike, lean=0.2, speed=5.0), lambda: bifurcations(bike),
-                     lambda: turn_family(bike, [0.1, 0.2], speed=5.0)):
-            with pytest.raises(SteadyTurnError, match=r"extra coordinates \(upper_body\).*does not solve"):
+    if not bike.parameters.is_whipple:  # a leaning rider: tests/test_turn_joints.py (families refused by name)
+        for call in (lambda: bifurcations(bike), lambda: turn_family(bike, [0.1, 0.2], speed=5.0)):
+            with pytest.raises(SteadyTurnError, match=r"extra coordinates \(upper_body\).*single-lean search"):
                 call()
         return
     for kw in (dict(lean=0.2, speed=5.0), dict(lean=-0.2, speed=5.0)):

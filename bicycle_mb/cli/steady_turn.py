@@ -128,6 +128,8 @@ def _print_turn(turn, label: str = "") -> None:
           f"rad/s^2")
     normal = {w: -float(f[2]) for w, f in turn.contact_forces.items()}
     print(f"    normal forces rear {normal['rear']:.6g} N, front {normal['front']:.6g} N")
+    if turn.extra:
+        print("    joints at their steady angles: " + ", ".join(f"{n} {v:.9g} rad" for n, v in turn.extra.items()))
     for mode in _MODES:
         lin = turn.linearization[mode]
         verdict = "stable" if lin.stable else "unstable"

@@ -42,7 +42,7 @@ follows branches through folds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -121,6 +121,9 @@ class SteadyTurn:
         ``{"constant-speed": TurnLinearization, "constant-energy": TurnLinearization}``.
     state : State
         The full consistent state (yaw, x, y and wheel angles 0).
+    extra : dict
+        An assembled model's extra coordinates at their steady angles (rad), by name
+        (:mod:`bicycle_mb.motion.turn_joints`); empty for the Whipple bicycle.
     """
 
     lean: float
@@ -138,10 +141,13 @@ class SteadyTurn:
     hands_free: bool
     linearization: dict | None
     state: object
+    extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """The JSON form (radii ``None`` for straight running)."""
         out = {k: getattr(self, k) for k in ("lean", "steer", "pitch", "speed", "yaw_rate")}
+        if self.extra:
+            out["extra"] = dict(self.extra)
         out["radius"] = self.radius if math.isfinite(self.radius) else None
         out["front_radius"] = self.front_radius if math.isfinite(self.front_radius) else None
         out.update({k: getattr(self, k) for k in ("rear_wheel_rate", "front_wheel_rate", "steer_torque")})
@@ -164,9 +170,10 @@ class TurnEquations:
         extra = bicycle.parameters.layout.extra
         if extra:
             raise SteadyTurnError(
-                f"{bicycle.name}: steady turns hold lean, steer and speed only; this model has extra coordinates "
-                f"({', '.join(extra)}), whose steady angles this version does not solve (weld the joint, "
-                f"joint = \"fixed\", for the turns of the rigid bicycle)")
+                f"{bicycle.name}: turn families and bifurcations follow lean, steer and speed only; this model has "
+                f"extra coordinates ({', '.join(extra)}), whose steady angles only the single-lean search "
+                f"(steady_turns, bicycle-mb steady-turn) solves (weld the joint, joint = \"fixed\", for the "
+                f"families of the rigid bicycle)")
         self.bicycle = bicycle
         self.rR = bicycle.parameters.rR
         self._loads = Loads()
@@ -208,13 +215,19 @@ def _safe_det(eq, lean, speed, steer) -> float:
         return math.nan
 
 
-def _roots(eq: TurnEquations, lean: float, speed: float | None, points: int) -> list[float]:
-    """Steer angles where ``det[a0, b]`` vanishes, from the sampled sign changes and minima."""
+def steer_samples(lean: float, points: int) -> np.ndarray:
+    """The search's steer angles: ``points`` over the range, and finely near ``r * lean``."""
     steers = np.linspace(-STEER_LIMIT, STEER_LIMIT, points)
     if lean != 0.0:  # near straight running the roots are steer = r * lean: sample those finely too
         near = abs(lean) * np.linspace(-LEAN_MULTIPLES, LEAN_MULTIPLES, 4 * LEAN_MULTIPLES + 1)
         steers = np.unique(np.concatenate([steers, near[np.abs(near) < STEER_LIMIT]]))
-        points = steers.size
+    return steers
+
+
+def _roots(eq: TurnEquations, lean: float, speed: float | None, points: int) -> list[float]:
+    """Steer angles where ``det[a0, b]`` vanishes, from the sampled sign changes and minima."""
+    steers = steer_samples(lean, points)
+    points = steers.size
     values = np.array([_safe_det(eq, lean, speed, s) for s in steers])
 
     def f(s):
@@ -295,12 +308,15 @@ def _turn_centre(rear, front):
 
 
 def make_turn(bicycle: Bicycle, lean: float, steer: float, speed: float, steer_torque: float, *,
-              hands_free: bool = False, linearize: bool = True, pitch_guess: float = 0.0) -> SteadyTurn:
+              hands_free: bool = False, linearize: bool = True, pitch_guess: float = 0.0,
+              extra: dict | None = None) -> SteadyTurn:
     """The :class:`SteadyTurn` record of a solved turn: state, rates, forces, radii, residual and
-    (``linearize``) its linearization in both modes."""
+    (``linearize``) its linearization in both modes; ``extra`` the steady angles of an assembled
+    model's extra coordinates (rad, by name)."""
     rate = -speed / bicycle.parameters.rR
     loads = Loads(steer_torque=steer_torque)
-    state = bicycle.state(lean=lean, steer=steer, rear_wheel_rate=rate, pitch_guess=pitch_guess)
+    extra = {n: float(v) for n, v in (extra or {}).items()}
+    state = bicycle.state(lean=lean, steer=steer, rear_wheel_rate=rate, pitch_guess=pitch_guess, **extra)
     ode = ReducedODE(bicycle, CONSTANT_ENERGY, loads=loads)
     ode.pitch_guess = state.coordinate("pitch")
     ydot = ode(0.0, ode.y_from_state(state))
@@ -318,13 +334,13 @@ def make_turn(bicycle: Bicycle, lean: float, steer: float, speed: float, steer_t
     lin = None
     if linearize:
         lin = linearize_turn(bicycle, lean=lean, steer=steer, speed=speed, steer_torque=steer_torque,
-                             pitch=state.coordinate("pitch"))
+                             pitch=state.coordinate("pitch"), extra=extra)
     return SteadyTurn(lean=float(lean), steer=float(steer), pitch=state.coordinate("pitch"), speed=float(speed),
                       steer_torque=float(steer_torque), yaw_rate=state.rate("yaw"), radius=radius,
                       front_radius=front_radius, rear_wheel_rate=state.rate("rear_wheel"),
                       front_wheel_rate=state.rate("front_wheel"),
                       contact_forces={w: np.array(f) for w, f in ev.contact_forces.items()}, residual=residual,
-                      hands_free=hands_free, linearization=lin, state=state)
+                      hands_free=hands_free, linearization=lin, state=state, extra=extra)
 
 
 def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
@@ -399,6 +415,18 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
                               "bifurcate from it where det(g K0 + v^2 K2) = 0 (give a non-zero lean)")
     if not hands_free:
         speed = _check_speed(speed)
+    extra = bicycle.parameters.layout.extra
+    if extra:  # an assembled model: the joints at their steady angles too
+        from .turn_joints import JointTurnEquations, solve_joint_turns
+
+        joint_turns = solve_joint_turns(JointTurnEquations(bicycle), lean, speed, steer_samples(lean, steer_points),
+                                        ACCEPT_RESIDUAL, MAX_SPEED)
+        if not joint_turns:
+            what = "hands-free turn (0 < speed <= 30 m/s)" if hands_free else f"turn at speed = {speed!r} m/s"
+            raise SteadyTurnError(f"{bicycle.name}: no {what} at lean = {lean!r} rad with |steer| < pi/2 and the "
+                                  f"joints ({', '.join(extra)}) within pi/2 of upright")
+        return [make_turn(bicycle, lean, s, v, t, hands_free=hands_free, linearize=linearize,
+                          extra=dict(zip(extra, angles))) for s, angles, v, t in joint_turns]
     eq = TurnEquations(bicycle)
     found = solve_at_lean(eq, lean, speed, steer_points)
     if not found:

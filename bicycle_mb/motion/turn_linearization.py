@@ -108,13 +108,16 @@ def _sorted(values: np.ndarray) -> np.ndarray:
     return np.array(sorted(values, key=lambda z: (-z.real, -z.imag)))
 
 
-def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pitch, step, levels):
+def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pitch, step, levels, extra):
     rate = -speed / bicycle.parameters.rR
     ode = ReducedODE(bicycle, mode, loads=Loads(steer_torque=steer_torque), rear_wheel_rate=rate)
-    names = VARIABLES[mode]
+    joints = bicycle.parameters.layout.extra
+    names = VARIABLES[mode][:4] + joints + tuple(f"{n}_rate" for n in joints) + VARIABLES[mode][4:]
     cols = [ode.index[n] for n in names]
     y0 = np.zeros(len(ode.names))
     y0[ode.index["lean"]], y0[ode.index["steer"]] = lean, steer
+    for n in joints:
+        y0[ode.index[n]] = extra[n]
     if mode == CONSTANT_ENERGY:
         y0[ode.index["rear_wheel_rate"]] = rate
     # Keep every trial configuration on the physical side of 90 degrees of lean.
@@ -140,13 +143,14 @@ def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pit
     return names, J, E, ode.n_evaluations
 
 
-def _family(names, J):
+def _family(names, J, joints=()):
     """The family tangent ``e`` (null vector of the lean and steer acceleration rows on lean, steer
-    and rear-wheel rate) and the other eigenvalues, of ``J`` on the quotient space by ``e``."""
+    and rear-wheel rate; with joints, of their rows too on their angles as well) and the other
+    eigenvalues, of ``J`` on the quotient space by ``e``."""
     ix = {n: i for i, n in enumerate(names)}
-    cols = [ix["lean"], ix["steer"], ix["rear_wheel_rate"]]
-    rows = J[[ix["lean_rate"], ix["steer_rate"]]][:, cols]
-    tangent = np.cross(rows[0], rows[1])
+    cols = [ix["lean"], ix["steer"]] + [ix[n] for n in joints] + [ix["rear_wheel_rate"]]
+    rows = J[[ix["lean_rate"], ix["steer_rate"]] + [ix[f"{n}_rate"] for n in joints]][:, cols]
+    tangent = np.cross(rows[0], rows[1]) if not joints else np.linalg.svd(rows)[2][-1]
     e = np.zeros(len(names))
     e[cols] = tangent / np.linalg.norm(tangent)
     basis = np.linalg.qr(np.column_stack([e, np.eye(len(names))]))[0][:, :len(names)]
@@ -157,7 +161,7 @@ def _family(names, J):
 
 def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float, steer_torque: float,
                    pitch: float = 0.0, step: float = STEP, levels: int = LEVELS,
-                   modes: tuple = MODES) -> dict[str, TurnLinearization]:
+                   modes: tuple = MODES, extra: dict | None = None) -> dict[str, TurnLinearization]:
     """Linearize the integrated system about a steady turn, in each of ``modes``.
 
     Parameters
@@ -172,6 +176,9 @@ def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float,
         The turn's pitch (rad), the start of the pitch iteration at each trial state.
     step, levels : float, int
         First finite-difference step (rad, rad/s) and Richardson levels.
+    extra : dict, optional
+        An assembled model's extra coordinates at the turn (rad, by name); they and their rates join
+        the variables, after lean, steer and their rates.
 
     Returns
     -------
@@ -179,10 +186,12 @@ def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float,
         mode -> :class:`TurnLinearization`.
     """
     out = {}
+    joints = bicycle.parameters.layout.extra
+    extra = {n: float((extra or {}).get(n, 0.0)) for n in joints}
     for mode in modes:
-        names, J, E, n = _jacobian(bicycle, mode, lean, steer, speed, steer_torque, pitch, step, levels)
+        names, J, E, n = _jacobian(bicycle, mode, lean, steer, speed, steer_torque, pitch, step, levels, extra)
         if mode == CONSTANT_ENERGY:
-            _, family, residual, others = _family(names, J)
+            _, family, residual, others = _family(names, J, joints)
             others = _sorted(others)
             values = np.append(others, family)
         else:

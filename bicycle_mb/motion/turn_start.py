@@ -30,8 +30,9 @@ def choose_turn(turns: list[SteadyTurn], *, hands_free: bool, speed: float) -> S
 
 def start_on_turn(scenario) -> tuple[float, dict, object, SteadyTurn]:
     """``(speed, initial, loads, turn)`` for a scenario with ``[initial.steady_turn]``: the turn's lean,
-    steer and speed, the scenario's yaw and rates added, and the turn's steer torque unless ``[loads]``
-    gives one.  Raises ScenarioError naming the key when there is no such turn."""
+    steer, speed and (an assembled model's) joint angles, the scenario's yaw and rates added, and the
+    turn's steer torque unless ``[loads]`` gives one.  Raises ScenarioError naming the key when there is
+    no such turn."""
     spec = scenario.steady_turn
     hands_free = spec["hands_free"]
     try:
@@ -42,6 +43,7 @@ def start_on_turn(scenario) -> tuple[float, dict, object, SteadyTurn]:
         raise ScenarioError(f"initial.steady_turn.lean = {spec['lean']!r}: {exc}") from None
     initial = dict(scenario.initial)
     initial["lean"], initial["steer"] = turn.lean, turn.steer
+    initial.update(turn.extra)
     loads = scenario.loads()
     if not spec.get("steer_torque_given", False):
         if isinstance(loads, LoadSchedule):
