@@ -81,6 +81,11 @@ KERNEL_MUTANTS = {
                                        "r_h = geo[k + GEO_RADIUS] / geo[k + GEO_HORIZONTAL]",
                                        "r_h = geo[k + GEO_RADIUS] / (geo[k + GEO_HORIZONTAL] if k == 0 else 1.0)"),
     "front_normal_force_sign_in_row": ("model/kernels/outputs.py", "out[k + 7] = -lam[4]", "out[k + 7] = lam[4]"),
+    # The batch rows' own tree dynamics (a velocity product, zero upright) and PD formula: only a plain
+    # run's rows (ReducedODE.output_rows) go through them, so only batch_rows can see them.
+    "velocity_product_in_tree_dynamics": ("model/kernels/tree_dynamics.py", "        bz += wx * ty - wy * tx\n",
+                                          "        bz += wx * ty + wy * tx\n"),
+    "pd_rate_in_batch_rows": ("model/kernels/stages.py", "pd[1] * qdot[w.i_lean]", "pd[1] * qdot[w.i_steer]"),
 }
 
 #: The check that must be among the failed ones, per mutant (see the module docstring).
@@ -94,6 +99,8 @@ MUST_NAME = {
     "module_unloadable": set(CHECK_NAMES),
     "front_normalization_in_kernels": {"paths_agree", "energy_large_motion"},
     "front_normal_force_sign_in_row": {"outputs"},
+    "velocity_product_in_tree_dynamics": {"batch_rows"},
+    "pd_rate_in_batch_rows": {"batch_rows"},
 }
 
 

@@ -17,7 +17,13 @@ to them.  These checks evaluate the model where nothing is small:
   all accelerations, both contact forces and the drive torque;
 * ``outputs``: the output row a simulation writes (:meth:`ReducedODE.outputs`) against the reference
   path at the same states (energies, normal forces, drive torque, power, speed, front contact point,
-  the five multipliers), and the static wheel loads upright at rest against statics.
+  the five multipliers), and the static wheel loads upright at rest against statics;
+* ``batch_rows``: the rows of a run without loads, which :meth:`ReducedODE.output_rows` evaluates in
+  one compiled pass on its own tree dynamics (``kernels/tree_dynamics.py``: forward kinematics,
+  composite-body mass matrix, Newton-Euler nonlinear effects, mass centre) instead of Pinocchio's:
+  what a plain ``simulate`` run writes to ``trajectory.csv``.  The same states, without loads and with
+  the PD steer law :data:`BATCH_LAW` (its torque, evaluated in the pass, against the law's formula),
+  every output column against the reference path with the ``outputs`` groups and thresholds.
 
 Thresholds (:func:`allowed_error`)
 ----------------------------------
@@ -45,13 +51,14 @@ import pinocchio as pin
 
 from ..errors import ConfigurationError
 from ..model.contact import constraint_matrix
+from ..model.control import PDController
 from ..model.conventions import INDEX
 from ..model.dynamics import CONSTANT_ENERGY, CONSTANT_SPEED, MODES, Bicycle, Loads
 from . import basu_mandal2007 as bm
 from .records import Check, not_applicable
 
 __all__ = ["N_STATES", "SAFETY", "SEED", "random_states", "allowed_error", "nonlinear_reference_check",
-           "paths_agree_check", "outputs_check"]
+           "paths_agree_check", "outputs_check", "batch_rows_check", "BATCH_LAW"]
 
 #: Number of random large-angle states (the issue asks for at least 20).
 N_STATES = 24
@@ -231,20 +238,26 @@ def paths_agree_check(bike: Bicycle, states: list[dict]) -> Check:
     return _binding("paths_agree", description, rows, seed=SEED)
 
 
-def _row(ode, y):
+def _row(ode, y, out=None):
+    """The output row of ``y`` (:meth:`ReducedODE.outputs`), or ``out`` if given (a row already
+    evaluated, by the batch), with its quantities by name and its multipliers."""
     from ..model import kernels
 
-    out = ode.outputs(0.0, y).copy()
+    out = ode.outputs(0.0, y).copy() if out is None else np.asarray(out, dtype=float)
     quantities = dict(zip(kernels.OUTPUT_QUANTITIES, out[ode.quantities_at:ode.multipliers_at].tolist()))
     return out, quantities, out[ode.multipliers_at:]
 
 
-def _output_errors(bike: Bicycle, state, loads, mode: str) -> dict:
-    """Relative differences of the output row against the reference path, per group."""
+def _output_errors(bike: Bicycle, state, loads, mode: str, ode=None, row=None) -> dict:
+    """Relative differences of the output row against the reference path, per group; the row of
+    :meth:`ReducedODE.outputs` at the state, or ``row`` evaluated by ``ode`` (the batch)."""
     p = bike.parameters
     ref = bike.evaluate(state, loads, mode)
-    ode, y = _integrated(bike, state, loads, mode)
-    out, v, lam = _row(ode, y)
+    if row is None:
+        ode, y = _integrated(bike, state, loads, mode)
+        out, v, lam = _row(ode, y)
+    else:
+        out, v, lam = _row(ode, None, row)
     n = bike.n
     weight = p.total_mass * p.g
     forces = _forces(ref)
@@ -341,3 +354,54 @@ def outputs_check(bike: Bicycle, states: list[dict]) -> Check:
         description += (f" (no static loads: the joint{'s' if len(unbalanced) > 1 else ''} {', '.join(unbalanced)} "
                         f"{'are' if len(unbalanced) > 1 else 'is'} not in equilibrium upright)")
     return _binding("outputs", description, rows)
+
+
+#: The PD steer law of the ``batch_rows`` check: gains of the order of the shipped controlled scenario's,
+#: a reference lean and a saturation that binds at some of the states (each term of the pass's formula
+#: is exercised; the torque is compared with the formula's, so any gains would do).
+BATCH_LAW = PDController(lean=40.0, lean_rate=8.0, steer=-5.0, steer_rate=-1.0, reference_lean=0.01, saturation=30.0)
+
+
+def _law_torque(law, state) -> float:
+    """The PD law's steer torque at ``state``, from its formula (:class:`PDController`'s docstring)."""
+    torque = (law.lean * (state.coordinate("lean") - law.reference_lean) + law.lean_rate * state.rate("lean")
+              + law.steer * state.coordinate("steer") + law.steer_rate * state.rate("steer"))
+    return min(max(torque, -law.saturation), law.saturation)
+
+
+def batch_rows_check(bike: Bicycle, states: list[dict]) -> Check:
+    """The batch output rows against the reference path at the random states (module docstring)."""
+    from ..model.reduced_ode import ReducedODE
+
+    name = "batch_rows"
+    description = (f"batch output rows (one compiled pass on kernels/tree_dynamics.py: the rows of a run without "
+                   f"loads) vs the reference path at the {len(states)} random states, both modes, without loads and "
+                   f"with a PD steer law (its torque too); threshold {SAFETY:g} kappa eps")
+    if not ReducedODE(bike, CONSTANT_ENERGY).rows_in_one_pass:
+        return not_applicable(name, description, math.nan, "the model's joints have springs or dampers: its rows "
+                                                           "are evaluated one at a time (the outputs check)")
+    law = BATCH_LAW
+    rows = []
+    for mode in MODES:
+        group = [s["state"] for s in states]
+        rate = group[0].rate("rear_wheel")
+        if mode == CONSTANT_SPEED:  # one held rear-wheel rate per system: the states remade with it
+            group = [bike.state(**{**s["values"], "rear_wheel_rate": rate}) for s in states]
+        for controller in (None, law):
+            ode = ReducedODE(bike, mode, rear_wheel_rate=rate, controller=controller)
+            Y = np.ascontiguousarray([ode.y_from_state(s) for s in group], dtype=float)
+            pitch = np.array([s.coordinate("pitch") for s in group])
+            out = np.zeros((len(group), ode.n_outputs))
+            torques = ode.output_rows(np.zeros(len(group)), Y, pitch, out)
+            for k, state in enumerate(group):
+                expected = 0.0 if controller is None else _law_torque(controller, state)
+                errors = _output_errors(bike, state, Loads(steer_torque=expected), mode, ode=ode, row=out[k])
+                if controller is not None:
+                    errors["control_torque"] = abs(float(torques[k]) - expected) / max(1.0, abs(expected))
+                kappa = kkt_condition(bike, state, mode)
+                group_name = max(errors, key=lambda g: errors[g] if math.isfinite(errors[g]) else math.inf)
+                err = errors[group_name] if all(math.isfinite(e) for e in errors.values()) else math.nan
+                rows.append({"case": f"state {k} ({mode}, {'PD law' if controller else 'no loads'})", "errors": errors,
+                             "worst_group": group_name, "error": err, "kkt_condition": kappa,
+                             "allowed": allowed_error(kappa)})
+    return _binding(name, description, rows)

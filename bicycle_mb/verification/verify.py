@@ -19,7 +19,8 @@ Near upright that method cannot see an error that vanishes there, so five more c
 model where nothing is small (:mod:`.nonlinear_checks`, :mod:`.large_motion`): ``nonlinear_reference``
 (Basu-Mandal et al. 2007, benchmark bicycle only), ``paths_agree`` (reference path against integrated
 path at random large-angle states), ``energy_large_motion`` and ``constraints_large_motion`` (runs
-through large angles), ``outputs`` (the output rows a simulation writes).
+through large angles), ``outputs`` (the output rows a simulation writes) and ``batch_rows`` (the rows
+of a run without loads, evaluated in one compiled pass on the kernels' own tree dynamics).
 
 Every check is computed under a guard (:func:`bicycle_mb.verification.records.guarded`): one that
 cannot be computed is a failed check naming why, never an exception out of :func:`verify`.
@@ -172,6 +173,7 @@ def _descriptions(speed) -> dict:
         "energy_large_motion": "energy along runs through large angles",
         "constraints_large_motion": "constraint residuals along runs through large angles",
         "outputs": "output rows vs the reference path, and the static loads",
+        "batch_rows": "batch output rows (a run without loads) vs the reference path",
     }
 
 
@@ -211,7 +213,8 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
         Called with a short message as each stage starts.
     """
     from .large_motion import constraints_check, energy_check, large_motion_runs
-    from .nonlinear_checks import nonlinear_reference_check, outputs_check, paths_agree_check, random_states
+    from .nonlinear_checks import (batch_rows_check, nonlinear_reference_check, outputs_check, paths_agree_check,
+                                   random_states)
 
     say = progress or (lambda message: None)
     speeds = np.linspace(0.0, 10.0, 101) if eigen_speeds is None else np.asarray(eigen_speeds, float)
@@ -270,9 +273,10 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
         checks.append(guarded(lm_names[0], what[lm_names[0]], math.nan, lambda: energy_check(bicycle, runs)))
         checks.append(guarded(lm_names[1], what[lm_names[1]], math.nan, lambda: constraints_check(bicycle, runs)))
     if states is None:
-        checks += stage_failed(("outputs",), "the random large-angle states", why_states)
+        checks += stage_failed(("outputs", "batch_rows"), "the random large-angle states", why_states)
     else:
         checks.append(guarded("outputs", what["outputs"], math.nan, lambda: outputs_check(bicycle, states)))
+        checks.append(guarded("batch_rows", what["batch_rows"], math.nan, lambda: batch_rows_check(bicycle, states)))
     order = {n: i for i, n in enumerate(CHECK_NAMES)}
     checks.sort(key=lambda c: order.get(c.name, len(order)))
     return VerificationReport(model=bicycle.name, speed=float(speed), checks=checks, analytic=analytic,
