@@ -16,6 +16,10 @@ Every file the package reads as text (bicycle parameter files, scenario files) g
 
 A UTF-8 byte-order mark at the start is allowed and removed.
 
+Every TOML text (model, scenario, study and control files) is parsed by :func:`parse_toml`: invalid
+TOML and TOML nested so deeply that the parser would exhaust Python's recursion (``a = [[[[...]]]]``
+thousands deep) are both refused as "not valid TOML", with the file named.
+
 The exception raised is chosen by the caller (``error``), so that a parameter file's reader
 raises :class:`~bicycle_mb.errors.ParameterError` and a scenario file's reader
 :class:`~bicycle_mb.errors.ScenarioError`.
@@ -29,7 +33,7 @@ import stat
 
 from .errors import BicycleError, ParameterError
 
-__all__ = ["MAX_BYTES", "read_text"]
+__all__ = ["MAX_BYTES", "read_text", "parse_toml"]
 
 #: Largest input file accepted (bytes).  The package's inputs are hand-written files of a few
 #: dozen lines; 1 MiB is a thousand times the largest of them and small enough to read at once.
@@ -152,3 +156,16 @@ def _decode(data: bytes, name: str, error: type[BicycleError], what: str) -> str
                                  f"data or UTF-16 without a byte-order mark, not UTF-8 text")
     return text
 
+
+def parse_toml(text: str, source, *, error: type[BicycleError] = ParameterError) -> dict:
+    """``text`` parsed as TOML; invalid or too deeply nested TOML raises ``error`` naming ``source``
+    (as :func:`read_text` raises it)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        problem = f"not valid TOML: {exc}"
+    except RecursionError:
+        problem = "not valid TOML: nested too deeply"
+    raise _fail(error, str(source), problem)

@@ -308,7 +308,10 @@ def test_speeds_outside_the_searched_range_are_none(benchmark_coeffs):
 
 def test_zero_gravity_has_no_capsize_speed(benchmark_parameters):
     from bicycle_mb import benchmark_coefficients
-    coeffs = benchmark_coefficients(benchmark_parameters.replace(g=0.0))
+    from dataclasses import replace
+
+    # (g = 0 is no valid model; the coefficients' own degenerate case still is one to handle)
+    coeffs = replace(benchmark_coefficients(benchmark_parameters), g=0.0)
     found = characteristic_speeds(coeffs)  # det(g K0 + v^2 K2) vanishes identically: no crossing
     assert found.capsize_speed is None
 

@@ -70,7 +70,7 @@ OUTSIDE = {
     "mass past 1e30": ("mB", "1.0000000000000002e30", "[0, 1e+30] kg"),
     "inertia past 1e30": ("IRyy", "1e31", "[0, 1e+30] kg m^2"),
     "product of inertia past -1e30": ("IHxz", "-1e31", "[-1e+30, 1e+30] kg m^2"),
-    "gravity past 1e30": ("g", "1e31", "[0, 1e+30] m/s^2"),
+    "gravity past 1e30": ("g", "1e31", "(0, 1e+30] m/s^2"),
     "negative moment": ("IByy", "-1e-3", "[0, 1e+30] kg m^2"),
     "steer axis horizontal": ("lam", "1.5707963267948966", "(-pi/2, pi/2) rad"),
 }
@@ -120,7 +120,8 @@ IMPLAUSIBLE = {
     "5 m wheel base": ("w", 5.0, "[0.3, 3] m"),
     "heavy front wheel": ("mF", 80.0, "[0, 50] kg"),
     "mass centre 8 m up": ("zB", -8.0, "[-5, 5] m"),
-    "gravity of 30": ("g", 30.0, "[0, 25] m/s^2"),
+    "gravity of 30": ("g", 30.0, "[1, 25] m/s^2"),
+    "gravity of 0.5": ("g", 0.5, "[1, 25] m/s^2"),
 }
 
 
@@ -169,8 +170,9 @@ def _random_extreme_bicycle(rng) -> dict[str, float]:
         v[k] = float(rng.choice([-1.0, 1.0])) * _draw(rng, TINY, MAX_LENGTH)
     for k in ("w", "rR", "rF"):
         v[k] = _draw(rng, MIN_DIVISOR, MAX_LENGTH, zero=False)
-    for k in ("mR", "mB", "mH", "mF", "g"):
+    for k in ("mR", "mB", "mH", "mF"):
         v[k] = _draw(rng, TINY, MAX_MAGNITUDE)
+    v["g"] = _draw(rng, TINY, MAX_MAGNITUDE, zero=False)  # (g > 0: its range is open at zero)
     v["lam"] = float(rng.choice([math.nextafter(math.pi / 2, 0.0), -math.nextafter(math.pi / 2, 0.0),
                                  rng.uniform(-1.5, 1.5)]))
     for b in "RF":  # a disc: IFyy between 0 and 2 IFxx

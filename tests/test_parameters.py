@@ -202,13 +202,12 @@ def test_non_positive_length(tmp_path, key, value):
     assert_error(path, key, f"{key} = {value!r} m", match="outside its valid range [1e-30, 100] m")
 
 
-def test_negative_gravity(tmp_path):
-    path = write_model(tmp_path, {"g": -9.81})
-    assert_error(path, "g", "-9.81", match="outside its valid range [0, 1e+30] m/s^2")
-
-
-def test_zero_gravity_is_valid(tmp_path):
-    assert load_model(write_model(tmp_path, {"g": 0.0})).g == 0.0
+@pytest.mark.parametrize("g", [-9.81, 0.0])
+def test_gravity_must_be_positive(tmp_path, g):
+    """K0 is the stiffness per unit gravity (Appendix A): a bicycle without gravity is refused, not
+    linearized into a division by zero."""
+    path = write_model(tmp_path, {"g": g})
+    assert_error(path, "g", repr(g), match=r"outside its valid range (0, 1e+30] m/s^2")
 
 
 @pytest.mark.parametrize("lam", [math.pi / 2, -math.pi / 2, 2.0, -2.0])

@@ -9,6 +9,7 @@ identically, so nothing may be skipped), and compared with ``==``: no tolerance,
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,6 @@ def _bicycles():
     bikes += [random_parameters(rng, spread=0.6) for _ in range(20)]
     base = load_model(MODELS / "meijaard2007_benchmark.toml")
     bikes += [base.replace(c=c, lam=lam) for c in (0.0, 0.02, 0.08, 0.2) for lam in (0.1, 0.3, 0.45, 0.6)]
-    bikes.append(base.replace(g=0.0))
     return bikes
 
 
@@ -72,11 +72,12 @@ def test_shipped_bicycles_sparse_equals_dense(name):
 
 
 def test_random_bicycles_sparse_equals_dense():
-    for bike in _bicycles():
-        coeffs = benchmark_coefficients(bike)
+    benchmark = benchmark_coefficients(load_model(MODELS / "meijaard2007_benchmark.toml"))
+    # ... and the coefficients' degenerate g = 0 case (no valid model has it, the sweep handles it)
+    for coeffs in [benchmark_coefficients(b) for b in _bicycles()] + [replace(benchmark, g=0.0)]:
         for v_min, v_max, n in RANGES[:2]:
             assert characteristic_speeds(coeffs, v_min, v_max, n) == \
-                characteristic_speeds(coeffs, v_min, v_max, n, coarse_step=1), bike
+                characteristic_speeds(coeffs, v_min, v_max, n, coarse_step=1), coeffs
         _assert_same_reading(*_sweeps(coeffs, 0.0, 10.0, 1001))
 
 
@@ -101,7 +102,8 @@ def test_the_sparse_sweep_skips_and_refines_where_the_events_are():
 
 def test_zero_gravity_is_swept_densely():
     """With g = 0, a0 = v**4 det K2 = 0 for every v (K2's lean column is zero): nothing is settled."""
-    coeffs = benchmark_coefficients(load_model(MODELS / "meijaard2007_benchmark.toml").replace(g=0.0))
+    # (g = 0 is no valid model; the coefficients' own degenerate case still is one to handle)
+    coeffs = replace(benchmark_coefficients(load_model(MODELS / "meijaard2007_benchmark.toml")), g=0.0)
     assert not settled_intervals(characteristic_polynomial(coeffs), np.linspace(0.0, 10.0, 1001)).any()
 
 

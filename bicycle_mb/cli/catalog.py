@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import tomllib
 import warnings
 
-from ..errors import BicycleError, ParameterWarning
+from ..errors import BicycleError, ParameterWarning, ScenarioError
 from ..model.parameters import benchmark_parameters, load_model
 from ..model.shipped import models_folder, scenarios_folder, shipped_models, shipped_scenarios
+from ..textfile import parse_toml, read_text
 from .registry import print_json
 
 __all__ = ["add_models_parser", "add_scenarios_parser"]
@@ -69,9 +69,9 @@ def add_scenarios_parser(subparsers) -> argparse.ArgumentParser:
 
 def _description(path) -> str:
     try:
-        with open(path, "rb") as f:
-            value = tomllib.load(f).get("description", "")
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        value = parse_toml(read_text(path, error=ScenarioError, what="scenario file"), path,
+                           error=ScenarioError).get("description", "")
+    except ScenarioError as exc:
         return f"does not read: {exc}"
     return value if isinstance(value, str) else ""
 

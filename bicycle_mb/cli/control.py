@@ -16,7 +16,7 @@ import sys
 from ..errors import ScenarioError
 from ..linear.analytic import benchmark_coefficients
 from ..motion.scenario_loads import load_control_file
-from .registry import PROG, format_complex, model_path, print_json, read_model
+from .registry import PROG, check_speeds, format_complex, model_path, print_json, read_model
 
 __all__ = ["CONTROL_HELP", "run_closed_loop_eig", "run_closed_loop_linearize"]
 
@@ -108,6 +108,7 @@ def run_closed_loop_eig(args: argparse.Namespace) -> int:
     params = read_model(model)
     law = _checked(law, args.control, params)
     speeds = np.asarray(args.speeds, dtype=float)
+    check_speeds(speeds, params)
     if params.is_whipple and law.is_steer_law:
         coeffs = benchmark_coefficients(params)
         method, n = "analytic", 4

@@ -14,8 +14,8 @@ from ..errors import BicycleError, ParameterError
 from ..linear.analytic import benchmark_coefficients
 from ..motion.scenario import MODES
 from .control import CONTROL_HELP, run_closed_loop_eig, run_closed_loop_linearize
-from .registry import (add_model_argument, format_complex, format_value, model_path, parse_speeds, print_json,
-                       read_model, register)
+from .registry import (add_model_argument, check_speeds, format_complex, format_value, model_path, parse_speeds,
+                       print_json, read_model, register)
 
 __all__ = ["cmd_analytic", "cmd_eig", "add_linearize_parser", "run_linearize"]
 
@@ -99,6 +99,7 @@ def cmd_eig(args: argparse.Namespace) -> int:
     from ..linear.eigen import eigenvalues
 
     params = read_model(args.model)
+    check_speeds(args.speeds, params)
     if not params.is_whipple:
         return _numerical_eig(params, args)
     try:

@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import BicycleError
 from ..model.parameters import MODEL_FILE_HELP, BicycleParameters, benchmark_parameters, load_model
 from ..model.shipped import find_model
 
@@ -108,6 +109,16 @@ def parse_speeds(text: str) -> np.ndarray:
     if count == 1 and stop != start:
         raise argparse.ArgumentTypeError(f"{text!r}: COUNT 1 needs START == STOP")
     return np.linspace(start, stop, count)
+
+
+def check_speeds(speeds, parameters) -> None:
+    """Refuse (BicycleError, exit 2) sweep speeds past :func:`bicycle_mb.motion.limits.max_speed`."""
+    from ..motion.limits import RATE_MAX, max_speed
+
+    top = float(np.max(np.abs(speeds)))
+    if top > max_speed(parameters):
+        raise BicycleError(f"--speeds: {top!r} m/s: at most {max_speed(parameters):.6g} m/s for {parameters.name} (the "
+                           f"rear wheel's spin rate speed / rR at most RATE_MAX = {RATE_MAX:g} 1/s, as for a run)")
 
 
 def print_json(obj) -> None:

@@ -114,7 +114,9 @@ VALID: dict[str, ValidRange] = {
     **{k: ValidRange(0.0, MAX_MAGNITUDE, "kg") for k in _MASSES},
     **{k: ValidRange(0.0, MAX_MAGNITUDE, "kg m^2") for k in _MOMENTS},
     **{k: _symmetric(MAX_MAGNITUDE, "kg m^2") for k in _PRODUCTS},
-    "g": ValidRange(0.0, MAX_MAGNITUDE, "m/s^2"),
+    # g > 0: K0 is the stiffness per unit gravity (Appendix A), and a bicycle without gravity has no
+    # lean dynamics to ask about; zero would divide in linearize and verify.
+    "g": ValidRange(0.0, MAX_MAGNITUDE, "m/s^2", open_low=True),
     "lam": ValidRange(-math.pi / 2, math.pi / 2, "rad", True, True, "-pi/2", "pi/2"),
 }
 
@@ -125,7 +127,7 @@ PLAUSIBLE: dict[str, ValidRange] = {
     **{k: _symmetric(5.0, "m") for k in ("xB", "zB", "xH", "zH")},
     "mR": ValidRange(0.0, 50.0, "kg"), "mF": ValidRange(0.0, 50.0, "kg"),
     "mH": ValidRange(0.0, 100.0, "kg"), "mB": ValidRange(0.0, 500.0, "kg"),
-    "g": ValidRange(0.0, 25.0, "m/s^2"),
+    "g": ValidRange(1.0, 25.0, "m/s^2"),
 }
 
 

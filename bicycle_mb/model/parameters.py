@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import sys
-import tomllib
 import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -34,7 +33,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..errors import ParameterError, ParameterWarning
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 from . import parameter_ranges as ranges
 from .bicycleparameters_txt import parse_bicycleparameters_txt
 from .bodies import ExtraBody, body_value_keys, fold, read_bodies, revolute_names, set_body_values
@@ -309,12 +308,7 @@ def _check_wheels(wheels, source: str) -> None:
 
 
 def _read_toml(text: str, source: str) -> tuple[dict, dict, tuple]:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"not valid TOML: {exc}", source=source) from None
-    except RecursionError:
-        raise ParameterError("not valid TOML: nested too deeply", source=source) from None
+    data = parse_toml(text, source, error=ParameterError)
     unknown_tables = [k for k in data if k not in ("meta", "parameters", "bodies", "wheels")]
     if unknown_tables:
         raise ParameterError(f"unknown key {unknown_tables[0]!r}; a model file has tables [meta], "

@@ -196,6 +196,12 @@ def _warn(warnings: list, key: str, value: float, limit_key: str) -> None:
         warnings.append(f"{key} = {value!r} is above {limit:g} {why}; running it anyway".replace(" :", ":"))
 
 
+def max_speed(parameters: BicycleParameters) -> float:
+    """The fastest forward speed any command takes (m/s): the rear wheel's spin rate ``|speed| / rR`` at
+    most :data:`RATE_MAX` (a run's speed, an eigenvalue sweep's, a steady turn's)."""
+    return RATE_MAX * parameters.rR
+
+
 def check_run(parameters: BicycleParameters, *, duration: float, speed: float, initial: Mapping[str, float],
               fall_lean: float, lean_torque: float, steer_torque: float, pulse: tuple | None, drag_area: float,
               air_density: float, method: str, rtol: float, atol: float, max_step: float,

@@ -55,7 +55,7 @@ def parse_value(text: str) -> Any:
     """``text`` as a TOML value; text that is not one is returned as the string itself."""
     try:
         return tomllib.loads(f"value = {text}")["value"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # (a value nested thousands deep is no value)
         return text
 
 

@@ -70,14 +70,13 @@ allowed); anything else (a FIFO, a device, a latin-1 comment) is refused naming 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, ScenarioError
 from ..model.control import PDController
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 from ..model.parameters import BicycleParameters, load_model
 from ..model.shipped import model_in_file
 from .overrides import Override, apply_overrides, attribute_error, parse_override
@@ -299,10 +298,7 @@ def load_scenario(path: str | Path, *, overrides=()) -> Scenario:
     """
     path = Path(path)
     text = _read_scenario_text(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = parse_toml(text, path, error=ScenarioError)
     if not overrides:
         return scenario_from_dict(data, source=path)
     parsed = [o if isinstance(o, Override) else parse_override(o, source=path) for o in overrides]

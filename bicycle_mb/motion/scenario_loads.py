@@ -47,7 +47,7 @@ from pathlib import Path
 from ..errors import ScenarioError
 from ..model.control import STEER, PDController
 from ..model.conventions import Layout
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 
 __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
            "parse_forces", "parse_series", "parse_control", "read_series", "load_control", "load_control_file"]
@@ -267,14 +267,10 @@ def load_control(path) -> PDController:
 def load_control_file(path) -> tuple[PDController, Path | None]:
     """The ``[control]`` table of any TOML file and the model the file names (its ``model`` key,
     resolved against the file's folder as a scenario's is), or None if it names none."""
-    import tomllib
 
     path = Path(path)
     text = read_text(path, error=ScenarioError, what="control file")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    data = parse_toml(text, path, error=ScenarioError)
     if "control" not in data:
         raise ScenarioError(f"{path}: control: missing: the file has no [control] table")
     model = data.get("model")

@@ -83,10 +83,17 @@ def check_lean(lean: float) -> float:
     return lean
 
 
-def _check_speed(speed: float) -> float:
+def check_speed(speed: float, bicycle: Bicycle) -> float:
+    """``speed`` (m/s) as a float: positive, finite and at most :func:`~bicycle_mb.motion.limits.max_speed`
+    (SteadyTurnError otherwise)."""
+    from .limits import RATE_MAX, max_speed
+
     speed = float(speed)
     if not (math.isfinite(speed) and speed > 0):
         raise SteadyTurnError(f"speed = {speed!r} m/s: a turn needs a positive, finite speed")
+    if speed > max_speed(bicycle.parameters):
+        raise SteadyTurnError(f"speed = {speed!r} m/s: at most {max_speed(bicycle.parameters):.6g} m/s (the rear "
+                              f"wheel's spin rate speed / rR at most RATE_MAX = {RATE_MAX:g} 1/s, as for a run)")
     return speed
 
 
@@ -414,7 +421,7 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
         raise SteadyTurnError("lean = 0.0 rad: every speed is a hands-free straight run; the hands-free turns "
                               "bifurcate from it where det(g K0 + v^2 K2) = 0 (give a non-zero lean)")
     if not hands_free:
-        speed = _check_speed(speed)
+        speed = check_speed(speed, bicycle)
     extra = bicycle.parameters.layout.extra
     if extra:  # an assembled model: the joints at their steady angles too
         from .turn_joints import JointTurnEquations, solve_joint_turns

@@ -42,7 +42,7 @@ from scipy.optimize import brentq
 from ..errors import ConfigurationError
 from ..linear.linearize import central_difference
 from ..model.dynamics import MODES, Bicycle
-from .steady_turn import (MAX_SPEED, STEER_LIMIT, SteadyTurnError, TurnEquations, check_lean, make_turn,
+from .steady_turn import (MAX_SPEED, STEER_LIMIT, SteadyTurnError, TurnEquations, check_lean, check_speed, make_turn,
                           solve_at_lean)
 from .turn_linearization import linearize_turn
 
@@ -246,8 +246,8 @@ def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_fr
     leans = _parse(leans)
     if hands_free == (speed is not None):
         raise SteadyTurnError("give either a speed or hands_free=True")
-    if speed is not None and not (math.isfinite(speed) and speed > 0):
-        raise SteadyTurnError(f"speed = {speed!r} m/s: a turn needs a positive, finite speed")
+    if speed is not None:
+        speed = check_speed(speed, bicycle)
     lo, hi = float(leans[0]), float(leans[-1])
     cont = _Continuation(bicycle, None if hands_free else float(speed), lo, hi)
     family = TurnFamily(speed=None if hands_free else float(speed), leans=leans)

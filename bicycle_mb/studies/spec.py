@@ -57,7 +57,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,6 +66,7 @@ from ..errors import ParameterError, ScenarioError, StudyError
 from ..model.parameters import PARAMETER_NAMES, BicycleParameters, load_model
 from ..model.shipped import model_in_file
 from ..motion.scenario import scenario_from_dict
+from ..textfile import parse_toml, read_text
 
 __all__ = ["KINDS", "MAX_CASES", "Bisect", "Study", "load_study", "set_dotted"]
 
@@ -318,14 +318,7 @@ def load_study(path: str | Path) -> Study:
     """
     path = Path(path)
     r = _Reader(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise StudyError(f"{path}: study file not found") from None
-    except OSError as exc:
-        raise StudyError(f"{path}: cannot read the study file: {exc.strerror or exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{path}: not valid TOML: {exc}") from None
+    data = parse_toml(read_text(path, error=StudyError, what="study file"), path, error=StudyError)
     for k, v in data.items():
         if k not in _TOP_KEYS:
             raise r.error(k, v, f"unknown key; a study takes {', '.join(_TOP_KEYS)}")

@@ -1,0 +1,88 @@
+"""Reliability II (issue 25): the newer commands refuse hostile input as `simulate` does: exit 2, a
+message naming the file (or argument), the key and the value, no traceback, nothing written.
+
+Each case here was a traceback or a wrong answer before: TOML nested deeply enough to exhaust the
+parser's recursion in scenario, study and control files (the model reader already refused it); a study
+file that is a device or a FIFO (read without the one text reader, it would block or read forever);
+sweep and turn speeds past any meaningful value (1e300 m/s overflowed ``v^2`` into a LinAlgError); a
+model without gravity (inside the old valid range, it divided by zero in ``linearize`` and ``verify``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from bicycle_mb.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARK = ROOT / "models" / "meijaard2007_benchmark.toml"
+DEEP = "a = " + "[" * 5000 + "]" * 5000 + "\n"
+
+
+def _refused(capsys, argv, *needles):
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, (argv, code, err)
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in err, (argv, err)
+    return err
+
+
+@pytest.mark.parametrize("command", [
+    ["eig"], ["verify"], ["simulate"], ["study"], ["eig", "--control"], ["steady-turn", "--lean", "0.1", "--speed", "5"],
+])
+def test_toml_nested_too_deeply_is_refused_by_every_reader(tmp_path, capsys, command):
+    path = tmp_path / "deep.toml"
+    path.write_text(DEEP)
+    if command[-1] in ("eig", "verify", "simulate", "study", "--control"):
+        argv = command + [str(path)]
+    else:
+        argv = [command[0], str(path), *command[1:]]
+    if command[0] == "simulate":
+        argv += ["--out", str(tmp_path / "out")]
+    _refused(capsys, argv, str(path), "not valid TOML: nested too deeply")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_override_nested_too_deeply_is_a_string_refused_as_the_wrong_type(tmp_path, capsys):
+    value = "[" * 3000 + "]" * 3000
+    _refused(capsys, ["simulate", str(ROOT / "scenarios" / "slow_capsize.toml"), "--set", f"duration={value}",
+                      "--out", str(tmp_path / "out")], "duration", "must be a number")
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder"])
+def test_a_study_file_that_is_not_a_regular_file_is_refused(tmp_path, capsys, kind):
+    if kind == "device":
+        path = Path("/dev/zero")
+        what = "character device"
+    elif kind == "fifo":
+        path = tmp_path / "study.toml"
+        os.mkfifo(path)
+        what = "FIFO"
+    else:
+        path = tmp_path / "study.toml"
+        path.mkdir()
+        what = "folder"
+    _refused(capsys, ["study", str(path), "--out", str(tmp_path / "out")], str(path), what)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["eig", "--speeds", "0:1e300:11"], "--speeds: 1e+300 m/s: at most 3e+08 m/s"),
+    (["eig", "moore2012_browser_jason_rider_lean", "--speeds", "0:1e300:3"], "--speeds: 1e+300 m/s: at most"),
+    (["steady-turn", "--lean", "0.1", "--speed", "1e300"], "speed = 1e+300 m/s: at most 3e+08 m/s"),
+    (["steady-turns", "--lean=-0.5:0.5:3", "--speed", "1e300"], "speed = 1e+300 m/s: at most 3e+08 m/s"),
+])
+def test_speeds_past_the_runs_own_limit_are_refused(capsys, argv, needle):
+    """The limit is a run's (``RATE_MAX`` on the rear wheel's spin rate, ``bicycle_mb.motion.limits``)."""
+    _refused(capsys, argv, needle, "RATE_MAX")
+
+
+@pytest.mark.parametrize("command", [["linearize"], ["verify"], ["eig"], ["steady-turn", "--lean", "0.1", "--speed", "5"]])
+def test_a_model_without_gravity_is_refused(tmp_path, capsys, command):
+    path = tmp_path / "no_gravity.toml"
+    path.write_text(BENCHMARK.read_text().replace("g = 9.81", "g = 0.0"))
+    _refused(capsys, [command[0], str(path), *command[1:]], str(path), "g = 0.0", "outside its valid range (0, 1e+30]")
