@@ -91,12 +91,14 @@ ROUND_OFF_CHECKS = {
     "constraints_large_motion": "the constraints are solved to round-off at each evaluation",
     "outputs": "output columns recomputed independently: they differ by round-off",
     "batch_rows": "the batch's rows (its own tree dynamics) recomputed independently: they differ by round-off",
+    "plain_run": "the integrator's error, whose step sequence round-off can change",
 }
 
 #: The checks whose threshold is that of the case nearest its threshold (``binding_case``): which case
 #: binds depends on the machine's figures, so the README quotes the smallest such threshold as a bound
 #: (``> 9e-13``).  The other thresholds are fixed by their derivations and quoted exactly.
-PER_CASE_THRESHOLDS = ("nonlinear_reference", "paths_agree", "constraints_large_motion", "outputs", "batch_rows")
+PER_CASE_THRESHOLDS = ("nonlinear_reference", "paths_agree", "constraints_large_motion", "outputs", "batch_rows",
+                       "plain_run")
 
 #: The first-order error of forming the state matrix ``A = [[0, I], [-M^-1 K, -M^-1 C]]`` from the four
 #: coefficient matrices (a 2x2 inverse and two 2x2 products, each adding at most about ``eps ||A||``),

@@ -86,6 +86,9 @@ KERNEL_MUTANTS = {
     "velocity_product_in_tree_dynamics": ("model/kernels/tree_dynamics.py", "        bz += wx * ty - wy * tx\n",
                                           "        bz += wx * ty + wy * tx\n"),
     "pd_rate_in_batch_rows": ("model/kernels/stages.py", "pd[1] * qdot[w.i_lean]", "pd[1] * qdot[w.i_steer]"),
+    # The applied work a run integrates (simulate's with-work state): only plain_run runs it.
+    "drive_power_in_work_integrand": ("model/kernels/stages.py", "power += drive * w.qdot[w.i_rear_wheel]",
+                                      "power += 1.001 * drive * w.qdot[w.i_rear_wheel]"),
 }
 
 #: The check that must be among the failed ones, per mutant (see the module docstring).
@@ -101,6 +104,7 @@ MUST_NAME = {
     "front_normal_force_sign_in_row": {"outputs"},
     "velocity_product_in_tree_dynamics": {"batch_rows"},
     "pd_rate_in_batch_rows": {"batch_rows"},
+    "drive_power_in_work_integrand": {"plain_run"},
 }
 
 

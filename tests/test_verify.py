@@ -29,7 +29,8 @@ def test_benchmark_passes_every_check(benchmark_report):
     names = [c.name for c in r.checks]
     assert names == ["linearization_constant_energy", "linearization_constant_speed", "modes", "eigenvalues",
                      "characteristic_speeds", "small_deviation_modes", "small_deviation_linear", "nonlinear_reference",
-                     "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs", "batch_rows"]
+                     "paths_agree", "energy_large_motion", "constraints_large_motion", "outputs", "batch_rows",
+                     "plain_run"]
     assert names == list(CHECK_NAMES)
     assert r.passed, format_table(r)
     # On the benchmark bicycle every check applies, including Basu-Mandal et al.'s state.

@@ -48,7 +48,7 @@ from .records import Check
 from .reference_path import CountedODE
 
 __all__ = ["START", "STOP", "DURATION", "RTOL", "ATOL", "ENERGY_SAFETY", "CONSTRAINT_FACTOR", "large_motion_runs",
-           "energy_check", "constraints_check"]
+           "energy_check", "constraints_check", "energy_gradient_bound"]
 
 #: Initial state of both runs: lean and steer (rad), lean rate (rad/s), forward speed (m/s).
 START = {"lean": 0.2, "steer": 0.0, "lean_rate": 1.0, "speed": 2.5}
@@ -74,9 +74,11 @@ def _output(ode, y):
     return out, dict(zip(kernels.OUTPUT_QUANTITIES, out[ode.quantities_at:ode.multipliers_at].tolist()))
 
 
-def _energy_gradient_bound(ode, y: np.ndarray, work: float, with_work: bool) -> float:
+def energy_gradient_bound(ode, y: np.ndarray, work: float, with_work: bool, *, rtol: float = RTOL,
+                          atol: float = ATOL) -> float:
     """``sqrt(n) sum_i |dE/dy_i| (atol + rtol |y_i|)`` at ``y`` (central differences, step 1e-6 of
-    each component's scale), with the work integral's own term when it is integrated."""
+    each component's scale), with the work integral's own term when it is integrated; by default at
+    these runs' tolerances."""
     pitch = ode.pitch_guess
     total = 0.0
     for i in range(y.size):
@@ -88,11 +90,11 @@ def _energy_gradient_bound(ode, y: np.ndarray, work: float, with_work: bool) -> 
         ep = _output(ode, yp)[1]["total_energy"]
         ode.pitch_guess = pitch
         em = _output(ode, ym)[1]["total_energy"]
-        total += abs(ep - em) / (2 * h) * (ATOL + RTOL * abs(y[i]))
+        total += abs(ep - em) / (2 * h) * (atol + rtol * abs(y[i]))
     ode.pitch_guess = pitch
     n = y.size + (1 if with_work else 0)
     if with_work:
-        total += ATOL + RTOL * abs(work)
+        total += atol + rtol * abs(work)
     return math.sqrt(n) * total
 
 
@@ -156,9 +158,9 @@ def large_motion_runs(bike: Bicycle) -> dict:
             energies.append(v["total_energy"])
         work = Z[:, -1] if with_work else np.zeros(len(times))
         ode.pitch_guess = state.coordinate("pitch")
-        bound0 = _energy_gradient_bound(ode, y0, 0.0, with_work)
+        bound0 = energy_gradient_bound(ode, y0, 0.0, with_work)
         ode.pitch_guess = float(rows[-1][INDEX["pitch"]])
-        bound1 = _energy_gradient_bound(ode, Z[-1][:-1] if with_work else Z[-1], float(work[-1]), with_work)
+        bound1 = energy_gradient_bound(ode, Z[-1][:-1] if with_work else Z[-1], float(work[-1]), with_work)
         n_steps = max(1, sol.t.size - 1)  # without t_eval, sol.t holds every accepted step's end
         runs[mode] = {"times": times, "rows": np.array(rows), "energy": np.array(energies), "work": np.array(work),
                       "t_end": t_end, "stopped_by": _stopped_by(sol), "nfev": int(sol.nfev), "n_steps": n_steps,

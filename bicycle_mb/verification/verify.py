@@ -174,6 +174,7 @@ def _descriptions(speed) -> dict:
         "constraints_large_motion": "constraint residuals along runs through large angles",
         "outputs": "output rows vs the reference path, and the static loads",
         "batch_rows": "batch output rows (a run without loads) vs the reference path",
+        "plain_run": "runs as simulate makes them (LSODA, the stepper, sampled rows): energy balance",
     }
 
 
@@ -213,6 +214,7 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
         Called with a short message as each stage starts.
     """
     from .large_motion import constraints_check, energy_check, large_motion_runs
+    from .plain_run import plain_run_check
     from .nonlinear_checks import (batch_rows_check, nonlinear_reference_check, outputs_check, paths_agree_check,
                                    random_states)
 
@@ -272,6 +274,7 @@ def verify(bicycle: Bicycle, *, reference: BicycleParameters | None = None, spee
     else:
         checks.append(guarded(lm_names[0], what[lm_names[0]], math.nan, lambda: energy_check(bicycle, runs)))
         checks.append(guarded(lm_names[1], what[lm_names[1]], math.nan, lambda: constraints_check(bicycle, runs)))
+    checks.append(guarded("plain_run", what["plain_run"], math.nan, lambda: plain_run_check(bicycle)))
     if states is None:
         checks += stage_failed(("outputs", "batch_rows"), "the random large-angle states", why_states)
     else:

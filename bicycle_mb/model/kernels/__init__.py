@@ -59,7 +59,22 @@ from .stages import (stage_accelerations, stage_configure, stage_outputs, stage_
 from .workspace import make_workspace
 from .pointers import bind_pinocchio_arrays
 
+#: The compiled entry points called from Python: :class:`bicycle_mb.model.reduced_ode.ReducedODE`'s stages,
+#: the stepper's Nordsieck interpolation and the LSODA sampler.  Every one is run by ``verify``
+#: (``tests/test_entry_points.py`` fails for one that is not, and for a kernel called from outside this
+#: package that is not listed here): a new compiled path comes with the check that sees it.
+ENTRY_POINTS = ("stage_configure", "stage_rates", "stage_accelerations", "stage_power", "stage_outputs",
+                "stage_singularity_near", "stage_rows", "nordsieck", "lsoda_sample")
+#: The entry points that serve only as a fallback of another, with where that fallback is tested: a run
+#: takes them only where the fast path is not available, so ``verify`` (on the fast path) does not.
+FALLBACK_ENTRY_POINTS = {
+    "nordsieck": "LSODA's samples where its work arrays cannot be read in place (bicycle_mb.motion.stepper."
+                 "lsoda_work returns None) instead of lsoda_sample; tests/test_kernels.py checks it against "
+                 "scipy's dense output",
+}
+
 __all__ = [
+    "ENTRY_POINTS", "FALLBACK_ENTRY_POINTS",
     # the workspace and the entry points from Python
     "make_workspace", "bind_pinocchio_arrays", "stage_configure", "stage_rates", "stage_accelerations", "stage_outputs", "stage_rows",
     "stage_singularity_near", "stage_power", "nordsieck", "lsoda_sample",
