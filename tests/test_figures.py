@@ -453,3 +453,19 @@ def test_draw_and_animate_an_assembled_model(tmp_path):
     for view in VIEWS:
         animator = Animator(bike, result.columns, view=view)
         assert animator.draw(animator.n_frames - 1).row == len(result.t) - 1
+
+
+def test_lean_steer_figure_has_a_joint_panel_only_on_an_assembled_model(tmp_path):
+    """The run figure gets a third panel, the extra coordinates and their rates, on a model that has
+    them (a rider's lean), and keeps its two on the Whipple bicycle: 3.0 in a panel at 110 dpi."""
+    from bicycle_mb.figures.trajectory import extra_coordinates, plot_lean_steer
+    from bicycle_mb.model.parameters import load_model
+
+    root = Path(__file__).resolve().parent.parent
+    rider = Bicycle(load_model(root / "models" / "moore2012_browser_jason_rider_lean_passive.toml"))
+    for bike, panels in ((rider, 3), (Bicycle(load_model(root / "models" / "meijaard2007_benchmark.toml")), 2)):
+        run = simulate(bike, mode="constant-speed", duration=0.3, speed=5.5, initial={"lean_rate": 0.2})
+        columns = {"t": run.t, **run.columns}
+        assert extra_coordinates(columns) == bike.layout.extra
+        path = plot_lean_steer(columns, tmp_path / f"{panels}.png")
+        assert Image.open(path).size[1] == round(3.0 * panels * 110)

@@ -55,9 +55,21 @@ def _title(fig: Figure, title: str | None) -> None:
         fig.suptitle(title, fontsize=10)
 
 
+def extra_coordinates(columns: Mapping[str, np.ndarray]) -> tuple[str, ...]:
+    """An assembled model's extra coordinates among the columns (a name with its ``_rate`` beside it
+    that is not one of the Whipple's eight), in the columns' order."""
+    from ..model.conventions import COORDINATE_NAMES
+
+    return tuple(n for n in columns if n not in COORDINATE_NAMES and not n.endswith("_rate")
+                 and f"{n}_rate" in columns and n != "t")
+
+
 def plot_lean_steer(columns: Mapping[str, np.ndarray], path, *, title: str | None = None) -> Path:
-    """Lean and steer (rad) and their rates (rad/s) against time (s)."""
-    fig, (ax_angle, ax_rate) = _figure(2, 3.0)
+    """Lean and steer (rad) and their rates (rad/s) against time (s); on an assembled model a third
+    panel with its extra coordinates (a rider's lean relative to the frame) and their rates."""
+    extra = extra_coordinates(columns)
+    fig, axes = _figure(3 if extra else 2, 3.0)
+    ax_angle, ax_rate = axes[0], axes[1]
     t = columns["t"]
     ax_angle.plot(t, columns["lean"], label="lean")
     ax_angle.plot(t, columns["steer"], label="steer")
@@ -65,8 +77,15 @@ def plot_lean_steer(columns: Mapping[str, np.ndarray], path, *, title: str | Non
     ax_rate.plot(t, columns["lean_rate"], label="lean rate")
     ax_rate.plot(t, columns["steer_rate"], label="steer rate")
     ax_rate.set_ylabel("rate (rad/s)")
-    ax_rate.set_xlabel("t (s)")
-    for ax in (ax_angle, ax_rate):
+    if extra:
+        ax_extra = axes[2]
+        for name in extra:
+            line, = ax_extra.plot(t, columns[name], label=f"{name} (rad)")
+            ax_extra.plot(t, columns[f"{name}_rate"], ls="--", lw=0.9, color=line.get_color(),
+                          label=f"{name} rate (rad/s)")
+        ax_extra.set_ylabel("joints: angle, rate")
+    axes[-1].set_xlabel("t (s)")
+    for ax in axes:
         ax.axhline(0.0, color="0.7", lw=0.6)
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
