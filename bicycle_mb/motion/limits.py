@@ -205,12 +205,14 @@ def max_speed(parameters: BicycleParameters) -> float:
 def check_run(parameters: BicycleParameters, *, duration: float, speed: float, initial: Mapping[str, float],
               fall_lean: float, lean_torque: float, steer_torque: float, pulse: tuple | None, drag_area: float,
               air_density: float, method: str, rtol: float, atol: float, max_step: float,
-              sample_interval: float) -> RunLimits:
+              sample_interval: float, joint_torques: tuple = (), joint_pulses: tuple = ()) -> RunLimits:
     """Check every setting of a run against its range (module docstring); return the caps and
     warnings.
 
     Parameters are those of :func:`bicycle_mb.motion.simulate.simulate`, with the constant loads split
-    out and ``pulse`` ``(magnitude N m, start s, duration s)`` or None.  ``method`` must be a known one.
+    out and ``pulse`` ``(magnitude N m, start s, duration s)`` or None; an assembled model's constant
+    ``joint_torques`` ``((joint, N m), ...)`` and ``joint_pulses`` ``((joint, magnitude, start,
+    duration), ...)``.  ``method`` must be a known one.
 
     Raises
     ------
@@ -270,6 +272,7 @@ def check_run(parameters: BicycleParameters, *, duration: float, speed: float, i
                            f"rho CdA |v| / (2 m) at most RATE_MAX = {RATE_MAX:g} 1/s)")
     if pulse is not None:
         _check_pulse(pulse, duration)
+    _check_joint_torques(parameters, joint_torques, joint_pulses, duration, weight_torque, warnings)
 
     _range("integrator.rtol", rtol, RTOL_MIN, RTOL_MAX, "",
            "below 100 eps the error estimate is round-off; above 1e-2 it is no longer an estimate")
@@ -304,9 +307,35 @@ def check_run(parameters: BicycleParameters, *, duration: float, speed: float, i
     return RunLimits(max_steps=cap, max_samples=MAX_SAMPLES, rate=rate, step_estimate=estimate, warnings=warnings)
 
 
-def _check_pulse(pulse: tuple, duration: float) -> None:
+def _axis_inertia(body) -> float:
+    """A revolute body's own moment of inertia about its joint's axis (kg m^2): ``a . (I_c + m (|d|^2 1
+    - d d^T)) a`` with ``d`` its mass centre from a point of the axis (parallel axes)."""
+    a, d = np.asarray(body.axis, float), np.asarray(body.mass_centre, float) - np.asarray(body.point, float)
+    inertia = body.inertia_tensor() + body.mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
+    return float(a @ inertia @ a)
+
+
+def _check_joint_torques(parameters, constants: tuple, pulses: tuple, duration: float, weight_torque: float,
+                         warnings: list) -> None:
+    """A joint's torque at most its body's own moment about the axis times ``RATE_MAX^2`` (as the lean
+    and steer torques are bounded by ``M``), a pulse's times as a steer pulse's."""
+    bodies = {b.name: b for b in getattr(parameters, "bodies", ())}
+    rate_why = f"a time scale of at least DURATION_MIN = {DURATION_MIN:g} s"
+    for key, joint, torque in ([(f"loads.joint_torques.{j}", j, t) for j, t in constants]
+                               + [(f"loads.{j}_torque_pulse.magnitude", j, m) for j, m, _, _ in pulses]):
+        inertia = _axis_inertia(bodies[joint])
+        bound = inertia * RATE_MAX**2
+        _range(key, torque, -bound, bound, " N m", f"the body's moment about its joint's axis times RATE_MAX^2 = "
+               f"{inertia:.6g} kg m^2 * {RATE_MAX:g}^2 1/s^2: {rate_why}")
+        if weight_torque > 0 and abs(torque) > weight_torque:
+            warnings.append(f"{key} = {torque!r} N m is above the weight of bicycle and rider times the mass "
+                            f"centre's height ({weight_torque:.4g} N m); running it anyway")
+    for joint, magnitude, start, length in pulses:
+        _check_pulse((magnitude, start, length), duration, key=f"loads.{joint}_torque_pulse")
+
+
+def _check_pulse(pulse: tuple, duration: float, key: str = "loads.steer_torque_pulse") -> None:
     magnitude, start, length = pulse
-    key = "loads.steer_torque_pulse"
     _range(f"{key}.start", start, 0.0, math.inf, " s", "a time from the run's start; finite")
     if 0.0 < start < DURATION_MIN:
         raise SettingError(f"{key}.start", start, f"must be 0 or at least DURATION_MIN = {DURATION_MIN:g} s "

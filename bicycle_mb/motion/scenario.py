@@ -80,7 +80,7 @@ from ..textfile import parse_toml, read_text
 from ..model.parameters import BicycleParameters, load_model
 from ..model.shipped import model_in_file
 from .overrides import Override, apply_overrides, attribute_error, parse_override
-from .scenario_loads import parse_control, parse_forces, parse_series
+from .scenario_loads import joint_load_keys, parse_control, parse_forces, parse_joint_loads, parse_series
 from .limits import SettingError, check_run
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "KEYS", "MODES", "METHODS", "DEFAULTS",
@@ -157,6 +157,10 @@ class Scenario:
     plots: bool
     forces: tuple = ()
     series: tuple = ()
+    #: An assembled model's joint torques: constants ``((joint, N m), ...)`` and rectangular pulses
+    #: ``((joint, magnitude N m, start s, duration s), ...)`` (their series are in ``series``).
+    joint_torques: tuple = ()
+    joint_pulses: tuple = ()
     control: PDController | None = None
     warnings: tuple[str, ...] = ()
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
@@ -182,11 +186,11 @@ class Scenario:
         :class:`~bicycle_mb.motion.schedule.LoadSchedule` when there is a steer-torque pulse, a force or
         a torque series (their points turned into the bodies' frames by the model's kinematics)."""
         from ..model.dynamics import Loads
-        from .schedule import ForcePulse, LoadSchedule, SteerTorquePulse, TorqueSeries
+        from .schedule import ForcePulse, JointTorquePulse, LoadSchedule, SteerTorquePulse, TorqueSeries
 
         base = Loads(lean_torque=self.lean_torque, steer_torque=self.steer_torque, drag_area=self.drag_area,
-                     air_density=self.air_density)
-        if self.pulse is None and not self.forces and not self.series:
+                     air_density=self.air_density, joint_torques=self.joint_torques)
+        if self.pulse is None and not self.forces and not self.series and not self.joint_pulses:
             return base
         bike = self.bicycle()
         forces = tuple(ForcePulse(body=f.body, point=tuple(bike.body_point(f.body, f.point)), direction=f.direction,
@@ -194,7 +198,8 @@ class Scenario:
                        for f in self.forces)
         series = tuple(TorqueSeries(s.load, s.times, s.values) for s in self.series)
         return LoadSchedule(base=base, pulse=None if self.pulse is None else SteerTorquePulse(*self.pulse),
-                            forces=forces, series=series)
+                            forces=forces, series=series,
+                            joint_pulses=tuple(JointTorquePulse(*p) for p in self.joint_pulses))
 
     def controller(self):
         """The ``[control]`` law (a :class:`~bicycle_mb.model.control.PDController`), or None."""
@@ -212,7 +217,10 @@ class Scenario:
                       "steer_torque_pulse": (None if self.pulse is None else
                                              dict(zip(("magnitude", "start", "duration"), self.pulse))),
                       "force": [f.as_dict() for f in self.forces],
-                      **{f"{s.load}_series": s.as_dict() for s in self.series}},
+                      **{f"{s.load}_series": s.as_dict() for s in self.series},
+                      **({"joint_torques": dict(self.joint_torques)} if self.joint_torques else {}),
+                      **{f"{j}_torque_pulse": dict(zip(("magnitude", "start", "duration"), rest))
+                         for j, *rest in self.joint_pulses}},
             "control": None if self.control is None else {"kind": "pd", **{
                 k: getattr(self.control, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean",
                                                       "saturation")}, **({} if self.control.is_steer_law else {
@@ -371,7 +379,7 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
                 raise r.error(f"initial.{k}", t_initial[k], "conflicts with [initial.steady_turn], which sets it")
         steady["steer_torque_given"] = "steer_torque" in data.get("loads", {})
 
-    t_loads = r.table(data, "loads")
+    t_loads = r.table(data, "loads", joint_load_keys(parameters.layout))
     lean_torque = r.number(t_loads, "loads", "lean_torque", DEFAULTS["lean_torque"], check=_finite,
                            what="finite (N m)")
     steer_torque = r.number(t_loads, "loads", "steer_torque", DEFAULTS["steer_torque"], check=_finite,
@@ -388,8 +396,9 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
                       for k in KEYS["loads.steer_torque_pulse"])
 
     forces = parse_forces(path, t_loads["force"]) if "force" in t_loads else ()
+    joint_torques, joint_pulses, joint_series = parse_joint_loads(path, t_loads, parameters.layout)
     series = tuple(parse_series(path, t_loads[f"{load}_series"], load)
-                   for load in ("steer_torque", "lean_torque") if f"{load}_series" in t_loads)
+                   for load in ("steer_torque", "lean_torque") if f"{load}_series" in t_loads) + joint_series
     control = parse_control(path, data["control"], parameters.layout) if "control" in data else None
 
     t_int = r.table(data, "integrator")
@@ -416,7 +425,7 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
                            initial=initial, fall_lean=fall_lean,
                            lean_torque=lean_torque, steer_torque=steer_torque, pulse=pulse, drag_area=drag_area,
                            air_density=air_density, method=method, rtol=rtol, atol=atol, max_step=max_step,
-                           sample_interval=sample_interval)
+                           sample_interval=sample_interval, joint_torques=joint_torques, joint_pulses=joint_pulses)
     except SettingError as exc:
         raise r.error(exc.key, exc.value, exc.allowed) from None
     warnings = tuple(f"{path}: {w}" for w in limits.warnings)
@@ -426,7 +435,8 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
                     lean_torque=lean_torque, steer_torque=steer_torque, drag_area=drag_area,
                     air_density=air_density, pulse=pulse, method=method, rtol=rtol, atol=atol,
                     max_step=max_step, sample_interval=sample_interval, plots=plots, forces=forces, series=series,
-                    control=control, steady_turn=steady, warnings=warnings)
+                    joint_torques=joint_torques, joint_pulses=joint_pulses, control=control, steady_turn=steady,
+                    warnings=warnings)
 
 
 def _steady_turn_table(r: _Reader, data: dict) -> dict | None:

@@ -14,9 +14,17 @@ Format (SI units; an unknown key is an error naming file, key and value)::
     duration = 0.1                  # s, > 0
     shape = "half-sine"             # or "rectangle" (default)
 
-    [loads.steer_torque_series]     # and/or [loads.lean_torque_series]
+    [loads.joint_torques]           # an assembled model's joints: constant torques (N m) by joint
+    upper_body = 1.5
+
+    [loads.upper_body_torque_pulse] # a joint's rectangular pulse, added on start <= t < start + duration
+    magnitude = 5.0                 # N m
+    start = 0.5                     # s
+    duration = 0.2                  # s
+
+    [loads.steer_torque_series]     # and/or [loads.lean_torque_series], [loads.<joint>_torque_series]
     file = "steer_torque_record.csv"  # CSV, relative to the scenario file: columns t (s) and
-                                      # steer_torque (or lean_torque), N m; t strictly increasing;
+                                      # steer_torque (or lean_torque, <joint>_torque), N m; t strictly increasing;
                                       # linear between samples, held at the first and last value
 
     [control]                       # torque feedback inside the right-hand side
@@ -50,7 +58,8 @@ from ..model.conventions import Layout
 from ..textfile import parse_toml, read_text
 
 __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
-           "parse_forces", "parse_series", "parse_control", "read_series", "load_control", "load_control_file"]
+           "PULSE_KEYS", "parse_forces", "parse_series", "parse_control", "parse_joint_loads", "joint_load_keys",
+           "read_series", "load_control", "load_control_file"]
 
 BODIES = ("rear_frame", "front_frame", "rear_wheel", "front_wheel")
 FORCE_KEYS = ("body", "point", "direction", "magnitude", "start", "duration", "shape")
@@ -58,6 +67,8 @@ SERIES_KEYS = ("file",)
 CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation", "actuator")
 GAIN_KEYS = ("lean", "lean_rate", "steer", "steer_rate")
 _SHAPES = ("rectangle", "half-sine")
+#: The keys of a torque pulse table.
+PULSE_KEYS = ("magnitude", "start", "duration")
 
 
 @dataclass(frozen=True)
@@ -205,6 +216,45 @@ def parse_series(path: Path, table, load: str) -> SeriesSpec:
     resolved = Path(file) if Path(file).is_absolute() else (Path(path).parent / file)
     times, values = read_series(path, name, resolved, load)
     return SeriesSpec(load=load, file=resolved, times=times, values=values)
+
+
+def joint_load_keys(layout: Layout) -> tuple[str, ...]:
+    """The ``[loads]`` keys of an assembled model's joints (none for the Whipple bicycle)."""
+    if not layout.extra:
+        return ()
+    return ("joint_torques",) + tuple(f"{n}_torque_{kind}" for n in layout.extra for kind in ("pulse", "series"))
+
+
+def parse_joint_loads(path: Path, t_loads: dict, layout: Layout) -> tuple[tuple, tuple, tuple]:
+    """``(constants, pulses, series)`` of the joints' loads in ``[loads]``: ``((joint, N m), ...)`` from
+    ``[loads.joint_torques]``, ``((joint, magnitude N m, start s, duration s), ...)`` from each
+    ``[loads.<joint>_torque_pulse]``, and the :class:`SeriesSpec` of each ``[loads.<joint>_torque_series]``."""
+    constants = ()
+    if "joint_torques" in t_loads:
+        table = t_loads["joint_torques"]
+        if not isinstance(table, dict):
+            raise _fail(path, "loads.joint_torques", table, "must be a table of torques (N m) by joint")
+        _keys(path, table, "loads.joint_torques", layout.extra)
+        constants = tuple((n, _number(path, f"loads.joint_torques.{n}", table[n], what="finite (N m)"))
+                          for n in layout.extra if n in table)
+    pulses = []
+    for n in layout.extra:
+        name = f"loads.{n}_torque_pulse"
+        if f"{n}_torque_pulse" not in t_loads:
+            continue
+        table = t_loads[f"{n}_torque_pulse"]
+        if not isinstance(table, dict):
+            raise _fail(path, name, table, f"must be a table ([{name}]) of {', '.join(PULSE_KEYS)}")
+        _keys(path, table, name, PULSE_KEYS)
+        missing = [k for k in PULSE_KEYS if k not in table]
+        if missing:
+            raise _fail(path, f"{name}.{missing[0]}", None, "missing (required)")
+        pulses.append((n, *(_number(path, f"{name}.{k}", table[k],
+                                    what="finite (N m)" if k == "magnitude" else "a finite time in s")
+                            for k in PULSE_KEYS)))
+    series = tuple(parse_series(path, t_loads[f"{n}_torque_series"], f"{n}_torque")
+                   for n in layout.extra if f"{n}_torque_series" in t_loads)
+    return constants, tuple(pulses), series
 
 
 def parse_control(path: Path, table, layout: Layout | None = None) -> PDController:

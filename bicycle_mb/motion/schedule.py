@@ -1,5 +1,6 @@
-"""Loads that change in time: constant loads plus a rectangular steer-torque pulse, forces at points of
-the bodies over time windows, and torque records played back.
+"""Loads that change in time: constant loads plus a rectangular steer-torque pulse, rectangular pulses
+of the torques at an assembled model's joints, forces at points of the bodies over time windows, and
+torque records played back (the steer and lean torques', a joint's).
 
 A loads object with a ``breakpoints`` attribute (such as :class:`LoadSchedule`) makes a run restart its
 solver at each breakpoint, so that no step straddles a jump or a kink.
@@ -14,12 +15,13 @@ import numpy as np
 
 from ..model.dynamics import Loads, PointForce
 
-__all__ = ["SteerTorquePulse", "ForcePulse", "TorqueSeries", "LoadSchedule", "FORCE_SHAPES", "SERIES_LOADS",
-           "MAX_SERIES_BREAKPOINTS"]
+__all__ = ["SteerTorquePulse", "JointTorquePulse", "ForcePulse", "TorqueSeries", "LoadSchedule", "FORCE_SHAPES",
+           "SERIES_LOADS", "MAX_SERIES_BREAKPOINTS"]
 
 #: Time shapes of a :class:`ForcePulse`.
 FORCE_SHAPES = ("rectangle", "half-sine")
-#: The loads a :class:`TorqueSeries` can play back.
+#: The loads a :class:`TorqueSeries` can play back, besides ``<joint>_torque`` (the torque at an
+#: assembled model's joint, :class:`~bicycle_mb.model.dynamics.Loads`' ``joint_torques``).
 SERIES_LOADS = ("steer_torque", "lean_torque")
 #: A series with more samples than this does not restart the solver at each of them (its kinks are
 #: then left to the step-size control).
@@ -30,6 +32,21 @@ MAX_SERIES_BREAKPOINTS = 10_000
 class SteerTorquePulse:
     """A rectangular steer-torque pulse: ``magnitude`` (N m) on ``start <= t < start + duration`` (s)."""
 
+    magnitude: float
+    start: float
+    duration: float
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+
+@dataclass(frozen=True)
+class JointTorquePulse:
+    """A rectangular pulse of the torque at a joint (an assembled model's revolute body, by name):
+    ``magnitude`` (N m) on ``start <= t < start + duration`` (s)."""
+
+    joint: str
     magnitude: float
     start: float
     duration: float
@@ -98,7 +115,7 @@ class TorqueSeries:
     the first value before the first time and at the last value after the last.
 
     load : str
-        ``steer_torque`` or ``lean_torque`` (N m), added to the constant one.
+        ``steer_torque``, ``lean_torque`` or ``<joint>_torque`` (N m), added to the constant one.
     times, values : tuple of float
         Strictly increasing times (s) and the torques (N m) there.
     """
@@ -110,8 +127,9 @@ class TorqueSeries:
     _v: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if self.load not in SERIES_LOADS:
-            raise ValueError(f"load = {self.load!r}; a series plays back {' or '.join(SERIES_LOADS)}")
+        if self.load not in SERIES_LOADS and not (self.load.endswith("_torque") and len(self.load) > 7):
+            raise ValueError(f"load = {self.load!r}; a series plays back {', '.join(SERIES_LOADS)} or "
+                             f"<joint>_torque")
         t = np.array(self.times, dtype=float)
         v = np.array(self.values, dtype=float)
         if t.ndim != 1 or t.shape != v.shape or len(t) == 0:
@@ -134,8 +152,8 @@ class TorqueSeries:
 
 @dataclass(frozen=True)
 class LoadSchedule:
-    """Constant loads plus an optional steer-torque pulse, forces over windows and torque series;
-    callable ``t -> Loads``.
+    """Constant loads plus an optional steer-torque pulse, joint-torque pulses, forces over windows and
+    torque series; callable ``t -> Loads``.
 
     ``breakpoints`` lists the times where the loads jump or kink, where a run restarts its solver.
     """
@@ -144,6 +162,7 @@ class LoadSchedule:
     pulse: SteerTorquePulse | None = None
     forces: tuple = ()
     series: tuple = ()
+    joint_pulses: tuple = ()
 
     def __post_init__(self):
         on = None
@@ -151,7 +170,7 @@ class LoadSchedule:
             on = replace(self.base, steer_torque=self.base.steer_torque + self.pulse.magnitude)
         object.__setattr__(self, "_on", on)
         points = []
-        for item in (self.pulse, *self.forces):
+        for item in (self.pulse, *self.forces, *self.joint_pulses):
             if item is not None:
                 points += [item.start, item.end]
         for s in self.series:
@@ -165,12 +184,24 @@ class LoadSchedule:
     def __call__(self, t: float) -> Loads:
         p = self.pulse
         loads = self._on if (p is not None and p.start <= t < p.end) else self.base
+        joints = {}
         if self.series:
             extra = {"steer_torque": 0.0, "lean_torque": 0.0}
             for s in self.series:
-                extra[s.load] += s(t)
+                if s.load in extra:
+                    extra[s.load] += s(t)
+                else:
+                    joints[s.load[:-7]] = joints.get(s.load[:-7], 0.0) + s(t)
             loads = replace(loads, steer_torque=loads.steer_torque + extra["steer_torque"],
                             lean_torque=loads.lean_torque + extra["lean_torque"])
+        for pulse in self.joint_pulses:
+            if pulse.start <= t < pulse.end:
+                joints[pulse.joint] = joints.get(pulse.joint, 0.0) + pulse.magnitude
+        if joints:
+            total = dict(loads.joint_torques)
+            for name, torque in joints.items():
+                total[name] = total.get(name, 0.0) + torque
+            loads = replace(loads, joint_torques=tuple(total.items()))
         if self.forces:
             active = tuple(f for f in (pulse.force_at(t) for pulse in self.forces) if f is not None)
             if active:
