@@ -86,3 +86,65 @@ def test_a_model_without_gravity_is_refused(tmp_path, capsys, command):
     path = tmp_path / "no_gravity.toml"
     path.write_text(BENCHMARK.read_text().replace("g = 9.81", "g = 0.0"))
     _refused(capsys, [command[0], str(path), *command[1:]], str(path), "g = 0.0", "outside its valid range (0, 1e+30]")
+
+
+def _run_folder(tmp_path: Path) -> Path:
+    from bicycle_mb.model.dynamics import Bicycle
+    from bicycle_mb.model.parameters import benchmark_parameters
+    from bicycle_mb.motion.output import write_results
+    from bicycle_mb.motion.simulate import simulate
+
+    run = simulate(Bicycle(benchmark_parameters()), mode="constant-speed", duration=0.2, speed=5.0,
+                   initial={"lean_rate": 0.1})
+    folder = tmp_path / "run"
+    folder.mkdir()
+    write_results(run, folder)
+    return folder
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("header only", "no samples"),
+    ("garbage", "not a trajectory table: the first line is not a header"),
+    ("short rows", "not a trajectory table: the header names"),
+    ("binary", "not a trajectory table: 'utf-8' codec can't decode"),
+    ("folder", "trajectory.csv: not a regular file"),
+])
+def test_plot_refuses_a_broken_trajectory_naming_what_is_wrong(tmp_path, capsys, content, needle):
+    folder = _run_folder(tmp_path)
+    csv = folder / "trajectory.csv"
+    header = csv.read_text().splitlines()[0]
+    if content == "header only":
+        csv.write_text(header + "\n")
+    elif content == "garbage":
+        csv.write_text("garbage,,,\n1,2\n")
+    elif content == "short rows":
+        csv.write_text(header + "\n1,2,3\n")
+    elif content == "binary":
+        csv.write_bytes(b"\xff\xfe\x00garbage")
+    else:
+        csv.unlink()
+        csv.mkdir()
+    _refused(capsys, ["plot", str(folder)], needle)
+
+
+def test_animate_and_plot_on_a_regular_file_say_so(tmp_path, capsys):
+    path = tmp_path / "notes.txt"
+    path.write_text("not a run\n")
+    for command in ("plot", "animate"):
+        _refused(capsys, [command, str(path)], f"{path}: not a run folder (a file, not a folder)")
+    _refused(capsys, ["plot", str(tmp_path / "missing")], "not a run folder (no such folder)")
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+@pytest.mark.parametrize("argv", [["eig", "--speeds", "4:6:3"], ["models"], ["steady-turn", "--lean", "0.1",
+                                                                              "--speed", "5", "--json"]])
+def test_standard_output_that_cannot_be_written_exits_74(argv):
+    """The documented I/O status (EX_IOERR), with the cause, when stdout is a full device."""
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "bicycle_mb", *argv], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=300)
+    assert proc.returncode == 74, proc.stderr
+    assert "stdout: No space left on device" in proc.stderr and "Traceback" not in proc.stderr

@@ -149,8 +149,9 @@ def _run(args: argparse.Namespace) -> int:
         _silence_stdout()
         return 1
     except OSError as exc:
-        where = f"{exc.filename}: " if exc.filename else ""
-        return _error(f"{where}{exc.strerror or exc}")
+        if not exc.filename:  # no file named: standard output could not take the command's output (a full disk)
+            return _error(f"stdout: {exc.strerror or exc}", EXIT_IO)
+        return _error(f"{exc.filename}: {exc.strerror or exc}")
 
 
 if __name__ == "__main__":  # pragma: no cover

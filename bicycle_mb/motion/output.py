@@ -183,11 +183,24 @@ def write_trajectory_csv(result, path) -> Path:
 
 
 def read_trajectory_csv(path) -> dict[str, np.ndarray]:
-    """Read a ``trajectory.csv`` back: ``{column name: array}``."""
+    """Read a ``trajectory.csv`` back: ``{column name: array}`` (empty arrays for a header without rows).
+
+    Raises ValueError, saying what is wrong, for a header that is not a row of column names or rows
+    that are not numbers, one per column; UnicodeDecodeError for bytes that are not text."""
+    import warnings
+
     path = Path(path)
-    with path.open() as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    with path.open(encoding="utf-8") as f:
+        header = [c.strip() for c in f.readline().strip().split(",")]
+    if not header or not all(header) or len(set(header)) != len(header):
+        raise ValueError(f"the first line is not a header of distinct column names: {','.join(header)[:80]!r}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # (numpy's "input contained no data")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.size == 0:
+        return {name: np.empty(0) for name in header}
+    if data.shape[1] != len(header):
+        raise ValueError(f"the header names {len(header)} columns, the rows hold {data.shape[1]}")
     return {name: data[:, i] for i, name in enumerate(header)}
 
 

@@ -24,6 +24,7 @@ from ..errors import ScenarioError
 from ..model.conventions import INDEX
 from ..model.dynamics import MODES, Bicycle, Loads, State
 from ..model.placements import WHEELS, wheel_axles
+from ..textfile import read_text
 from .output import SUMMARY_FILE, TRAJECTORY_FILE, read_trajectory_csv
 from .result import COLUMN_UNITS, COLUMNS, SimulationResult
 from .schedule import LoadSchedule, SteerTorquePulse
@@ -152,14 +153,18 @@ def load_run(folder) -> RecordedRun:
     """
     folder = Path(folder)
     if not folder.is_dir():
-        raise ScenarioError(f"{folder}: not a run folder (no such folder)")
+        why = "a file, not a folder" if folder.exists() else "no such folder"
+        raise ScenarioError(f"{folder}: not a run folder ({why})")
     csv = folder / TRAJECTORY_FILE
     if not csv.is_file():
-        raise ScenarioError(f"{csv}: not found: {folder} holds no run of bicycle-mb simulate")
+        why = "not a regular file" if csv.exists() else "not found"
+        raise ScenarioError(f"{csv}: {why}: {folder} holds no run of bicycle-mb simulate")
     try:
         columns = read_trajectory_csv(csv)
-    except ValueError as exc:
+    except (ValueError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{csv}: not a trajectory table: {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(f"{csv}: cannot be read: {exc.strerror or exc}") from None
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     if missing:
         raise ScenarioError(f"{csv}: column {missing[0]!r} missing (a trajectory has at least "
@@ -170,7 +175,7 @@ def load_run(folder) -> RecordedRun:
     path = folder / SUMMARY_FILE
     if path.is_file():
         try:
-            summary = json.loads(path.read_text())
+            summary = json.loads(read_text(path, error=ScenarioError, what="run summary"))
         except json.JSONDecodeError as exc:
             raise ScenarioError(f"{path}: not valid JSON: {exc}") from None
         if not isinstance(summary, dict):
