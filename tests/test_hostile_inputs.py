@@ -148,3 +148,16 @@ def test_standard_output_that_cannot_be_written_exits_74(argv):
                               text=True, timeout=300)
     assert proc.returncode == 74, proc.stderr
     assert "stdout: No space left on device" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--fps", "1e9"], "at most MAX_FRAMES = 10000 (lower --fps or raise --speedup)"),
+    (["--speedup", "1e-9"], "at most MAX_FRAMES = 10000"),
+    (["--dpi", "1e6"], "must be between 10 and 600 (dots per inch)"),
+])
+def test_animate_caps_its_frames_and_resolution(tmp_path, capsys, argv, needle):
+    """Frame counts and sizes come from the user: past the caps they are refused before anything is
+    drawn (1e9 fps asked numpy for 75 GiB; 1e6 dpi failed inside matplotlib)."""
+    folder = _run_folder(tmp_path)
+    _refused(capsys, ["animate", str(folder), *argv], needle)
+    assert not list(folder.glob("animation*"))

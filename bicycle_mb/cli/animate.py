@@ -19,7 +19,14 @@ __all__ = ["add_parser", "run"]
 VIEWS = ("3d", "top", "rear")  # bicycle_mb.figures.animation.VIEWS (a test checks they agree)
 
 
-def _positive(what: str):
+#: The most frames an animation may have (8 minutes at 20 fps; each frame is drawn and held in memory
+#: until the file is written): beyond it, lower --fps or raise --speedup, or animate part of the run.
+MAX_FRAMES = 10_000
+#: The resolution's range (dots per inch): a 6.4 x 4.8 inch frame is 64 x 48 to 3840 x 2880 pixels.
+DPI_RANGE = (10.0, 600.0)
+
+
+def _positive(what: str, low: float = 0.0, high: float = math.inf):
     def parse(text: str) -> float:
         try:
             value = float(text)
@@ -27,6 +34,8 @@ def _positive(what: str):
             raise argparse.ArgumentTypeError(f"{text!r} is not a number ({what})") from None
         if not (value > 0 and math.isfinite(value)):
             raise argparse.ArgumentTypeError(f"{text!r}: must be positive and finite ({what})")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be between {low:g} and {high:g} ({what})")
         return value
     return parse
 
@@ -53,18 +62,24 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "the page) or rear (from behind along the heading); default 3d")
     p.add_argument("--model", metavar="MODEL", default=None,
                    help=f"{MODEL_FILE_HELP}: the run's bicycle (default: the model file named in summary.json)")
-    p.add_argument("--dpi", type=_positive("dots per inch"), default=80.0,
-                   help="resolution: the frames are 6.4 x 4.8 inches at this many dots per inch (default 80)")
+    p.add_argument("--dpi", type=_positive("dots per inch", *DPI_RANGE), default=80.0,
+                   help=f"resolution: the frames are 6.4 x 4.8 inches at this many dots per inch, {DPI_RANGE[0]:g} to "
+                        f"{DPI_RANGE[1]:g} (default 80)")
     p.set_defaults(run=run)
     return p
 
 
 def run(args) -> int:
     from ..errors import ScenarioError
-    from ..figures.animation import write_animation
+    from ..figures.animation import frame_count, write_animation
     from ..motion.replay import load_run
 
     recorded = load_run(args.run_dir)
+    frames = frame_count(float(recorded.t[-1] - recorded.t[0]), args.fps, args.speedup)
+    if frames > MAX_FRAMES:
+        raise ScenarioError(f"--fps {args.fps:g} --speedup {args.speedup:g}: {frames} frames for the run's "
+                            f"{recorded.t[-1] - recorded.t[0]:g} s; at most MAX_FRAMES = {MAX_FRAMES} (lower --fps or "
+                            f"raise --speedup)")
     bicycle = recorded.bicycle(args.model)
     out = Path(args.out) if args.out else recorded.folder / f"animation_{args.view}.gif"
     if out.suffix.lower() not in (".gif", ".mp4"):
