@@ -7,7 +7,7 @@ import warnings
 
 from ..errors import BicycleError, ParameterWarning, ScenarioError
 from ..model.parameters import benchmark_parameters, load_model
-from ..model.shipped import models_folder, scenarios_folder, shipped_models, shipped_scenarios
+from ..model.shipped import models_folder, scenarios_folder, shipped_models, shipped_scenarios, shipped_studies
 from ..textfile import parse_toml, read_text
 from .registry import print_json
 
@@ -79,12 +79,19 @@ def _description(path) -> str:
 def run_scenarios(args) -> int:
     entries = [{"name": name, "path": str(path), "description": _description(path)}
                for name, path in shipped_scenarios().items()]
+    studies = [{"name": name, "path": str(path), "description": _description(path)}
+               for name, path in shipped_studies().items()]
     folder = scenarios_folder()
     if args.json:
-        print_json({"folder": None if folder is None else str(folder), "scenarios": entries})
+        print_json({"folder": None if folder is None else str(folder), "scenarios": entries, "studies": studies})
         return 0
-    print(f"scenarios (folder: {folder if folder is not None else 'none in this install'}):")
-    width = max((len(e["name"]) for e in entries), default=0)
+    print(f"scenarios (folder: {folder if folder is not None else 'none in this install'}; "
+          f"`bicycle-mb simulate NAME`):")
+    width = max((len(e["name"]) for e in entries + studies), default=0)
     for e in entries:
         print(f"  {e['name']:<{width}}  {e['description']}")
+    if studies:
+        print("studies (`bicycle-mb study NAME`):")
+        for e in studies:
+            print(f"  {e['name']:<{width}}  {e['description']}")
     return 0

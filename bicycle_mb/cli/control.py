@@ -30,6 +30,9 @@ def _law_and_model(args):
     """The control law and the model to close it on: MODEL if given, else the model the control file
     names (a scenario's own bicycle), else the embedded benchmark.  A MODEL that differs from the one
     the file names is used, with a warning."""
+    from ..model.shipped import find_scenario
+
+    args.control = str(find_scenario(args.control))  # a shipped scenario by its name, as `simulate` takes it
     law, named = load_control_file(args.control)
     if args.model is None:
         return law, named

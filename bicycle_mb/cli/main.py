@@ -126,8 +126,27 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+#: Options whose value is a range ``START:STOP:COUNT`` that may start with a minus sign.
+_RANGE_OPTIONS = ("--speeds", "--lean")
+
+
+def _join_negative_ranges(argv: list[str]) -> list[str]:
+    """``--speeds -5:5:11`` as ``--speeds=-5:5:11``: argparse takes a value starting with ``-`` that is
+    not a plain number for an option and refuses it, so a range below zero would need the ``=``."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in _RANGE_OPTIONS and i + 1 < len(argv) and re.match(r"-[0-9.]", argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
+    argv = _join_negative_ranges(list(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or an argparse error (already printed)

@@ -271,9 +271,12 @@ class Bicycle:
 
     @classmethod
     def from_file(cls, path: str | Path | None) -> "Bicycle":
-        """The bicycle of a parameter file (.toml or BicycleParameters .txt); ``None`` gives the
-        embedded benchmark bicycle (Table 1 of Meijaard et al. 2007)."""
-        return cls(load_model(path) if path is not None else benchmark_parameters())
+        """The bicycle of a parameter file (.toml or BicycleParameters .txt), or of a shipped model by
+        its name (``"FisherBenchmark"``, as on the command line); ``None`` gives the embedded benchmark
+        bicycle (Table 1 of Meijaard et al. 2007)."""
+        from .shipped import find_model
+
+        return cls(load_model(find_model(path)) if path is not None else benchmark_parameters())
 
     @property
     def name(self) -> str:
