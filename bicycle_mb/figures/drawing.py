@@ -39,10 +39,12 @@ __all__ = ["inertia_ellipse", "draw_bicycle", "body_styles", "ELLIPSE_CONVENTION
 ELLIPSE_CONVENTION = ("Inertia ellipses: central ellipse of inertia of each body in the x-z plane: centred on the mass "
                       "centre, semi-axes sqrt(eigenvalues of [[Izz, -Ixz], [-Ixz, Ixx]] / m) along the eigenvectors "
                       "(the radii of gyration of the mass spread in that plane; a uniform elliptical plate fills twice "
-                      "the ellipse, a ring of radius r gives r / sqrt 2).")
+                      "the ellipse, a ring of radius r gives r / sqrt 2). B is the rear frame with whatever is welded "
+                      "to it: a rigid rider where the model has one (the benchmark's), none on the measured "
+                      "BicycleParameters bicycles.")
 
 _SYMBOLS = {"rear_frame": "B", "rear_wheel": "R", "front_frame": "H", "front_wheel": "F"}
-_NAMES = {"rear_frame": "rear frame and rider", "rear_wheel": "rear wheel", "front_frame": "front frame",
+_NAMES = {"rear_frame": "rear frame", "rear_wheel": "rear wheel", "front_frame": "front frame",
           "front_wheel": "front wheel"}
 _COLORS = {"rear_frame": "0.3", "rear_wheel": "C0", "front_frame": "C3", "front_wheel": "C1"}
 #: The colours of extra bodies, in the model file's order (cycled).
