@@ -161,3 +161,95 @@ def test_animate_caps_its_frames_and_resolution(tmp_path, capsys, argv, needle):
     folder = _run_folder(tmp_path)
     _refused(capsys, ["animate", str(folder), *argv], needle)
     assert not list(folder.glob("animation*"))
+
+
+STUDY = ROOT / "scenarios" / "studies" / "trail_design_map.toml"
+
+
+@pytest.mark.parametrize("address", ["tcp://nonsense", "tcp://127.0.0.1", "tcp://", "tcp://[::1",
+                                     "tcp://127.0.0.1:99999", "tcp://127.0.0.1:0"])
+def test_a_malformed_scheduler_address_is_refused_before_anything(tmp_path, capsys, address):
+    out = tmp_path / "out"
+    _refused(capsys, ["study", str(STUDY), "--scheduler", address, "--out", str(out)], repr(address),
+             "not a scheduler address tcp://HOST:PORT")
+    assert not out.exists()
+
+
+def test_too_many_workers_and_leans_are_refused(tmp_path, capsys):
+    _refused(capsys, ["study", str(STUDY), "--workers", "100000", "--out", str(tmp_path / "o")],
+             "--workers 100000: must be 1 to 256")
+    _refused(capsys, ["steady-turns", "--lean", "0:0.5:5000", "--speed", "5"], "COUNT must be between 1 and 2001")
+
+
+def test_a_study_writes_only_into_an_empty_folder_or_its_own(tmp_path, capsys):
+    """A user's file, a simulate run or another study's results are neither mixed with nor replaced."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "results.csv").write_text("precious\n")
+    _refused(capsys, ["study", str(STUDY), "--scheduler", "serial", "--out", str(mine)],
+             "holds files that are not a run of this study (results.csv)")
+    assert (mine / "results.csv").read_text() == "precious\n"
+    run = _run_folder(tmp_path)
+    _refused(capsys, ["study", str(STUDY), "--scheduler", "serial", "--out", str(run)], "not a run of this study")
+    ours = tmp_path / "ours"
+    assert main(["study", str(STUDY), "--scheduler", "serial", "--out", str(ours)]) == 0
+    assert main(["study", str(STUDY), "--scheduler", "serial", "--out", str(ours)]) == 0  # a re-run: its own
+    other = ROOT / "scenarios" / "studies" / "head_angle_design_map.toml"
+    _refused(capsys, ["study", str(other), "--scheduler", "serial", "--out", str(ours)], "holds another study's results")
+
+
+def test_resume_over_damaged_parts_recomputes_them_to_the_same_results(tmp_path, capsys):
+    """Truncated, emptied and garbage part files are named, removed and their cases computed again: the
+    resumed results.csv is the uninterrupted one byte for byte."""
+    out = tmp_path / "study"
+    assert main(["study", str(STUDY), "--scheduler", "serial", "--out", str(out)]) == 0
+    expected = (out / "results.csv").read_bytes()
+    parts = sorted((out / "parts").glob("part-*.npz"))
+    assert len(parts) >= 3
+    parts[0].write_bytes(parts[0].read_bytes()[:100])
+    parts[1].write_bytes(b"")
+    parts[2].write_bytes(os.urandom(300))
+    capsys.readouterr()
+    assert main(["study", str(STUDY), "--scheduler", "serial", "--out", str(out), "--resume"]) == 0
+    text = capsys.readouterr().out
+    for part in parts[:3]:
+        assert f"the part file {part.name}" in text and "computed again" in text
+    assert (out / "results.csv").read_bytes() == expected
+    (out / "parts").rename(tmp_path / "moved")
+    (out / "parts").write_text("not a folder")
+    _refused(capsys, ["study", str(STUDY), "--scheduler", "serial", "--out", str(out), "--resume"],
+             "not a run of this study")  # (no parts/ stamp to recognize it by)
+
+
+@pytest.mark.parametrize("damage, needle", [("reversed", "the sample times must increase"),
+                                            ("nan", "column 'lean' = nan in row 5")])
+def test_animate_and_plot_refuse_rows_out_of_order_or_not_finite(tmp_path, capsys, damage, needle):
+    folder = _run_folder(tmp_path)
+    csv = folder / "trajectory.csv"
+    lines = csv.read_text().splitlines()
+    if damage == "reversed":
+        lines[1:6] = lines[1:6][::-1]
+    else:
+        i = lines[0].split(",").index("lean")
+        row = lines[5].split(",")
+        row[i] = "nan"
+        lines[5] = ",".join(row)
+    csv.write_text("\n".join(lines) + "\n")
+    for command in ("animate", "plot"):
+        _refused(capsys, [command, str(folder)], needle)
+
+
+@pytest.mark.parametrize("env, argv, expected, needle", [
+    ({"MPLBACKEND": "garbage"}, ["draw", "--out", "{tmp}/d.png"], 0, "MPLBACKEND='garbage' is not a matplotlib backend"),
+    ({"NUMBA_NUM_THREADS": "0"}, ["steady-turn", "--lean", "0.1", "--speed", "5"], 0,
+     "NUMBA_NUM_THREADS='0' is not a positive whole number; ignored"),
+    ({"NUMBA_DISABLE_JIT": "1"}, ["linearize"], 2, "NUMBA_DISABLE_JIT='1': the model's kernels are compiled by numba"),
+])
+def test_environment_variables_that_break_the_libraries_are_handled(tmp_path, env, argv, expected, needle):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "bicycle_mb", *[a.format(tmp=tmp_path) for a in argv]],
+                          env={**os.environ, **env}, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == expected, proc.stderr
+    assert needle in proc.stderr and "Traceback" not in proc.stderr

@@ -144,7 +144,38 @@ def _join_negative_ranges(argv: list[str]) -> list[str]:
     return out
 
 
+#: matplotlib's built-in backends (``matplotlib.rcsetup``; names compared in lower case).
+_MPL_BACKENDS = frozenset(("gtk3agg", "gtk3cairo", "gtk4agg", "gtk4cairo", "macosx", "nbagg", "notebook", "qtagg",
+                           "qtcairo", "qt5agg", "qt5cairo", "tkagg", "tkcairo", "webagg", "wx", "wxagg", "wxcairo",
+                           "agg", "cairo", "pdf", "pgf", "ps", "svg", "template", "inline"))
+
+
+def _checked_environment() -> None:
+    """The environment variables matplotlib and numba read when they are imported, checked before a
+    command imports them: an invalid ``MPLBACKEND`` is replaced by Agg (the package draws to files
+    only) and an invalid ``NUMBA_NUM_THREADS`` dropped, each with a warning; ``NUMBA_DISABLE_JIT``
+    set is refused (BicycleError, exit 2): the kernels need numba's compiler."""
+    backend = os.environ.get("MPLBACKEND")
+    if backend is not None and backend.lower() not in _MPL_BACKENDS and not backend.startswith("module://"):
+        # (checked without importing matplotlib, whose import would raise on it)
+        print(f"{PROG}: warning: MPLBACKEND={backend!r} is not a matplotlib backend; drawing with Agg",
+              file=sys.stderr)
+        os.environ["MPLBACKEND"] = "Agg"
+    threads = os.environ.get("NUMBA_NUM_THREADS")
+    if threads is not None and not (threads.strip().isdigit() and int(threads) >= 1):
+        print(f"{PROG}: warning: NUMBA_NUM_THREADS={threads!r} is not a positive whole number; ignored",
+              file=sys.stderr)
+        del os.environ["NUMBA_NUM_THREADS"]
+    if os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0"):
+        raise BicycleError(f"NUMBA_DISABLE_JIT={os.environ['NUMBA_DISABLE_JIT']!r}: the model's kernels are compiled "
+                           f"by numba and do not run without it; unset NUMBA_DISABLE_JIT")
+
+
 def _main(argv: list[str] | None) -> int:
+    try:
+        _checked_environment()
+    except BicycleError as exc:
+        return _error(str(exc))
     parser = build_parser()
     argv = _join_negative_ranges(list(sys.argv[1:] if argv is None else argv))
     try:

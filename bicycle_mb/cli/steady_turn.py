@@ -22,6 +22,10 @@ __all__ = ["add_turn_parser", "add_family_parser", "run_turn", "run_family", "pa
 _MODES = ("constant-speed", "constant-energy")
 
 
+#: The most leans a family is followed over (about 30 ms each on this machine: a minute at most).
+MAX_LEANS = 2001
+
+
 def parse_leans(text: str) -> list[float]:
     """``START:STOP:COUNT`` (rad, rad, integer) -> COUNT leans equally spaced from START to STOP."""
     parts = text.split(":")
@@ -36,8 +40,9 @@ def parse_leans(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"{text!r}: leans must be finite and within (-pi/2, pi/2) rad")
     if stop < start:
         raise argparse.ArgumentTypeError(f"{text!r}: STOP ({stop!r} rad) is below START ({start!r} rad)")
-    if not 1 <= count <= 100_000 or (count == 1 and stop != start):
-        raise argparse.ArgumentTypeError(f"{text!r}: COUNT must be between 1 and 100000 (1 only with START == STOP)")
+    if not 1 <= count <= MAX_LEANS or (count == 1 and stop != start):
+        raise argparse.ArgumentTypeError(f"{text!r}: COUNT must be between 1 and {MAX_LEANS} (1 only with START == "
+                                         f"STOP): a family takes about 30 ms a lean, so at most about a minute")
     if count == 1:
         return [start]
     return [start + (stop - start) * k / (count - 1) for k in range(count)]

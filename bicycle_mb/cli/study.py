@@ -94,8 +94,14 @@ def run(args) -> int:
     from ..model.shipped import find_study
     from ..studies import load_study, run_study
 
+    from ..studies.executors import check_address
+    from ..studies.store import check_study_folder
+
     study = load_study(find_study(args.study))
+    if args.scheduler.startswith("tcp://"):
+        check_address(args.scheduler)  # before any folder is made
     folder = Path(args.out) if args.out else Path.cwd() / "out" / study.name
+    check_study_folder(folder, study.fingerprint())
     prepare_output_folder(folder, scenario_path=study.path)
     progress = StudyProgress(sys.stderr)
     try:
@@ -115,6 +121,8 @@ def run(args) -> int:
           + (f"; bisection on {summary['bisect']}" if summary["bisect"] else ""))
     print(f"{summary['cases']} cases: {summary['completed']} completed, {summary['failed']} failed, "
           f"{summary['reused']} reused; statuses {summary['statuses']}")
+    for damaged in summary.get("damaged_parts", []):
+        print(f"--resume: the part file {damaged} was damaged: removed, its cases computed again")
     rate = summary["cases_per_second"]
     print(f"scheduler {summary['scheduler']} with {summary['workers']} worker(s): {summary['wall_time_s']:.2f} s"
           + (f", {rate:.4g} cases/s" if rate else ""))

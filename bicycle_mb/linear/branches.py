@@ -58,6 +58,7 @@ import numpy as np
 __all__ = [
     "MATCH_FRACTION",
     "MAX_BISECTIONS",
+    "MAX_REFINED",
     "MODE_NAMES",
     "NAMING_SPEEDS",
     "Branches",
@@ -81,6 +82,12 @@ MATCH_FRACTION = 0.25
 #: At most this many halvings of an interval whose match is not accepted (the last interval is
 #: then 2**-40 of the first); beyond them the least-distance match is kept.
 MAX_BISECTIONS = 40
+#: At most this many intervals are halved at one level.  Near a branch event only one half of a
+#: halved interval stays unaccepted, so their number stays that of the events; on a degenerate
+#: spectrum (every match failing at every level, as with inertias of 1e28 kg m^2) both halves would
+#: be, doubling the intervals at each of the 40 levels until the memory runs out.  Past the budget the
+#: least-distance match is kept, as past MAX_BISECTIONS.
+MAX_REFINED = 4096
 
 _ID = np.arange(4)
 _PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
@@ -221,7 +228,7 @@ def _link(eig_fn, va: np.ndarray, vb: np.ndarray, A: np.ndarray, B: np.ndarray, 
         return perm
     mid = 0.5 * (va + vb)
     bad = np.flatnonzero(~accepted & (mid != va) & (mid != vb))
-    if bad.size:
+    if 0 < bad.size <= MAX_REFINED:
         k = bad.size
         values = eig_fn(mid[bad])
         halves = _link(eig_fn, np.concatenate([va[bad], mid[bad]]), np.concatenate([mid[bad], vb[bad]]),

@@ -171,6 +171,16 @@ def load_run(folder) -> RecordedRun:
                             f"{', '.join(REQUIRED_COLUMNS)})")
     if not len(columns["t"]):
         raise ScenarioError(f"{csv}: no samples")
+    t = columns["t"]
+    for name in REQUIRED_COLUMNS:
+        bad = np.flatnonzero(~np.isfinite(columns[name]))
+        if bad.size:
+            raise ScenarioError(f"{csv}: column {name!r} = {float(columns[name][bad[0]])!r} in row {bad[0] + 1} "
+                                f"(t = {float(t[bad[0]])!r} s): a trajectory holds finite values")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        raise ScenarioError(f"{csv}: t = {float(t[back[0] + 1])!r} s in row {back[0] + 2} follows t = "
+                            f"{float(t[back[0]])!r} s: the sample times must increase")
     summary = None
     path = folder / SUMMARY_FILE
     if path.is_file():

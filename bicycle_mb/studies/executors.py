@@ -27,6 +27,8 @@ from ..errors import StudyError
 
 __all__ = ["SCHEDULERS", "Executor", "chunk_size", "make_executor", "run_chunk", "warm_up"]
 
+#: The most local worker processes a study starts (processes, dask-local).
+MAX_WORKERS = 256
 #: The scheduler names (besides a ``tcp://HOST:PORT`` address).
 SCHEDULERS = ("serial", "processes", "dask-local")
 _DASK_MISSING = ("the {name} scheduler needs dask.distributed, which is not installed: "
@@ -168,8 +170,9 @@ def make_executor(scheduler: str, workers: int | None, kind: str) -> Executor:
     StudyError
         An unknown scheduler or a bad number of workers.
     """
-    if workers is not None and workers < 1:
-        raise StudyError(f"--workers {workers!r}: must be at least 1")
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise StudyError(f"--workers {workers!r}: must be 1 to {MAX_WORKERS} (each a process of its own; this "
+                         f"machine has {usable_cores()} core(s))")
     cores = usable_cores()
     if scheduler == "serial":
         return Executor(kind, 1)
@@ -178,9 +181,21 @@ def make_executor(scheduler: str, workers: int | None, kind: str) -> Executor:
     if scheduler == "dask-local":
         return _Dask(kind, workers or cores, None)
     if scheduler.startswith("tcp://"):
-        return _Dask(kind, None, scheduler)
+        return _Dask(kind, None, check_address(scheduler))
     raise StudyError(f"--scheduler {scheduler!r}: unknown; choose serial, processes, dask-local or a Dask "
                      f"scheduler address tcp://HOST:PORT")
+
+
+def check_address(address: str) -> str:
+    """A Dask scheduler address ``tcp://HOST:PORT`` checked before any connection: a host name or IPv4
+    address, or an IPv6 one in brackets, and a port 1-65535 (StudyError naming the address otherwise)."""
+    import re
+
+    found = re.fullmatch(r"tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})", address)
+    if found is None or not 1 <= int(found.group(2)) <= 65535:
+        raise StudyError(f"--scheduler {address!r}: not a scheduler address tcp://HOST:PORT (a host name or IPv4 "
+                         f"address, or an IPv6 one in brackets, and a port 1-65535)")
+    return address
 
 
 def chunk_size(kind: str, n_pending: int, workers: int) -> int:

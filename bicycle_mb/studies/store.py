@@ -96,8 +96,17 @@ class Store:
         self.parts = self.folder / PARTS
         self.keys, self.quantities = keys, quantities
         self.records: dict[int, CaseRecord] = {}
+        #: Part files a resume found damaged (truncated, not an archive, not this package's): removed,
+        #: their cases computed again.
+        self.damaged: list[str] = []
+        if self.parts.exists() and not self.parts.is_dir():
+            raise StudyError(f"{self.parts}: exists and is not a folder (a study keeps its finished cases there): "
+                             f"remove it or choose another --out")
         self.parts.mkdir(parents=True, exist_ok=True)
         stamp = self.parts / _FINGERPRINT
+        if stamp.exists() and not stamp.is_file():
+            raise StudyError(f"{stamp}: exists and is not a file (the study's digest is written there): remove it "
+                             f"or choose another --out")
         for leftover in self.parts.glob(".*.tmp"):  # a write the process was killed in
             leftover.unlink(missing_ok=True)
         if resume and stamp.is_file():
@@ -105,7 +114,13 @@ class Store:
                 raise StudyError(f"--resume: {self.folder} holds the results of a different study (or of this "
                                  f"file before it was changed); use another --out, or run without --resume")
             for part in sorted(self.parts.glob("part-*.npz")):
-                for record in self._read_part(part):
+                try:
+                    records = self._read_part(part)
+                except Exception as exc:  # noqa: BLE001 - any damage (zip, npy, JSON, fields): recompute its cases
+                    self.damaged.append(f"{part.name} ({type(exc).__name__}: {exc})")
+                    part.unlink(missing_ok=True)
+                    continue
+                for record in records:
                     self.records.setdefault(record.case, record)
         else:
             for part in self.parts.glob("part-*.npz"):
@@ -163,3 +178,29 @@ def read_results_csv(path) -> list[dict[str, str]]:
     """``results.csv`` as a list of ``{column: text}`` rows."""
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
+
+
+def check_study_folder(folder: Path, fingerprint: str) -> None:
+    """Refuse (StudyError) an output folder that holds anything but a run of this study: a study writes
+    into an empty folder, or one whose ``parts/`` stamp is this study's digest (a re-run or a resume;
+    the files it does not write are kept); a simulate run's folder, another study's or the user's own
+    files are never mixed with or replaced."""
+    from ..motion.output import LOCK_FILE, TEMP_PREFIX
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        return
+    contents = sorted(n for n in os.listdir(folder) if n != LOCK_FILE and not n.startswith(TEMP_PREFIX))
+    if not contents:
+        return
+    stamp = folder / PARTS / _FINGERPRINT
+    try:
+        ours = stamp.is_file() and stamp.read_text().strip() == fingerprint
+    except (OSError, UnicodeDecodeError):
+        ours = False
+    if ours:
+        return
+    shown = ", ".join(contents[:8]) + (f" and {len(contents) - 8} more" if len(contents) > 8 else "")
+    what = "another study's results" if stamp.is_file() else "files that are not a run of this study"
+    raise StudyError(f"--out {str(folder)!r} holds {what} ({shown}): choose another --out (an empty or new "
+                     f"folder), or remove them")
