@@ -253,3 +253,31 @@ def test_environment_variables_that_break_the_libraries_are_handled(tmp_path, en
                           env={**os.environ, **env}, capture_output=True, text=True, timeout=300)
     assert proc.returncode == expected, proc.stderr
     assert needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_eig_of_a_degenerate_spectrum_finishes_within_the_branch_budget(tmp_path, capsys):
+    """Inertias of 1e28 kg m^2 (inside the valid range) make every branch match fail at every halving:
+    the linking keeps its budget (MAX_REFINED intervals a level, MAX_BISECTIONS levels) instead of
+    doubling the intervals to an out-of-memory kill."""
+    from bicycle_mb.linear import branches
+
+    path = tmp_path / "heavy.toml"
+    text = BENCHMARK.read_text()
+    for key in ("IBxx = 9.2", "IByy = 11.0", "IBzz = 2.8"):
+        text = text.replace(key, key.split(" = ")[0] + " = 1e28")
+    path.write_text(text)
+    calls = []
+    real = branches._link
+
+    def counting(eig_fn, va, *args, **kwargs):
+        calls.append(len(va))
+        return real(eig_fn, va, *args, **kwargs)
+
+    branches._link = counting
+    try:
+        assert main(["eig", str(path), "--speeds", "4:6:3", "--json"]) == 0
+    finally:
+        branches._link = real
+    json_out = capsys.readouterr().out
+    assert "NaN" not in json_out and "Infinity" not in json_out
+    assert max(calls) <= 2 * branches.MAX_REFINED and len(calls) <= 100 * (branches.MAX_BISECTIONS + 1)
