@@ -28,13 +28,8 @@ SERIES_LOADS = ("steer_torque", "lean_torque")
 MAX_SERIES_BREAKPOINTS = 10_000
 
 
-@dataclass(frozen=True)
-class SteerTorquePulse:
-    """A rectangular steer-torque pulse: ``magnitude`` (N m) on ``start <= t < start + duration`` (s)."""
-
-    magnitude: float
-    start: float
-    duration: float
+class _Window:
+    """A load acting on ``start <= t < start + duration`` (s): its ``end``."""
 
     @property
     def end(self) -> float:
@@ -42,7 +37,16 @@ class SteerTorquePulse:
 
 
 @dataclass(frozen=True)
-class JointTorquePulse:
+class SteerTorquePulse(_Window):
+    """A rectangular steer-torque pulse: ``magnitude`` (N m) on ``start <= t < start + duration`` (s)."""
+
+    magnitude: float
+    start: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class JointTorquePulse(_Window):
     """A rectangular pulse of the torque at a joint (an assembled model's revolute body, by name):
     ``magnitude`` (N m) on ``start <= t < start + duration`` (s)."""
 
@@ -51,13 +55,9 @@ class JointTorquePulse:
     start: float
     duration: float
 
-    @property
-    def end(self) -> float:
-        return self.start + self.duration
-
 
 @dataclass(frozen=True)
-class ForcePulse:
+class ForcePulse(_Window):
     """A force at a material point of a body over a time window.
 
     body : str
@@ -95,10 +95,6 @@ class ForcePulse:
                 and math.isfinite(self.magnitude)):
             raise ValueError(f"start = {self.start!r} s, duration = {self.duration!r} s, magnitude = "
                              f"{self.magnitude!r} N: start >= 0, duration > 0 and magnitude finite")
-
-    @property
-    def end(self) -> float:
-        return self.start + self.duration
 
     def force_at(self, t: float) -> PointForce | None:
         """The :class:`PointForce` acting at ``t``, or None outside the window."""
