@@ -137,7 +137,8 @@ def test_animate_and_plot_on_a_regular_file_say_so(tmp_path, capsys):
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
 @pytest.mark.parametrize("argv", [["eig", "--speeds", "4:6:3"], ["models"], ["steady-turn", "--lean", "0.1",
-                                                                              "--speed", "5", "--json"]])
+                                                                              "--speed", "5", "--json"],
+                                  ["--help"], ["--version"], ["eig", "--help"]])
 def test_standard_output_that_cannot_be_written_exits_74(argv):
     """The documented I/O status (EX_IOERR), with the cause, when stdout is a full device."""
     import subprocess

@@ -59,6 +59,16 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
+    def _print_message(self, message, file=None):
+        """As argparse's, but a help or version text that cannot be written to stdout (a full disk) is an
+        error (:func:`_main`: exit 74), not silently lost; stderr's messages as before."""
+        file = sys.stderr if file is None else file
+        if message and file is sys.stdout:
+            file.write(message)
+            file.flush()
+            return
+        super()._print_message(message, file)
+
 
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.IGNORECASE)
 
@@ -180,8 +190,22 @@ def _main(argv: list[str] | None) -> int:
     argv = _join_negative_ranges(list(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
+    except BrokenPipeError:  # help piped into `head`: stop quietly
+        _silence_stdout()
+        return 1
+    except OSError as failure:  # the help or version text could not be written
+        return _error(f"stdout: {failure.strerror or failure}", EXIT_IO)
     except SystemExit as exc:  # --help, --version, or an argparse error (already printed)
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+        if code == 0:  # the help or version text must reach stdout, as a command's output must
+            try:
+                sys.stdout.flush()
+            except BrokenPipeError:
+                _silence_stdout()
+                return 1
+            except OSError as failure:
+                return _error(f"stdout: {failure.strerror or failure}", EXIT_IO)
+        return code
     with warnings.catch_warnings():
         warnings.simplefilter("always", ParameterWarning)
         warnings.showwarning = _warning_printer()
