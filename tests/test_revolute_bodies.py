@@ -334,19 +334,24 @@ def test_simulate_writes_the_extra_coordinates_and_balances_the_dampers_work():
         simulate(bike, mode=CONSTANT_ENERGY, duration=1.0, speed=5.0, initial={"upper_body": 4.0})
 
 
+def _sprung_rider_file(path):
+    """The benchmark with a sprung, damped upper body on a fore-aft hip axis, as a model file."""
+    lines = ["[meta]", 'name = "rider"', "[parameters]"]
+    lines += [f"{k} = {v!r}" for k, v in benchmark_parameters().as_dict().items()]
+    lines += ["[[bodies]]", 'name = "upper_body"', 'attached_to = "rear_frame"', 'joint = "revolute"',
+              "axis = [1.0, 0.0, 0.0]", "point = [0.3, 0.0, -0.85]", "stiffness = 800.0", "damping = 20.0",
+              "mass = 40.0", "mass_centre = [0.3, 0.0, -1.25]", "inertia = { xx = 2.0, yy = 1.7, zz = 1.1, xz = 0.1 }"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def test_a_scenario_sets_an_extra_coordinate_by_name_and_the_csv_names_its_columns(tmp_path):
     import json
 
     from bicycle_mb.cli import main
     from bicycle_mb.motion.output import read_trajectory_csv
 
-    model_file = tmp_path / "rider.toml"
-    base = benchmark_parameters()
-    lines = ["[meta]", 'name = "rider"', "[parameters]"] + [f"{k} = {v!r}" for k, v in base.as_dict().items()]
-    lines += ["[[bodies]]", 'name = "upper_body"', 'attached_to = "rear_frame"', 'joint = "revolute"',
-              "axis = [1.0, 0.0, 0.0]", "point = [0.3, 0.0, -0.85]", "stiffness = 800.0", "damping = 20.0",
-              "mass = 40.0", "mass_centre = [0.3, 0.0, -1.25]", "inertia = { xx = 2.0, yy = 1.7, zz = 1.1, xz = 0.1 }"]
-    model_file.write_text("\n".join(lines) + "\n")
+    model_file = _sprung_rider_file(tmp_path / "rider.toml")
     scenario = tmp_path / "lean.toml"
     scenario.write_text(f'model = "{model_file.name}"\nmode = "constant-energy"\nduration = 1.0\nspeed = 5.0\n'
                         "[initial]\nupper_body = 0.1\nupper_body_rate = -0.2\n[output]\nplots = false\n")
@@ -436,13 +441,7 @@ def test_eig_of_an_assembled_model_is_numerical_and_says_so(tmp_path, capsys):
 
     from bicycle_mb.cli import main
 
-    model_file = tmp_path / "rider.toml"
-    base = benchmark_parameters()
-    lines = ["[meta]", 'name = "rider"', "[parameters]"] + [f"{k} = {v!r}" for k, v in base.as_dict().items()]
-    lines += ["[[bodies]]", 'name = "upper_body"', 'attached_to = "rear_frame"', 'joint = "revolute"',
-              "axis = [1.0, 0.0, 0.0]", "point = [0.3, 0.0, -0.85]", "stiffness = 800.0", "damping = 20.0",
-              "mass = 40.0", "mass_centre = [0.3, 0.0, -1.25]", "inertia = { xx = 2.0, yy = 1.7, zz = 1.1, xz = 0.1 }"]
-    model_file.write_text("\n".join(lines) + "\n")
+    model_file = _sprung_rider_file(tmp_path / "rider.toml")
     assert main(["eig", str(model_file), "--speeds", "0:10:11", "--json", "--plot", str(tmp_path / "e.png")]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "numerical" and out["coordinates"] == ["lean", "steer", "upper_body"]

@@ -50,11 +50,12 @@ The bound is therefore ``|T[L][L] - T[L][L-1]| + kappa sum_k (|w_k| + |w'_k|) si
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Derivative", "richardson_derivative", "richardson_weights", "NOISE_FACTOR", "NOISE_POINTS"]
+__all__ = ["Derivative", "richardson_derivative", "richardson_weights", "checked_settings", "NOISE_FACTOR", "NOISE_POINTS"]
 
 _EPS = np.finfo(float).eps
 #: Bound on |noise| in units of its estimated standard deviation (``kappa`` above).
@@ -192,3 +193,15 @@ def richardson_derivative(f, h: float, levels: int, *, noise_points: int = NOISE
     roundoff = noise_factor * (np.abs(w) @ rates[: w.size] + np.abs(w_corr) @ rates)
     return Derivative(value=value, bound=truncation + roundoff, truncation=truncation, roundoff=roundoff,
                       noise=sigmas, n_evaluations=n_eval)
+
+
+def checked_settings(speed, step: float, levels: int) -> float:
+    """The speed (m/s) of a linearization about upright straight running, as a float, with its
+    difference ``step`` and Richardson ``levels`` checked (ValueError for a negative or non-finite
+    speed, a non-positive step or negative levels)."""
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed >= 0):
+        raise ValueError(f"speed = {speed!r} m/s: the reference motion needs a finite speed >= 0")
+    if not (math.isfinite(step) and step > 0) or levels < 0:
+        raise ValueError(f"step = {step!r} must be positive and levels = {levels!r} non-negative")
+    return speed

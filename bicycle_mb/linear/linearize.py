@@ -85,7 +85,7 @@ from .analytic import LinearCoefficients
 from ..model.dynamics import CONSTANT_SPEED, Bicycle, Loads, check_mode
 from ..model.parameters import BicycleParameters
 from ..model.reduced_ode import ReducedODE
-from .finite_difference import richardson_derivative
+from .finite_difference import checked_settings, richardson_derivative
 
 __all__ = ["Linearization", "SpeedCheck", "linearize", "central_difference", "reference_speed", "MATRIX_NAMES",
            "NoCoefficientForm", "springs_in_the_lateral_motion"]
@@ -330,11 +330,7 @@ def linearize(bicycle: Bicycle, *, speed: float = 5.0, mode: str = CONSTANT_SPEE
         (``K0`` is the stiffness per unit ``g``).
     """
     check_mode(mode)
-    speed = float(speed)
-    if not (math.isfinite(speed) and speed >= 0):
-        raise ValueError(f"speed = {speed!r} m/s: the reference motion needs a finite speed >= 0")
-    if not (math.isfinite(step) and step > 0) or levels < 0:
-        raise ValueError(f"step = {step!r} must be positive and levels = {levels!r} non-negative")
+    speed = checked_settings(speed, step, levels)
     sprung = springs_in_the_lateral_motion(bicycle.parameters)
     if sprung:
         raise NoCoefficientForm(f"{bicycle.name}: the joint spring or damper of {', '.join(sprung)} takes the lateral "

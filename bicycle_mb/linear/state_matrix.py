@@ -26,14 +26,13 @@ its data (:mod:`bicycle_mb.linear.linearize`, item 3), which is of the order of 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..model.dynamics import CONSTANT_SPEED, Bicycle, Loads, check_mode
 from ..model.reduced_ode import ReducedODE
-from .finite_difference import richardson_derivative
+from .finite_difference import checked_settings, richardson_derivative
 
 __all__ = ["StateMatrix", "lateral_state_matrix"]
 
@@ -96,11 +95,7 @@ def lateral_state_matrix(bicycle: Bicycle, *, speed: float, mode: str = CONSTANT
     Raises ValueError for a negative or non-finite speed, a non-positive step or negative levels.
     """
     check_mode(mode)
-    speed = float(speed)
-    if not (math.isfinite(speed) and speed >= 0):
-        raise ValueError(f"speed = {speed!r} m/s: the reference motion needs a finite speed >= 0")
-    if not (math.isfinite(step) and step > 0) or levels < 0:
-        raise ValueError(f"step = {step!r} must be positive and levels = {levels!r} non-negative")
+    speed = checked_settings(speed, step, levels)
     p = bicycle.parameters
     rate = -speed / p.rR
     ode = ReducedODE(bicycle, mode, loads=Loads(), rear_wheel_rate=rate)
