@@ -80,8 +80,13 @@ def build_figure():
         ax.set_title(title, fontsize=10)
         ax.set_ylabel("")
         ax.legend(fontsize=7, loc="lower left")
-        results[name] = (numerical.stable_range, "crossings " + ", ".join(
-            f"{c['speed']:.6f} m/s ({c['kind']}, {c['direction']})" for c in numerical.crossings))
+        speeds = ", ".join(f"{label} {value:.6f} m/s" for label, value in
+                           (("weave speed", numerical.weave_speed), ("capsize speed", numerical.capsize_speed))
+                           if value is not None)
+        results[name] = (numerical.stable_range, f"branches {', '.join(map(str, numerical.names))}; {speeds}; "
+                         "crossings of the largest real part " + (", ".join(
+                             f"{c['speed']:.6f} m/s ({c['kind']}, {c['direction']})" for c in numerical.crossings)
+                             or "none"))
     axes[0].set_ylim(-12.0, 12.0)
     fig.suptitle("Batavus Browser with rider Jason (Moore 2012): eigenvalues of the lateral motion against "
                  "speed", fontsize=11)

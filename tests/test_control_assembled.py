@@ -196,3 +196,18 @@ def test_a_controller_may_return_a_joint_torque_by_name(free):
         state = free.state()
         controller_torques(lambda t, s: {"upper_body_torque": float("nan")}, 0.0, state.q, state.qdot, 0.0, 0.0,
                            free.parameters.layout)
+
+
+def test_the_hip_laws_torque_is_in_its_own_columns(free):
+    """The controller's hip torque is the law evaluated on the row's own state, -K9 q9 - C9 q9' (two
+    products and a sum: to a few ulps of the terms), in ``control_upper_body_torque`` and, with no
+    scenario torque at the hip, in ``upper_body_torque``; the steer columns stay zero."""
+    run = simulate(free, controller=HIP, mode=CONSTANT_ENERGY, duration=1.0, speed=5.5,
+                   initial={"lean_rate": 0.2, "upper_body": 0.02})
+    assert run.status == "completed"
+    law = -K9 * run["upper_body"] - C9 * run["upper_body_rate"]
+    scale = K9 * np.abs(run["upper_body"]) + C9 * np.abs(run["upper_body_rate"])
+    assert np.all(np.abs(run["control_upper_body_torque"] - law) <= 4 * np.finfo(float).eps * scale)
+    assert np.array_equal(run["upper_body_torque"], run["control_upper_body_torque"])
+    assert np.max(np.abs(law)) > 1.0  # the law does act
+    assert not np.any(run["steer_torque"]) and not np.any(run["control_steer_torque"])

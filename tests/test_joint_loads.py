@@ -123,3 +123,24 @@ def test_a_whipple_bicycle_has_no_joint_loads(tmp_path):
                      model=ROOT / "models" / "meijaard2007_benchmark.toml")
     with pytest.raises(ScenarioError, match="loads.joint_torques = .*unknown key"):
         load_scenario(path)
+
+
+def test_the_joint_torque_loads_are_in_their_own_column(tmp_path):
+    """``upper_body_torque`` is the scenario's hip torque at each sample: the constant plus the pulse on
+    its window (the columns sit after steer_torque and control_steer_torque, as columns_of says)."""
+    from bicycle_mb.motion.result import columns_of
+
+    path = _scenario(tmp_path, "[loads.joint_torques]\nupper_body = 2.0\n[loads.upper_body_torque_pulse]\n"
+                               f"magnitude = -1.5\nstart = {START}\nduration = {WIDTH}\n")
+    scenario = load_scenario(path)
+    run = run_scenario(scenario)
+    assert run.status == "completed"
+    columns = columns_of(scenario.parameters.layout)
+    assert tuple(run.columns) == columns
+    assert columns.index("upper_body_torque") == columns.index("steer_torque") + 1
+    assert columns.index("control_upper_body_torque") == columns.index("control_steer_torque") + 1
+    t, hip = run["t"], run["upper_body_torque"]
+    inside = (t > START + 1e-9) & (t < START + WIDTH - 1e-9)
+    outside = (t < START - 1e-9) | (t > START + WIDTH + 1e-9)
+    assert np.all(hip[inside] == 0.5) and np.all(hip[outside] == 2.0) and inside.any() and outside.any()
+    assert not np.any(run["control_upper_body_torque"]) and not np.any(run["steer_torque"])

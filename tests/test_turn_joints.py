@@ -105,3 +105,71 @@ def test_the_command_prints_the_joint_angles_and_families_are_refused(capsys):
     for call in (lambda: bifurcations(bike), lambda: turn_family(bike, [0.1, 0.2], speed=5.0)):
         with pytest.raises(SteadyTurnError, match=r"extra coordinates \(upper_body\).*single-lean search"):
             call()
+
+
+def _held(path, angle, **kw):
+    bike = Bicycle(load_model(path))
+    return bike, _small(steady_turns(bike, lean=0.2, speed=5.0, hold={"upper_body": angle}, **kw))
+
+
+def test_a_joint_held_at_its_steady_angle_needs_no_torque():
+    """Held where the passive hip rests in the turn anyway, the hip torque is zero and the turn the same:
+    both solves stop at ~1e-13 of torques of order 1 N m (their tolerances), so 1e-10."""
+    bike = Bicycle(load_model(PASSIVE))
+    free = _small(steady_turns(bike, lean=0.2, speed=5.0, linearize=False))
+    _, held = _held(PASSIVE, free.extra["upper_body"], linearize=False)
+    assert set(held.joint_torques) == {"upper_body"} and abs(held.joint_torques["upper_body"]) < 1e-10
+    assert held.steer == pytest.approx(free.steer, abs=1e-12)
+    assert held.steer_torque == pytest.approx(free.steer_torque, abs=1e-10)
+
+
+def test_the_hip_torque_holding_a_lean_differs_between_free_and_passive_riders_by_the_spring():
+    """The two models differ only by the hip's spring (k9 = 128 N m/rad, rest angle 0) and damper (idle at
+    a steady angle): held at the same angle the turn is the same configuration, and the rider's torque
+    with the spring is the free rider's less the spring's own, -k9 (angle - 0)."""
+    angle = -0.1
+    free_bike, free = _held(FREE, angle, linearize=False)
+    passive_bike, passive = _held(PASSIVE, angle, linearize=False)
+    (body,) = passive_bike.parameters.bodies
+    assert (body.stiffness, body.rest_angle) == (128.0, 0.0)
+    assert passive.steer == pytest.approx(free.steer, abs=1e-12)
+    assert passive.steer_torque == pytest.approx(free.steer_torque, abs=1e-10)
+    spring = -body.stiffness * (angle - body.rest_angle)
+    assert passive.joint_torques["upper_body"] == pytest.approx(free.joint_torques["upper_body"] - spring, abs=1e-9)
+    assert abs(spring) > 5 * abs(passive.joint_torques["upper_body"])  # the spring does most of the holding
+    for bike, turn in ((free_bike, free), (passive_bike, passive)):
+        loads = Loads(steer_torque=turn.steer_torque, joint_torques=tuple(turn.joint_torques.items()))
+        ev = bike.evaluate(turn.state, loads, CONSTANT_ENERGY)  # the KKT path: a relative equilibrium
+        independent = [bike.layout.index[n] for n in ("lean", "steer", "rear_wheel", "upper_body")]
+        assert np.max(np.abs(ev.qddot[independent])) < 1e-10, ev.qddot[independent]
+
+
+def test_a_run_with_the_held_turns_torques_keeps_the_turn(tmp_path):
+    """The held turn of the passive rider is stable at constant speed; started on it with its steer and hip
+    torques applied as constant loads, a 3 s run keeps every coordinate to the integrator's tolerance (as
+    the unheld turn's run above: 1e-9)."""
+    _, turn = _held(PASSIVE, -0.1)
+    assert turn.linearization["constant-speed"].stable
+    path = tmp_path / "held.toml"
+    path.write_text(f'model = "{PASSIVE.as_posix()}"\nmode = "constant-speed"\nduration = 3.0\nspeed = 5.0\n'
+                    f'[initial]\nlean = {turn.lean!r}\nsteer = {turn.steer!r}\nupper_body = {turn.extra["upper_body"]!r}\n'
+                    f'[loads]\nsteer_torque = {turn.steer_torque!r}\n'
+                    f'[loads.joint_torques]\nupper_body = {turn.joint_torques["upper_body"]!r}\n')
+    run = run_scenario(load_scenario(path))
+    assert run.status == "completed"
+    for name in ("lean", "steer", "upper_body"):
+        value = turn.lean if name == "lean" else turn.steer if name == "steer" else turn.extra[name]
+        assert np.max(np.abs(run[name] - value)) <= 1e-9, name
+
+
+def test_the_command_holds_a_joint_and_refuses_bad_holds(capsys):
+    assert main(["steady-turn", str(FREE), "--lean", "0.2", "--speed", "5", "--hold", "upper_body=-0.1",
+                 "--json"]) == 0
+    turn = min(json.loads(capsys.readouterr().out)["solutions"], key=lambda t: abs(t["steer"]))
+    assert turn["extra"] == {"upper_body": -0.1} and set(turn["joint_torques"]) == {"upper_body"}
+    for argv, message in ((["--hold", "elbow=0.1"], "'elbow' is not a joint"),
+                          (["--hold", "upper_body=0.1", "--hold", "upper_body=0.2"], "held twice"),
+                          (["--hold", "upper_body=2"], "within pi/2"),
+                          (["--hold", "upper_body"], "is not JOINT=RAD")):
+        assert main(["steady-turn", str(FREE), "--lean", "0.2", "--speed", "5", *argv]) == 2
+        assert message in capsys.readouterr().err

@@ -95,7 +95,6 @@ def _configure_eig(parser: argparse.ArgumentParser) -> None:
 def cmd_eig(args: argparse.Namespace) -> int:
     if args.control:
         return run_closed_loop_eig(args)
-    from ..linear.branches import NAMING_SPEEDS
     from ..linear.eigen import eigenvalues
 
     params = read_model(args.model)
@@ -116,19 +115,7 @@ def cmd_eig(args: argparse.Namespace) -> int:
     found = result.characteristic
     print(f"model: {params.name} ({params.path or 'embedded'})")
     print("eigenvalues (1/s) of M s^2 + v C1 s + g K0 + v^2 K2, by branch (each column continuous in v)")
-    if result.naming_speed is None:
-        print(f"the modes are distinct at none of the naming speeds ({', '.join(f'{v:g}' for v in NAMING_SPEEDS)} "
-              f"m/s): the branches are not named")
-    headers = ("v (m/s)",) + tuple(f"branch {b}" if m is None else f"{m} {k}" if m == "weave" else m
-                                   for b, (m, k) in enumerate(zip(result.names, ("1", "2", "", ""))))
-    rows = [(f"{v:.6g}",) + tuple(format_complex(z) + ("*" if m is None and n is not None else "")
-                                  for z, m, n in zip(row, modes, result.names))
-            for v, row, modes in zip(result.speeds, result.eigenvalues, result.modes)]
-    widths = [max(len(c) for c in column) for column in zip(("v (m/s)".rjust(10),) + headers[1:], *rows)]
-    for cells in [headers, *rows]:
-        print("  ".join(f"{c:>{w}s}" for c, w in zip(cells, widths)))
-    if any(m is None and n is not None for row in result.modes for m, n in zip(row, result.names)):
-        print("* one of a complex pair of two branches of different names: neither name applies at that speed")
+    _print_branches(result)
     print()
     lo, hi = found.search_range
     print(f"characteristic speeds, searched for {lo!r} <= v <= {hi!r} m/s:")
@@ -172,6 +159,33 @@ def _print_state_matrix(bike, args) -> int:
     return 0
 
 
+def _print_branches(result) -> None:
+    """The eigenvalue table by branch, one column per branch headed by its name (analytic or numerical)."""
+    from ..linear.branches import NAMING_SPEEDS
+
+    if result.naming_speed is None:
+        print(f"the modes are distinct at none of the naming speeds ({', '.join(f'{v:g}' for v in NAMING_SPEEDS)} "
+              f"m/s): the branches are not named")
+    count = {n: result.names.count(n) for n in result.names}
+    seen: dict = {}
+
+    def header(b, name):
+        if name is None:
+            return f"branch {b}"
+        seen[name] = seen.get(name, 0) + 1
+        return f"{name} {seen[name]}" if count[name] > 1 else name
+
+    headers = ("v (m/s)",) + tuple(header(b, m) for b, m in enumerate(result.names))
+    rows = [(f"{v:.6g}",) + tuple(format_complex(z) + ("*" if m is None and n is not None else "")
+                                  for z, m, n in zip(row, modes, result.names))
+            for v, row, modes in zip(result.speeds, result.eigenvalues, result.modes)]
+    widths = [max(len(c) for c in column) for column in zip(("v (m/s)".rjust(10),) + headers[1:], *rows)]
+    for cells in [headers, *rows]:
+        print("  ".join(f"{c:>{w}s}" for c, w in zip(cells, widths)))
+    if any(m is None and n is not None for row in result.modes for m, n in zip(row, result.names)):
+        print("* one of a complex pair of two branches of different names: neither name applies at that speed")
+
+
 def _numerical_eig(params, args) -> int:
     """``eig`` of a model with extra coordinates: the eigenvalues of its numerical lateral state matrices
     (:mod:`bicycle_mb.linear.numerical_eigen`)."""
@@ -189,10 +203,19 @@ def _numerical_eig(params, args) -> int:
     print(f"model: {params.name} ({params.path or 'embedded'})")
     print(f"eigenvalues (1/s) of the lateral state matrix differentiated from the nonlinear model (numerical: the "
           f"model has extra coordinates, {', '.join(params.layout.extra)}; Appendix A does not describe it), state "
-          f"[{', '.join(result.coordinates)}] and their rates, by decreasing real part")
-    for v, row in zip(result.speeds, result.eigenvalues):
-        print(f"{v:10.6g}  " + "  ".join(format_complex(z) for z in row))
+          f"[{', '.join(result.coordinates)}] and their rates, by branch (each column continuous in v; named by the "
+          f"coordinate dominating the mode at {result.naming_speed!r} m/s)")
+    _print_branches(result)
     print()
+    weave = format_value(result.weave_speed, "m/s")
+    if result.weave_frequency is not None:
+        weave += f" (weave eigenvalues +-{float(result.weave_frequency)!r}i 1/s)"
+    print(f"characteristic speeds of the named branches, in {float(min(result.speeds))!r} <= v <= "
+          f"{float(max(result.speeds))!r} m/s:")
+    print(f"  weave speed v_w:       {weave}")
+    print(f"  capsize speed v_c:     {format_value(result.capsize_speed, 'm/s')}")
+    print(f"  double-root speed v_d: {format_value(result.double_root_speed, 'm/s')}")
+    print("where the largest real part of all eigenvalues crosses zero:")
     for c in result.crossings:
         freq = f", frequency {c['frequency']!r} rad/s" if c["frequency"] is not None else ""
         print(f"  {c['direction']} crossing of a {c['kind']} at v = {c['speed']!r} m/s{freq}")

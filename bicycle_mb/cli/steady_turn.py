@@ -67,6 +67,21 @@ _JSON_HELP = ("lean, steer, pitch (rad), speed (m/s), yaw_rate (rad/s, positive 
               "1/s, stable, leading_real_part, family_eigenvalue (constant energy)}}")
 
 
+def parse_hold(text: str) -> tuple[str, float]:
+    """``JOINT=RAD`` -> (name, angle); the name is checked against the model later."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not JOINT=RAD (e.g. upper_body=0.1)")
+    try:
+        angle = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: the angle {value!r} is not a number (rad)") from None
+    if not abs(angle) < math.pi / 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: a held joint's angle must be finite and within pi/2 of "
+                                         f"upright (rad)")
+    return name.strip(), angle
+
+
 def add_turn_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "steady-turn", help="steady turns at one lean: steer, steer torque or speed, radius, stability",
@@ -78,8 +93,14 @@ def add_turn_parser(subparsers) -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--lean", type=float, metavar="RAD", required=True,
                    help="lean of the rear frame, rad (|lean| < pi/2), positive right")
+    p.add_argument("--hold", action="append", type=parse_hold, metavar="JOINT=RAD", default=[],
+                   help="an assembled model's joint (a rider's upper_body) held at this angle (rad, |angle| < "
+                        "pi/2) by a torque of its own, which the turn reports (N m; JSON joint_torques); repeat for "
+                        "more joints.  Without it every joint takes its steady angle, the torque at it zero")
     p.add_argument("--json", action="store_true",
-                   help="print {model, solutions: [...]}, each solution with " + _JSON_HELP)
+                   help="print {model, solutions: [...]}, each solution with " + _JSON_HELP
+                        + "; on an assembled model also extra {joint: rad} and, with --hold, joint_torques "
+                          "{joint: N m}")
     p.set_defaults(run=run_turn)
     return p
 
@@ -134,7 +155,11 @@ def _print_turn(turn, label: str = "") -> None:
     normal = {w: -float(f[2]) for w, f in turn.contact_forces.items()}
     print(f"    normal forces rear {normal['rear']:.6g} N, front {normal['front']:.6g} N")
     if turn.extra:
-        print("    joints at their steady angles: " + ", ".join(f"{n} {v:.9g} rad" for n, v in turn.extra.items()))
+        steady = {n: v for n, v in turn.extra.items() if n not in turn.joint_torques}
+        if steady:
+            print("    joints at their steady angles: " + ", ".join(f"{n} {v:.9g} rad" for n, v in steady.items()))
+        for n, torque in turn.joint_torques.items():
+            print(f"    {n} held at {turn.extra[n]:.9g} rad by a torque of {torque:.9g} N m")
     for mode in _MODES:
         lin = turn.linearization[mode]
         verdict = "stable" if lin.stable else "unstable"
@@ -146,7 +171,10 @@ def run_turn(args) -> int:
 
     _check_speed(args)
     bike = _bicycle(args.model)
-    turns = steady_turns(bike, lean=args.lean, speed=args.speed, hands_free=args.hands_free)
+    names = [n for n, _ in args.hold]
+    if len(set(names)) != len(names):
+        raise BicycleError(f"--hold: a joint is held twice ({', '.join(names)})")
+    turns = steady_turns(bike, lean=args.lean, speed=args.speed, hands_free=args.hands_free, hold=dict(args.hold))
     if args.json:
         print_json({"model": bike.name, "solutions": [t.as_dict() for t in turns]})
         return 0

@@ -51,8 +51,17 @@ def _output_path(path) -> Path:
 UNNAMED_COLOR = "0.55"
 
 
-def _branch_color(name) -> str:
-    return UNNAMED_COLOR if name is None else MODE_COLORS[name]
+#: Colours of the modes named after an extra coordinate (a rider's ``upper_body``), in turn.
+EXTRA_MODE_COLORS: tuple[str, ...] = ("tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
+
+
+def _branch_color(name, names=()) -> str:
+    if name is None:
+        return UNNAMED_COLOR
+    if name in MODE_COLORS:
+        return MODE_COLORS[name]
+    extra = [n for n in dict.fromkeys(names) if n is not None and n not in MODE_COLORS]
+    return EXTRA_MODE_COLORS[extra.index(name) % len(EXTRA_MODE_COLORS)]
 
 
 def draw_eigenvalues(ax, result: EigenResult, *, label: bool = True) -> dict:
@@ -114,27 +123,30 @@ def draw_eigenvalues(ax, result: EigenResult, *, label: bool = True) -> dict:
         if label and name not in labelled:
             text = f"{name} (real part)"
             labelled.add(name)
-        ax.plot(v, np.where(applies, eigs[:, b].real, np.nan), color=_branch_color(name), lw=1.6, label=text)
-        if name == "weave":
-            ax.plot(v, np.where(applies, upper, np.nan), color=_branch_color(name), lw=1.2, ls="--",
-                    label="weave (imaginary part)" if label and b == 0 else None)
+        ax.plot(v, np.where(applies, eigs[:, b].real, np.nan), color=_branch_color(name, names), lw=1.6, label=text)
+        if name == "weave" or (name not in MODE_COLORS and np.any(applies & (eigs[:, b].imag > 0.0))):
+            ax.plot(v, np.where(applies, upper, np.nan), color=_branch_color(name, names), lw=1.2, ls="--",
+                    label=f"{name} (imaginary part)" if label and f"{name} imag" not in labelled else None)
+            labelled.add(f"{name} imag")
     if label and any(m is None for m in modes.ravel()):
         ax.plot([], [], color=UNNAMED_COLOR, lw=1.6, label="no name applies" if names[0] is not None
                 else "branches not named")
     if label and names[0] is not None:
         # Weave below its curve, capsize above: at high speed the two run close together.
-        for col, dy, va in ((0, -4, "top"), (2, 4, "bottom"), (3, 4, "bottom")):
-            target = len(v) // 8 if names[col] == "castering" else (3 * len(v)) // 4
+        first = [names.index(n) for n in dict.fromkeys(names) if n not in ("weave", "capsize", "castering")]
+        for col, dy, va in ((0, -4, "top"), (2, 4, "bottom"), (3, 4, "bottom"), *((c, -4, "top") for c in first)):
+            # castering and the extra coordinates' modes named at low speed, the others at high speed
+            target = (3 * len(v)) // 4 if names[col] in ("weave", "capsize") else len(v) // 8
             applies = np.flatnonzero([m is not None for m in modes[:, col]])
             if not applies.size:
                 continue
             later = applies[applies >= target]
             i = int(later[0] if later.size else applies[-1])  # a speed at which the name applies
             ax.annotate(names[col], (v[i], eigs[i, col].real), xytext=(0, dy), textcoords="offset points",
-                        color=MODE_COLORS[names[col]], fontsize=9, ha="center", va=va)
+                        color=_branch_color(names[col], names), fontsize=9, ha="center", va=va)
     ax.axhline(0.0, color="k", lw=0.6)
     # Frame the weave and capsize branches; castering runs off the bottom, as in the paper.
-    framed = [b for b, name in enumerate(names) if name in ("weave", "capsize")] or list(range(4))
+    framed = [b for b, name in enumerate(names) if name in ("weave", "capsize")] or list(range(len(names)))
     upper = eigs[:, framed].imag[eigs[:, framed].imag > 0.0]
     shown = np.concatenate([eigs[:, framed].real.ravel(), upper])
     if shown.size and np.all(np.isfinite(shown)):
@@ -176,29 +188,19 @@ def plot_eigenvalues(result: EigenResult, path, title: str | None = None) -> Pat
     return path
 
 
-def draw_numerical_eigenvalues(ax, result) -> None:
-    """Draw a :class:`bicycle_mb.linear.numerical_eigen.NumericalEigen` on ``ax``: real parts as dots
-    (black), imaginary parts of the complex ones as small grey dots, the self-stable ranges shaded and
-    the crossing speeds marked.  (Unnamed: a model with extra coordinates has no Appendix A branches to
-    name.)"""
-    v = np.repeat(result.speeds, result.eigenvalues.shape[1])
-    ev = result.eigenvalues.ravel()
-    for k, (a, b) in enumerate(result.stable_range):
-        ax.axvspan(a, b, color="tab:green", alpha=0.12, lw=0, label="self-stable" if k == 0 else None)
-    complex_ = ev.imag != 0
-    ax.plot(v[complex_], np.abs(ev.imag[complex_]), ".", ms=2.5, color=UNNAMED_COLOR, label="|imaginary part|")
-    ax.plot(v, ev.real, ".", ms=3.0, color="k", label="real part")
+def draw_numerical_eigenvalues(ax, result) -> dict:
+    """Draw a :class:`bicycle_mb.linear.numerical_eigen.NumericalEigen` on ``ax``: its branches as
+    :func:`draw_eigenvalues` draws the quartic's (named by their dominant coordinate, the self-stable
+    ranges shaded, the weave, capsize and double-root speeds marked), and each speed at which the
+    largest real part crosses zero as a dashed line.  Returns what :func:`draw_eigenvalues` does."""
+    drawn = draw_eigenvalues(ax, result)
     for c in result.crossings:
+        if any(abs(c["speed"] - v) < 1e-6 for v in drawn["speeds"].values()):
+            continue  # marked already as the weave's or the capsize's speed
         kind = "a real eigenvalue" if c["kind"] == "real" else "a complex pair"
         ax.axvline(c["speed"], color="tab:red" if c["kind"] == "real" else "tab:blue", lw=0.8, ls="--",
                    label=f"v = {c['speed']:.4f} m/s: {kind} crosses zero")
-    ax.axhline(0.0, color="0.3", lw=0.6)
-    ax.set_xlabel("forward speed v (m/s)")
-    ax.set_ylabel("eigenvalues (1/s)")
-    finite = ev[np.isfinite(ev)]
-    if finite.size:  # every oscillation shown; the fast real (castering-like) ones may leave the bottom
-        top = 1.05 * max(1.0, float(np.abs(finite.imag).max()), float(finite.real.max()))
-        ax.set_ylim(max(float(finite.real.min()), -top) - 0.5, top)
+    return drawn
 
 
 def plot_numerical_eigenvalues(result, path, title: str | None = None) -> Path:
@@ -208,7 +210,7 @@ def plot_numerical_eigenvalues(result, path, title: str | None = None) -> Path:
     fig, ax = plt.subplots(figsize=(7.0, 4.8), layout="constrained")
     try:
         draw_numerical_eigenvalues(ax, result)
-        ax.set_title(title or f"{result.model}: eigenvalues of the lateral state matrix (numerical)", fontsize=10)
+        ax.set_title(title or f"{result.model}:\neigenvalues of the lateral state matrix (numerical)", fontsize=10)
         fig.legend(fontsize=8, loc="outside lower center", ncols=2)
         fig.savefig(path, dpi=150)
     finally:

@@ -11,7 +11,7 @@ Following
 ---------
 The speeds are sorted.  Between neighbouring speeds, the eigenvalues at one are matched to those
 at the other by the permutation of least total squared distance (all 24 are tried, for every
-interval at once).  The match is accepted when each eigenvalue moved by at most
+interval at once; for more eigenvalues than six, the Hungarian method).  The match is accepted when each eigenvalue moved by at most
 :data:`MATCH_FRACTION` of its distance to every other eigenvalue, at either end, its *partner*
 excepted (below); otherwise the interval is halved and each half matched, up to
 :data:`MAX_BISECTIONS` times.  Speeds may so come in any order and with any spacing: a coarse
@@ -50,6 +50,7 @@ nearer zero on those bicycles, is capsize, as in Table 3 of the paper's suppleme
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -58,6 +59,7 @@ import numpy as np
 __all__ = [
     "MATCH_FRACTION",
     "MAX_BISECTIONS",
+    "MAX_ENUMERATED",
     "MAX_REFINED",
     "MODE_NAMES",
     "NAMING_SPEEDS",
@@ -65,6 +67,7 @@ __all__ = [
     "follow_branches",
     "label_eigenvalues",
     "modes_distinct",
+    "whipple_names",
 ]
 
 #: Name of each branch, in branch order.
@@ -89,27 +92,26 @@ MAX_BISECTIONS = 40
 #: least-distance match is kept, as past MAX_BISECTIONS.
 MAX_REFINED = 4096
 
-_ID = np.arange(4)
-_PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
-#: ``_SELECT[4 i + j, p] = 1`` if permutation p sends i to j: summed squared distances by one product.
-_SELECT = np.zeros((16, len(_PERMUTATIONS)))
-_SELECT[4 * _ID + _PERMUTATIONS, np.arange(len(_PERMUTATIONS))[:, None]] = 1.0
+
+
+def _ids(n: int) -> np.ndarray:
+    return np.arange(n)
 
 
 @dataclass(frozen=True)
 class Branches:
-    """The four eigenvalue branches at a set of speeds.
+    """The eigenvalue branches at a set of speeds (four for the lean-steer quartic).
 
     Attributes
     ----------
     speeds : ndarray, shape (n,)
         The speeds v (m/s), as given (any order, repeats allowed).
-    eigenvalues : ndarray, shape (n, 4), complex
+    eigenvalues : ndarray, shape (n, k), complex
         Eigenvalues (1/s); column b is branch b, a continuous function of v.
-    names : tuple of 4 str or None
-        Name of each branch, :data:`MODE_NAMES`, or four ``None`` if no naming speed has distinct
-        modes.
-    modes : ndarray, shape (n, 4), object
+    names : tuple of k str or None
+        Name of each branch (:data:`MODE_NAMES` for the quartic), or k ``None`` if no naming speed
+        has distinct modes.
+    modes : ndarray, shape (n, k), object
         Name of each eigenvalue at each speed: the branch's name, or ``None`` where it does not
         apply (see the module docstring).
     naming_speed : float or None
@@ -157,12 +159,12 @@ def modes_distinct(eigs: np.ndarray) -> bool:
                 and z[3].real < 0.0 and abs(z[3].real) > abs(z[2].real))
 
 
-# The matching works on eigenvalues stored by column, shape (4, m) for m intervals, so that the
+# The matching works on eigenvalues stored by column, shape (k, m) for m intervals, so that the
 # long axis is the inner one.
 
 
 def _squared_distances(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """``|X[i, r] - Y[j, r]|**2``, shape (4, 4, m), in real arithmetic."""
+    """``|X[i, r] - Y[j, r]|**2``, shape (k, k, m), in real arithmetic."""
     re = X.real[:, None, :] - Y.real[None, :, :]
     im = X.imag[:, None, :] - Y.imag[None, :, :]
     return re * re + im * im
@@ -172,10 +174,11 @@ def _partners(Z: np.ndarray):
     """Squared distances ``d[i, j, r] = |Z[i, r] - Z[j, r]|**2`` (infinite for i = j), each
     eigenvalue's nearest other one, and whether the two are partners: each the other's nearest,
     and both real or complex conjugates."""
+    ids = _ids(Z.shape[0])
     d = _squared_distances(Z, Z)
-    d[_ID, _ID] = np.inf
+    d[ids, ids] = np.inf
     nearest = np.argmin(d, axis=1)
-    mutual = np.take_along_axis(nearest, nearest, axis=0) == _ID[:, None]
+    mutual = np.take_along_axis(nearest, nearest, axis=0) == ids[:, None]
     other = np.take_along_axis(Z, nearest, axis=0)
     real = Z.imag == 0.0
     both_real = real & (other.imag == 0.0)
@@ -187,26 +190,55 @@ def _upper(Z: np.ndarray, partner: np.ndarray) -> np.ndarray:
     """Whether each eigenvalue is the upper one of its partner pair: positive imaginary part, or
     the larger real one; of two equal real ones (a double root sampled exactly) the first."""
     other = np.take_along_axis(Z.real, partner, axis=0)
-    larger = (Z.real > other) | ((Z.real == other) & (_ID[:, None] < partner))
+    larger = (Z.real > other) | ((Z.real == other) & (_ids(Z.shape[0])[:, None] < partner))
     return np.where(Z.imag != 0.0, Z.imag > 0.0, larger)
 
 
-def _match(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Match the eigenvalues at m intervals' starts ``A`` to those at their ends ``B`` (both (4, m)).
+#: Up to this many eigenvalues every permutation is tried, for all intervals at once (720 for six); beyond
+#: it the Hungarian method of :func:`scipy.optimize.linear_sum_assignment` runs per interval (the same
+#: least total, exact; scipy.optimize is then loaded, which the quartic's commands never need).
+MAX_ENUMERATED = 6
 
-    Returns ``perm`` (4, m), eigenvalue ``A[i, r]`` continuing as ``B[perm[i, r], r]``, and
-    ``accepted`` (m,).
+
+@functools.cache
+def _permutation_tables(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every permutation of k (p, k), and ``select[k i + j, p] = 1`` where permutation p sends i to j."""
+    perms = np.array(list(itertools.permutations(range(k))))
+    select = np.zeros((k * k, len(perms)))
+    select[k * np.arange(k) + perms, np.arange(len(perms))[:, None]] = 1.0
+    return perms, select
+
+
+def _least_distance_permutations(costs: np.ndarray) -> np.ndarray:
+    """For each interval r, the permutation ``perm[:, r]`` minimizing ``sum_i costs[i, perm[i, r], r]``."""
+    k, _, m = costs.shape
+    if k <= MAX_ENUMERATED:
+        perms, select = _permutation_tables(k)
+        return perms.T[:, np.argmin(select.T @ costs.reshape(k * k, m), axis=0)]
+    from scipy.optimize import linear_sum_assignment
+
+    perm = np.empty((k, m), dtype=int)
+    for r in range(m):
+        perm[:, r] = linear_sum_assignment(costs[:, :, r])[1]
+    return perm
+
+
+def _match(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Match the eigenvalues at m intervals' starts ``A`` to those at their ends ``B`` (both (k, m)).
+
+    Returns ``perm`` (k, m), eigenvalue ``A[i, r]`` continuing as ``B[perm[i, r], r]``, and
+    ``accepted`` (m,).  The match is the permutation of least total squared distance
+    (:func:`_least_distance_permutations`).
     """
-    m = A.shape[1]
-    best = np.argmin(_SELECT.T @ _squared_distances(A, B).reshape(16, m), axis=0)
-    perm = _PERMUTATIONS.T[:, best]
+    ids = _ids(A.shape[0])
+    perm = _least_distance_permutations(_squared_distances(A, B))
     end = np.take_along_axis(B, perm, axis=0)
     d_start, nearest, partners_start = _partners(A)
     d_end, nearest_end, partners_end = _partners(end)
     partners = partners_start & partners_end & (nearest == nearest_end)
     # The convention for partners: larger real <-> positive imaginary part (both ends alike).
     key_start, key_end = _upper(A, nearest), _upper(end, nearest)
-    i, r = np.nonzero(partners & (_ID[:, None] < nearest) & (key_start != key_end))
+    i, r = np.nonzero(partners & (ids[:, None] < nearest) & (key_start != key_end))
     if i.size:
         j = nearest[i, r]
         perm[i, r], perm[j, r] = perm[j, r], perm[i, r]
@@ -221,7 +253,7 @@ def _match(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _link(eig_fn, va: np.ndarray, vb: np.ndarray, A: np.ndarray, B: np.ndarray, depth: int = 0) -> np.ndarray:
-    """Permutations (4, m) continuing the eigenvalues ``A`` (4, m) at speeds ``va`` (m,) into ``B``
+    """Permutations (k, m) continuing the eigenvalues ``A`` (k, m) at speeds ``va`` (m,) into ``B``
     at ``vb``, halving the intervals whose match is not accepted (see the module docstring)."""
     perm, accepted = _match(A, B)
     if depth >= MAX_BISECTIONS:
@@ -239,7 +271,7 @@ def _link(eig_fn, va: np.ndarray, vb: np.ndarray, A: np.ndarray, B: np.ndarray, 
 
 
 def _link_neighbours(eig_fn, speeds: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Permutations (4, n - 1) continuing the eigenvalues (4, n) at each of n increasing speeds into
+    """Permutations (k, n - 1) continuing the eigenvalues (k, n) at each of n increasing speeds into
     those at the next.
 
     Most neighbours need no reordering (the eigenvalues are sorted alike at both): that match is
@@ -253,7 +285,7 @@ def _link_neighbours(eig_fn, speeds: np.ndarray, values: np.ndarray) -> np.ndarr
                             np.where(partners, nearest_two[:, 1, 1:], nearest_two[:, 0, 1:]))
     step = np.diff(values, axis=1)
     moved = step.real**2 + step.imag**2
-    perms = np.broadcast_to(_ID[:, None], moved.shape).copy()
+    perms = np.broadcast_to(_ids(values.shape[0])[:, None], moved.shape).copy()
     real = values.imag == 0.0
     same = np.all(moved <= MATCH_FRACTION**2 * separation, axis=0) & np.all(real[:, :-1] == real[:, 1:], axis=0)
     others = np.flatnonzero(~same)
@@ -263,11 +295,12 @@ def _link_neighbours(eig_fn, speeds: np.ndarray, values: np.ndarray) -> np.ndarr
 
 
 def _chain(perms: np.ndarray) -> np.ndarray:
-    """Position of each branch at each of m speeds, shape (m, 4), from the permutations (4, m - 1)
+    """Position of each branch at each of m speeds, shape (m, k), from the permutations (k, m - 1)
     between neighbours (branch b starts at position b).  Only the few non-identity steps loop."""
-    index = np.empty((perms.shape[1] + 1, 4), dtype=int)
-    current, start = _ID, 0
-    for k in np.flatnonzero(np.any(perms != _ID[:, None], axis=0)):
+    ids = _ids(perms.shape[0])
+    index = np.empty((perms.shape[1] + 1, perms.shape[0]), dtype=int)
+    current, start = ids, 0
+    for k in np.flatnonzero(np.any(perms != ids[:, None], axis=0)):
         index[start:k + 1] = current
         current = perms[current, k]
         start = k + 1
@@ -281,7 +314,7 @@ def _modes(values: np.ndarray, names: tuple) -> np.ndarray:
     if names[0] is None:
         return modes
     mixed = np.zeros(values.shape, dtype=bool)
-    for b, c in itertools.combinations(range(4), 2):
+    for b, c in itertools.combinations(range(values.shape[1]), 2):
         if names[b] != names[c]:  # a conjugate pair is exact in LAPACK's output
             pair = (values[:, b].imag != 0.0) & (values[:, b] == np.conj(values[:, c]))
             mixed[:, b] |= pair
@@ -290,16 +323,30 @@ def _modes(values: np.ndarray, names: tuple) -> np.ndarray:
     return modes
 
 
-def follow_branches(eig_fn, speeds) -> Branches:
-    """Follow and name the four eigenvalue branches (see the module docstring).
+def whipple_names(speed: float, eigs: np.ndarray):
+    """The naming rule of the lean-steer quartic (module docstring): ``(order, names)`` with the
+    branches at ``speed`` in the order of :data:`MODE_NAMES` if the four eigenvalues ``eigs`` have
+    distinct modes there, else None."""
+    if not modes_distinct(eigs):
+        return None
+    return _label_order(eigs), MODE_NAMES
+
+
+def follow_branches(eig_fn, speeds, name_at=whipple_names) -> Branches:
+    """Follow and name the eigenvalue branches (see the module docstring).
 
     Parameters
     ----------
     eig_fn : callable
         ``eig_fn(v)`` for speeds ``v`` (m/s), shape (m,), returns the eigenvalues (1/s), shape
-        (m, 4), in any order; called with batches of speeds.
+        (m, k), in any order; called with batches of speeds.
     speeds : array_like, shape (n,)
         Finite speeds v (m/s), any order.
+    name_at : callable, optional
+        ``name_at(v, eigs)``: the branches' order and names at a naming speed ``v`` from its
+        eigenvalues ``eigs`` (k,) as followed there, ``(order, names)`` (the branch at position
+        ``order[b]`` becomes branch b, named ``names[b]``), or None where the modes are not distinct
+        at ``v``.  Default :func:`whipple_names`, the quartic's rule.
 
     Returns
     -------
@@ -309,27 +356,29 @@ def follow_branches(eig_fn, speeds) -> Branches:
     first = NAMING_SPEEDS[0]
     grid, inverse = np.unique(np.append(speeds, first), return_inverse=True)
 
-    def by_column(v):  # sorted eigenvalues, shape (4, m)
+    def by_column(v):  # sorted eigenvalues, shape (k, m)
         return np.ascontiguousarray(label_eigenvalues(eig_fn(np.asarray(v, dtype=float))).T)
 
     values = by_column(grid)
+    k = values.shape[0]
     index = _chain(_link_neighbours(by_column, grid, values))
     tracked = np.take_along_axis(values.T, index, axis=1)
     at_first = tracked[inverse[-1]]
-    naming_speed = None
+    naming_speed, named = None, None
     for v_name in NAMING_SPEEDS:
         if v_name == first:
             at = at_first
         else:  # followed from the first naming speed
             there = by_column([v_name])
             at = there[_link(by_column, np.array([first]), np.array([v_name]), at_first[:, None], there)[:, 0], 0]
-        if modes_distinct(at):
+        named = name_at(v_name, at)
+        if named is not None:
             naming_speed = v_name
             break
-    if naming_speed is None:
-        order, names = _label_order(at_first), (None,) * 4
+    if named is None:
+        order, names = _label_order(at_first), (None,) * k
     else:
-        order, names = _label_order(at), MODE_NAMES
+        order, names = named
     tracked = tracked[:, order][inverse[:-1]]
-    return Branches(speeds=speeds, eigenvalues=tracked, names=names, modes=_modes(tracked, names),
+    return Branches(speeds=speeds, eigenvalues=tracked, names=tuple(names), modes=_modes(tracked, tuple(names)),
                     naming_speed=naming_speed)

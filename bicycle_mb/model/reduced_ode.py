@@ -147,7 +147,7 @@ class ReducedODE:
         self._tau = self._no_tau
         self._external = NO_FORCE
         self._loads = NO_LOADS
-        self._control = (0.0, 0.0)
+        self._control = (0.0, 0.0, ())
         self._control_tau = np.zeros(n)
         self._constant_speed = self.mode == CONSTANT_SPEED
         self.power = 0.0
@@ -206,8 +206,8 @@ class ReducedODE:
         return self._loads
 
     @property
-    def control(self) -> tuple[float, float]:
-        """The controller's lean and steer torques (N m) at the last evaluation (zeros without one)."""
+    def control(self) -> tuple[float, float, tuple]:
+        """The controller's lean, steer and ``(joint index, N m)`` torques at the last evaluation."""
         return self._control
 
     @property
@@ -335,7 +335,7 @@ class ReducedODE:
         ws = self._ws[0]
         lean, steer, joints = controller_torques(self.controller, t, self._q, self._qdot, float(ws["x0"]),
                                                  float(ws["y0"]), self.layout)
-        self._control = (lean, steer)
+        self._control = (lean, steer, joints)
         controlled = self._control_tau
         controlled[:] = tau
         controlled[_I_LEAN] += lean

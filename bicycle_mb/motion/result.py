@@ -19,7 +19,8 @@ from ..model.kernels import OUTPUT_QUANTITIES
 
 __all__ = ["Status", "COMPLETED", "FELL", "SINGULAR", "FAILED", "INTERRUPTED", "COLUMN_UNITS", "COLUMN_MEANINGS",
            "COLUMNS", "column_descriptions", "columns_of",
-           "ENERGY_BALANCE_TOLERANCE", "ENERGY_BALANCE_TOLERANCE_LOADED", "LOAD_COLUMNS", "SimulationResult"]
+           "ENERGY_BALANCE_TOLERANCE", "ENERGY_BALANCE_TOLERANCE_LOADED", "LOAD_COLUMNS", "SimulationResult",
+           "load_columns_of"]
 
 
 
@@ -129,18 +130,38 @@ COLUMN_MEANINGS: dict[str, str] = {
 assert tuple(COLUMN_MEANINGS) == COLUMNS, set(COLUMN_MEANINGS) ^ set(COLUMNS)
 
 
+def load_columns_of(layout: Layout) -> tuple[str, ...]:
+    """The load columns of a model of coordinates ``layout``: :data:`LOAD_COLUMNS` with, for each extra
+    coordinate ``j``, the applied torque at its joint ``j_torque`` after ``steer_torque`` and the
+    controller's part ``control_j_torque`` after ``control_steer_torque``."""
+    if not layout.extra:
+        return LOAD_COLUMNS
+    torques = tuple(f"{name}_torque" for name in layout.extra)
+    control = tuple(f"control_{name}_torque" for name in layout.extra)
+    i, j = LOAD_COLUMNS.index("control_lean_torque"), LOAD_COLUMNS.index("applied_force_x")
+    return LOAD_COLUMNS[:i] + torques + LOAD_COLUMNS[i:j] + control + LOAD_COLUMNS[j:]
+
+
 def columns_of(layout: Layout) -> tuple[str, ...]:
     """The output columns of a model of coordinates ``layout``: :data:`COLUMNS` with its extra
-    coordinates after the Whipple's eight and their rates after the eight rates (the order of
-    :meth:`bicycle_mb.model.reduced_ode.ReducedODE.outputs`' row)."""
+    coordinates after the Whipple's eight, their rates after the eight rates (the order of
+    :meth:`bicycle_mb.model.reduced_ode.ReducedODE.outputs`' row) and their joints' torques among the
+    load columns (:func:`load_columns_of`)."""
     if not layout.extra:
         return COLUMNS
     n = len(COORDINATES)
     rates = tuple(f"{name}_rate" for name in layout.extra)
-    return COLUMNS[:1 + n] + layout.extra + COLUMNS[1 + n:1 + 2 * n] + rates + COLUMNS[1 + 2 * n:]
+    outputs = COLUMNS[:1 + n] + layout.extra + COLUMNS[1 + n:1 + 2 * n] + rates + COLUMNS[1 + 2 * n:]
+    return outputs[:len(outputs) - len(LOAD_COLUMNS)] + load_columns_of(layout)
 
 
 def _extra_description(name: str) -> dict[str, str]:
+    if name.startswith("control_") and name.endswith("_torque"):
+        return {"unit": "N m", "meaning": f"the controller's part of {name[8:]}"}
+    if name.endswith("_torque"):
+        return {"unit": "N m", "meaning": f"applied torque at the joint of the body {name[:-7]}, on the body about "
+                                          f"its axis and, in reaction, on its parent: the scenario's plus the "
+                                          f"controller's (the joint's spring and damper not included)"}
     if name.endswith("_rate"):
         return {"unit": "rad/s", "meaning": f"time derivative of {name[:-5]}"}
     return {"unit": "rad", "meaning": f"angle of the body {name} on its revolute joint, right-handed about the "

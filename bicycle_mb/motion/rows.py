@@ -28,7 +28,7 @@ from ..model.control import ControllerError
 from ..model.kernels import N_OUTPUTS
 from ..model.reduced_ode import ReducedODE, RowFailure
 from .limits import TIME_MATCH
-from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS, columns_of
+from .result import COLUMNS, ENERGY_BALANCE_TOLERANCE, LOAD_COLUMNS, columns_of, load_columns_of
 
 __all__ = ["RowTable", "RowStats", "SampleFailure", "BLOCK_ROWS", "KEEP_ROWS", "PENDING_ROWS", "ROW_WIDTH"]
 
@@ -42,8 +42,6 @@ KEEP_ROWS = 20000
 #: A row: the time, the output row of :meth:`ReducedODE.outputs`, the load columns (the Whipple
 #: bicycle's width; a model with extra coordinates has :func:`columns_of` its layout).
 ROW_WIDTH = 1 + N_OUTPUTS + len(LOAD_COLUMNS)
-#: The load columns but the work, by name: their place in a row's block after the outputs.
-_LOAD = {name: i for i, name in enumerate(LOAD_COLUMNS[:-1])}
 
 
 def _column_index(columns: tuple[str, ...]) -> dict[str, int]:
@@ -130,7 +128,11 @@ class RowTable:
         self.columns = columns_of(ode.layout)
         self._col = _column_index(self.columns)
         self._n_out = n_out = ode.n_outputs
-        width = 1 + n_out + len(LOAD_COLUMNS)
+        load_columns = load_columns_of(ode.layout)
+        width = 1 + n_out + len(load_columns)
+        #: The load columns but the work, by name: their place in a row's block after the outputs.
+        self._load = {name: i for i, name in enumerate(load_columns[:-1])}
+        self._joint_of = {ode.layout.index[n]: k for k, n in enumerate(ode.layout.extra)}
         n_state = len(ode.names) + (1 if ode.with_work else 0)
         self._pt = np.empty(PENDING_ROWS)
         self._py = np.empty((PENDING_ROWS, n_state))
@@ -177,7 +179,8 @@ class RowTable:
         guess = ode.pitch_guess
         self._np = 0
         # Loads that are the same at every row (no schedule, no controller): their columns once.
-        fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads, (0.0, 0.0))
+        fixed = None if callable(ode.loads) or ode.controller is not None else self._load_columns(ode.loads,
+                                                                                                  (0.0, 0.0, ()))
         # One compiled pass for the batch where no load applies (ReducedODE.output_rows): a PD law's
         # steer torque is its only load then.
         batch = ode.rows_in_one_pass
@@ -202,7 +205,7 @@ class RowTable:
                     if fixed is None:  # the PD law's torque: the steer torque and the controller's
                         loads = block[:, 1 + n_out:-1]
                         loads[:] = 0.0
-                        loads[:, _LOAD["steer_torque"]] = loads[:, _LOAD["control_steer_torque"]] = steer
+                        loads[:, self._load["steer_torque"]] = loads[:, self._load["control_steer_torque"]] = steer
                     self._n += j
                     k += j
                     continue
@@ -226,16 +229,22 @@ class RowTable:
         self._t_last = float(self._rows[self._n - 1, 0]) if self._n else math.nan
         raise SampleFailure(f"the state at t = {t:.6g} s cannot be evaluated: {exc}") from None
 
-    @staticmethod
-    def _load_columns(loads, control) -> tuple:
-        """The load columns but the work: torques (the controller's included), the controller's,
-        the sum of the point forces (N m, N)."""
-        control_lean, control_steer = control
+    def _load_columns(self, loads, control) -> list:
+        """The load columns but the work: torques (the controller's included: lean, steer, each
+        joint's), the controller's, the sum of the point forces (N m, N)."""
+        control_lean, control_steer, control_joints = control
         fx = fy = fz = 0.0
         for f in loads.forces:
             fx, fy, fz = fx + f.force[0], fy + f.force[1], fz + f.force[2]
-        return (loads.lean_torque + control_lean, loads.steer_torque + control_steer, control_lean, control_steer,
-                fx, fy, fz)
+        k = len(self._joint_of)
+        applied, controlled = [0.0] * k, [0.0] * k
+        for name, torque in loads.joint_torques:
+            applied[self._joint_of[self.ode.layout.index[name]]] += torque
+        for i, torque in control_joints:
+            controlled[self._joint_of[i]] += torque
+        total = [a + c for a, c in zip(applied, controlled)]
+        return [loads.lean_torque + control_lean, loads.steer_torque + control_steer, *total, control_lean,
+                control_steer, *controlled, fx, fy, fz]
 
     def _make_room(self) -> None:
         rows = self._rows

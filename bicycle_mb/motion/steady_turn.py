@@ -131,6 +131,9 @@ class SteadyTurn:
     extra : dict
         An assembled model's extra coordinates at their steady angles (rad), by name
         (:mod:`bicycle_mb.motion.turn_joints`); empty for the Whipple bicycle.
+    joint_torques : dict
+        The torques (N m, by joint name) holding the joints that were held at given angles (a rider's
+        hip torque holding the upper body's lean); empty where no joint was held.
     """
 
     lean: float
@@ -149,12 +152,15 @@ class SteadyTurn:
     linearization: dict | None
     state: object
     extra: dict = field(default_factory=dict)
+    joint_torques: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """The JSON form (radii ``None`` for straight running)."""
         out = {k: getattr(self, k) for k in ("lean", "steer", "pitch", "speed", "yaw_rate")}
         if self.extra:
             out["extra"] = dict(self.extra)
+        if self.joint_torques:
+            out["joint_torques"] = dict(self.joint_torques)
         out["radius"] = self.radius if math.isfinite(self.radius) else None
         out["front_radius"] = self.front_radius if math.isfinite(self.front_radius) else None
         out.update({k: getattr(self, k) for k in ("rear_wheel_rate", "front_wheel_rate", "steer_torque")})
@@ -314,14 +320,35 @@ def _turn_centre(rear, front):
     return pr + t * ar
 
 
+def _check_hold(bicycle: Bicycle, hold: dict | None) -> dict:
+    """The held joints' angles, checked: extra coordinates of the model, finite, within pi/2."""
+    extra = bicycle.parameters.layout.extra
+    out = {}
+    for name, angle in (hold or {}).items():
+        if name not in extra:
+            have = f"its extra coordinates are {', '.join(extra)}" if extra else "it has no extra coordinates"
+            raise SteadyTurnError(f"hold: {name!r} is not a joint of {bicycle.name} ({have})")
+        try:
+            angle = float(angle)
+        except (TypeError, ValueError):
+            raise SteadyTurnError(f"hold: {name} = {angle!r} is not a number (rad)") from None
+        if not abs(angle) < math.pi / 2:
+            raise SteadyTurnError(f"hold: {name} = {angle!r} rad: a held joint must be within pi/2 of upright "
+                                  f"(|angle| < {math.pi / 2:.6g} rad)")
+        out[name] = angle
+    return out
+
+
 def make_turn(bicycle: Bicycle, lean: float, steer: float, speed: float, steer_torque: float, *,
               hands_free: bool = False, linearize: bool = True, pitch_guess: float = 0.0,
-              extra: dict | None = None) -> SteadyTurn:
+              extra: dict | None = None, joint_torques: dict | None = None) -> SteadyTurn:
     """The :class:`SteadyTurn` record of a solved turn: state, rates, forces, radii, residual and
     (``linearize``) its linearization in both modes; ``extra`` the steady angles of an assembled
-    model's extra coordinates (rad, by name)."""
+    model's extra coordinates (rad, by name), ``joint_torques`` the torques holding those held at
+    given angles (N m, by name; applied throughout, the linearization included)."""
     rate = -speed / bicycle.parameters.rR
-    loads = Loads(steer_torque=steer_torque)
+    joint_torques = {n: float(t) for n, t in (joint_torques or {}).items()}
+    loads = Loads(steer_torque=steer_torque, joint_torques=tuple(joint_torques.items()))
     extra = {n: float(v) for n, v in (extra or {}).items()}
     state = bicycle.state(lean=lean, steer=steer, rear_wheel_rate=rate, pitch_guess=pitch_guess, **extra)
     ode = ReducedODE(bicycle, CONSTANT_ENERGY, loads=loads)
@@ -341,13 +368,14 @@ def make_turn(bicycle: Bicycle, lean: float, steer: float, speed: float, steer_t
     lin = None
     if linearize:
         lin = linearize_turn(bicycle, lean=lean, steer=steer, speed=speed, steer_torque=steer_torque,
-                             pitch=state.coordinate("pitch"), extra=extra)
+                             pitch=state.coordinate("pitch"), extra=extra, joint_torques=joint_torques)
     return SteadyTurn(lean=float(lean), steer=float(steer), pitch=state.coordinate("pitch"), speed=float(speed),
                       steer_torque=float(steer_torque), yaw_rate=state.rate("yaw"), radius=radius,
                       front_radius=front_radius, rear_wheel_rate=state.rate("rear_wheel"),
                       front_wheel_rate=state.rate("front_wheel"),
                       contact_forces={w: np.array(f) for w, f in ev.contact_forces.items()}, residual=residual,
-                      hands_free=hands_free, linearization=lin, state=state, extra=extra)
+                      hands_free=hands_free, linearization=lin, state=state, extra=extra,
+                      joint_torques=joint_torques)
 
 
 def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
@@ -385,7 +413,7 @@ def solve_at_lean(eq: TurnEquations, lean: float, speed: float | None,
 
 
 def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, hands_free: bool = False,
-                 linearize: bool = True, steer_points: int = STEER_POINTS) -> list[SteadyTurn]:
+                 linearize: bool = True, steer_points: int = STEER_POINTS, hold: dict | None = None) -> list[SteadyTurn]:
     """All steady turns at a lean in the search range (steer within ``(-pi/2, pi/2)``; hands-free
     speeds ``0 < v <= 30`` m/s).
 
@@ -402,6 +430,10 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
         Attach the linearization in both modes (:func:`bicycle_mb.motion.turn_linearization.linearize_turn`).
     steer_points : int
         Steer angles sampled by the search.
+    hold : dict, optional
+        An assembled model's joints held at given angles (rad, by name, within pi/2 of upright) by
+        torques of their own, which the turns report (``joint_torques``); the other joints take their
+        steady angles (the torque at them zero).
 
     Returns
     -------
@@ -412,9 +444,10 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
     Raises
     ------
     SteadyTurnError
-        Bad lean or speed, or no turn in the search range.
+        Bad lean, speed or held joint, or no turn in the search range.
     """
     lean = check_lean(lean)
+    hold = _check_hold(bicycle, hold)
     if hands_free == (speed is not None):
         raise SteadyTurnError("give either a speed or hands_free=True")
     if hands_free and lean == 0.0:
@@ -427,13 +460,16 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
         from .turn_joints import JointTurnEquations, solve_joint_turns
 
         joint_turns = solve_joint_turns(JointTurnEquations(bicycle), lean, speed, steer_samples(lean, steer_points),
-                                        ACCEPT_RESIDUAL, MAX_SPEED)
+                                        ACCEPT_RESIDUAL, MAX_SPEED, hold=hold)
         if not joint_turns:
             what = "hands-free turn (0 < speed <= 30 m/s)" if hands_free else f"turn at speed = {speed!r} m/s"
+            joints = ", ".join(f"{n} held at {hold[n]!r} rad" if n in hold else n for n in extra)
             raise SteadyTurnError(f"{bicycle.name}: no {what} at lean = {lean!r} rad with |steer| < pi/2 and the "
-                                  f"joints ({', '.join(extra)}) within pi/2 of upright")
+                                  f"joints ({joints}) within pi/2 of upright")
         return [make_turn(bicycle, lean, s, v, t, hands_free=hands_free, linearize=linearize,
-                          extra=dict(zip(extra, angles))) for s, angles, v, t in joint_turns]
+                          extra=dict(zip(extra, angles)),
+                          joint_torques={n: float(tau[i]) for i, n in enumerate(extra) if n in hold})
+                for s, angles, v, t, tau in joint_turns]
     eq = TurnEquations(bicycle)
     found = solve_at_lean(eq, lean, speed, steer_points)
     if not found:

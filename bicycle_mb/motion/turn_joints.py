@@ -22,6 +22,12 @@ configuration steady are ``f = -W^-1 a0`` (:meth:`JointTurnEquations.holding`), 
 torque alone: ``f_lean = 0`` and ``f_theta = 0``, the steer torque ``T = f_steer``; hands-free, also
 ``f_steer = 0`` (then ``v^2`` solves that component, which is affine in it).
 
+Held joints
+-----------
+A joint may instead be *held* at a given angle by a torque of its own (a rider's hip torque holding
+the upper body's lean): its angle is then known and its component of ``f`` is that torque, not zero.
+With every joint held the inner solve below has no unknowns.
+
 The search
 ----------
 For each steer angle of the Whipple search's samples, Newton's method (finite-difference Jacobian,
@@ -74,6 +80,11 @@ class JointTurnEquations:
                       + [Loads(joint_torques=((n, 1.0),)) for n in self.extra])
         self._y = np.zeros(len(self.ode.names))
 
+    def loads(self, torque: float = 0.0, joint_torques=()) -> Loads:
+        """The steer torque and the joints' torques ``joint_torques`` (N m, one per extra coordinate)."""
+        held = tuple((n, float(t)) for n, t in zip(self.extra, joint_torques) if t != 0.0)
+        return Loads(steer_torque=float(torque), joint_torques=held)
+
     def _evaluate(self, lean, steer, angles, speed, loads: Loads) -> np.ndarray:
         self._loads = loads
         y = self._y
@@ -81,13 +92,15 @@ class JointTurnEquations:
         y[self._i_extra] = angles
         return self.ode(0.0, y)
 
-    def accelerations(self, lean, steer, angles, speed, torque: float = 0.0) -> np.ndarray:
-        """Every independent acceleration (rad/s^2) at the state, with the steer torque ``torque``."""
-        return self._evaluate(lean, steer, angles, speed, Loads(steer_torque=float(torque)))[self._all]
+    def accelerations(self, lean, steer, angles, speed, torque: float = 0.0, joint_torques=()) -> np.ndarray:
+        """Every independent acceleration (rad/s^2) at the state, with the steer torque ``torque`` and
+        the joints' ``joint_torques``."""
+        return self._evaluate(lean, steer, angles, speed, self.loads(torque, joint_torques))[self._all]
 
-    def lateral(self, lean, steer, angles, speed, torque: float = 0.0) -> np.ndarray:
-        """The lean, steer and joint accelerations (rad/s^2) at the state, with the steer torque ``torque``."""
-        return self._evaluate(lean, steer, angles, speed, Loads(steer_torque=float(torque)))[self._rows]
+    def lateral(self, lean, steer, angles, speed, torque: float = 0.0, joint_torques=()) -> np.ndarray:
+        """The lean, steer and joint accelerations (rad/s^2) at the state, with the steer torque ``torque``
+        and the joints' ``joint_torques``."""
+        return self._evaluate(lean, steer, angles, speed, self.loads(torque, joint_torques))[self._rows]
 
     def holding(self, lean, steer, angles, speed) -> np.ndarray:
         """``f = -W^-1 a0``: the lean, steer and joint torques (N m) that hold the state steady."""
@@ -102,12 +115,16 @@ class JointTurnEquations:
         return f0, self.holding(lean, steer, angles, 1.0) - f0
 
 
-def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray, speed: float | None):
+def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray, speed: float | None,
+           held: np.ndarray | None = None):
     """Joint angles (and ``v^2`` hands-free) holding ``steer`` at ``lean``: ``(angles, p, f)`` with the
-    holding torques ``f`` there (``p`` the speed squared), or None where none is found.  Newton's
-    method with backtracking from ``start``; for one joint, failing that, the root nearest ``start``
-    among the sign changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2``."""
+    holding torques ``f`` there (``p`` the speed squared), or None where none is found.  The joints
+    ``held`` (a mask) keep their angles of ``start``; the others are solved by Newton's method with
+    backtracking from ``start``; for one joint, failing that, the root nearest ``start`` among the sign
+    changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2``."""
     k = len(eq.extra)
+    free = np.flatnonzero(~held) if held is not None else np.arange(k)
+    n_free = len(free)
 
     def solve(angles):
         if speed is not None:
@@ -118,8 +135,16 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
         p = -f0[1] / f1[1]
         return p, f0 + p * f1
 
+    def joints(f):  # the free joints' holding torques: zero at a turn
+        return f[2:][free]
+
     def converged(p, f):
-        return np.max(np.abs(f[2:])) <= INNER_TOLERANCE * max(1.0, float(np.max(np.abs(f))))
+        return n_free == 0 or np.max(np.abs(joints(f))) <= INNER_TOLERANCE * max(1.0, float(np.max(np.abs(f))))
+
+    def with_free(angles, values):
+        out = np.array(angles, dtype=float)
+        out[free] = values
+        return out
 
     angles = np.array(start, dtype=float)
     p, f = solve(angles)
@@ -128,55 +153,66 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
             break
         if converged(p, f):
             return angles, p, f
-        J = np.empty((k, k))
-        for j in range(k):
+        J = np.empty((n_free, n_free))
+        for j in range(n_free):
             d = np.zeros(k)
-            d[j] = INNER_STEP
-            J[:, j] = (solve(angles + d)[1][2:] - solve(angles - d)[1][2:]) / (2 * INNER_STEP)
+            d[free[j]] = INNER_STEP
+            J[:, j] = (joints(solve(angles + d)[1]) - joints(solve(angles - d)[1])) / (2 * INNER_STEP)
         try:
-            step = np.clip(np.linalg.solve(J, -f[2:]), -0.3, 0.3)
+            step = np.clip(np.linalg.solve(J, -joints(f)), -0.3, 0.3)
         except np.linalg.LinAlgError:
             break
         for _ in range(8):  # backtrack until the joints' torques fall
-            trial = angles + step
+            trial = with_free(angles, angles[free] + step)
             if np.all(np.abs(trial) < math.pi / 2):
                 pt, ft = solve(trial)
-                if np.max(np.abs(ft[2:])) < np.max(np.abs(f[2:])):
+                if np.max(np.abs(joints(ft))) < np.max(np.abs(joints(f))):
                     break
             step = step / 2
         else:
             break
         angles, p, f = trial, pt, ft
-    if k != 1:
+    if n_free != 1:
         return None
+    j = int(free[0])
     grid = np.linspace(-math.pi / 2, math.pi / 2, SCAN_POINTS)[1:-1]
-    values = [solve(np.array([a]))[1][2] for a in grid]
+    values = [solve(with_free(angles, [a]))[1][2 + j] for a in grid]
     brackets = [(grid[i], grid[i + 1]) for i in range(len(grid) - 1) if values[i] * values[i + 1] < 0]
     if not brackets:
         return None
-    lo, hi = min(brackets, key=lambda b: abs(0.5 * (b[0] + b[1]) - float(start[0])))
-    a = brentq(lambda x: solve(np.array([x]))[1][2], lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-    p, f = solve(np.array([a]))
-    return np.array([a]), p, f
+    lo, hi = min(brackets, key=lambda b: abs(0.5 * (b[0] + b[1]) - float(start[j])))
+    a = brentq(lambda x: solve(with_free(angles, [x]))[1][2 + j], lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    angles = with_free(angles, [a])
+    p, f = solve(angles)
+    return angles, p, f
 
 
-def _safe_inner(eq, lean, steer, start, speed):
+def _safe_inner(eq, lean, steer, start, speed, held=None):
     try:
-        return _inner(eq, lean, steer, start, speed)
+        return _inner(eq, lean, steer, start, speed, held)
     except (ConfigurationError, np.linalg.LinAlgError, ValueError, RuntimeError):  # (brentq meeting a nan)
         return None
 
 
-def _polish(eq: JointTurnEquations, lean, steer, angles, speed, torque, hands_free):
-    """Newton steps on steer, the angles and the torque (or the speed) against every lateral
-    acceleration, kept while they lower the residual."""
-    k = len(eq.extra)
+def _polish(eq: JointTurnEquations, lean, steer, angles, speed, torque, hands_free, held, joint_torques):
+    """Newton steps on steer, the free joints' angles, the torque (or the speed) and the held joints'
+    torques against every lateral acceleration, kept while they lower the residual."""
+    free, fixed = np.flatnonzero(~held), np.flatnonzero(held)
+    k_free = len(free)
+
+    def unpack(x):
+        th = np.array(angles, dtype=float)
+        th[free] = x[1:1 + k_free]
+        tau = np.zeros(len(held))
+        tau[fixed] = x[2 + k_free:]
+        return x[0], th, x[1 + k_free], tau
 
     def residual(x):
-        s, th, p = x[0], x[1:1 + k], x[-1]
-        return eq.lateral(lean, s, th, p, 0.0) if hands_free else eq.lateral(lean, s, th, speed, p)
+        s, th, p, tau = unpack(x)
+        return eq.lateral(lean, s, th, p, 0.0, tau) if hands_free else eq.lateral(lean, s, th, speed, p, tau)
 
-    x = np.concatenate([[steer], angles, [speed if hands_free else torque]])
+    x = np.concatenate([[steer], np.asarray(angles, dtype=float)[free], [speed if hands_free else torque],
+                        np.asarray(joint_torques, dtype=float)[fixed]])
     r = residual(x)
     for _ in range(4):
         h = 1e-7 * np.maximum(1.0, np.abs(x))
@@ -190,26 +226,32 @@ def _polish(eq: JointTurnEquations, lean, steer, angles, speed, torque, hands_fr
         if not np.max(np.abs(rt)) < np.max(np.abs(r)):
             break
         x, r = trial, rt
-    steer, angles, p = float(x[0]), x[1:1 + k].copy(), float(x[-1])
-    return (steer, angles, p, 0.0) if hands_free else (steer, angles, speed, p)
+    s, th, p, tau = unpack(x)
+    return (float(s), th, float(p), 0.0, tau) if hands_free else (float(s), th, speed, float(p), tau)
 
 
 def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, steers: np.ndarray,
-                      accept: float, max_speed: float) -> list[tuple[float, np.ndarray, float, float]]:
+                      accept: float, max_speed: float, hold: dict | None = None) -> list[tuple]:
     """Every steady turn at ``lean`` found from the steer samples ``steers``: ``(steer, angles, speed,
-    torque)``; ``speed`` None for the hands-free problem (``0 < v <= max_speed``)."""
+    torque, joint_torques)``; ``speed`` None for the hands-free problem (``0 < v <= max_speed``).  The
+    joints named in ``hold`` are held at those angles (rad) by their torques in ``joint_torques`` (N m;
+    zero for the others, which take their steady angles)."""
     hands_free = speed is None
     k = len(eq.extra)
-    values, starts = np.full(len(steers), math.nan), [np.zeros(k)] * len(steers)
-    previous = np.zeros(k)
+    hold = dict(hold or {})
+    held = np.array([n in hold for n in eq.extra], dtype=bool)
+    base = np.array([float(hold.get(n, 0.0)) for n in eq.extra])
+    values, starts = np.full(len(steers), math.nan), [base] * len(steers)
+    previous = base
     for i, s in enumerate(steers):
-        found = _safe_inner(eq, lean, float(s), previous, speed) or _safe_inner(eq, lean, float(s), np.zeros(k), speed)
+        found = (_safe_inner(eq, lean, float(s), previous, speed, held)
+                 or _safe_inner(eq, lean, float(s), base, speed, held))
         if found is not None:
             previous = found[0]
             values[i], starts[i] = found[2][0], found[0]
 
     def g(s, start):
-        got = _safe_inner(eq, lean, s, start, speed)
+        got = _safe_inner(eq, lean, s, start, speed, held)
         if got is None:
             raise ValueError("no joint angles")
         return got[2][0]
@@ -221,12 +263,12 @@ def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, 
         try:
             s = float(brentq(g, steers[i], steers[i + 1], args=(starts[i],), xtol=1e-15,
                              rtol=4 * np.finfo(float).eps, maxiter=200))
-            angles, p, f = _inner(eq, lean, s, starts[i], speed)
+            angles, p, f = _inner(eq, lean, s, starts[i], speed, held)
             if hands_free and not 0 < p <= max_speed**2:
                 continue
             v = math.sqrt(p) if hands_free else speed
-            sol = _polish(eq, lean, s, angles, v, f[1], hands_free)
-            r = eq.accelerations(lean, sol[0], sol[1], sol[2], sol[3])
+            sol = _polish(eq, lean, s, angles, v, f[1], hands_free, held, np.where(held, f[2:], 0.0))
+            r = eq.accelerations(lean, *sol)
         except (ConfigurationError, ValueError, RuntimeError, TypeError):
             continue
         if not (np.max(np.abs(r)) <= accept and abs(sol[0]) < math.pi / 2):

@@ -108,9 +108,11 @@ def _sorted(values: np.ndarray) -> np.ndarray:
     return np.array(sorted(values, key=lambda z: (-z.real, -z.imag)))
 
 
-def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pitch, step, levels, extra):
+def _jacobian(bicycle: Bicycle, mode: str, lean, steer, speed, steer_torque, pitch, step, levels, extra,
+              joint_torques=()):
     rate = -speed / bicycle.parameters.rR
-    ode = ReducedODE(bicycle, mode, loads=Loads(steer_torque=steer_torque), rear_wheel_rate=rate)
+    ode = ReducedODE(bicycle, mode, loads=Loads(steer_torque=steer_torque, joint_torques=tuple(joint_torques)),
+                     rear_wheel_rate=rate)
     joints = bicycle.parameters.layout.extra
     names = VARIABLES[mode][:4] + joints + tuple(f"{n}_rate" for n in joints) + VARIABLES[mode][4:]
     cols = [ode.index[n] for n in names]
@@ -161,7 +163,8 @@ def _family(names, J, joints=()):
 
 def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float, steer_torque: float,
                    pitch: float = 0.0, step: float = STEP, levels: int = LEVELS,
-                   modes: tuple = MODES, extra: dict | None = None) -> dict[str, TurnLinearization]:
+                   modes: tuple = MODES, extra: dict | None = None,
+                   joint_torques: dict | None = None) -> dict[str, TurnLinearization]:
     """Linearize the integrated system about a steady turn, in each of ``modes``.
 
     Parameters
@@ -179,6 +182,8 @@ def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float,
     extra : dict, optional
         An assembled model's extra coordinates at the turn (rad, by name); they and their rates join
         the variables, after lean, steer and their rates.
+    joint_torques : dict, optional
+        Torques at extra joints (N m, by name) that hold the turn with the steer torque, held too.
 
     Returns
     -------
@@ -189,7 +194,8 @@ def linearize_turn(bicycle: Bicycle, *, lean: float, steer: float, speed: float,
     joints = bicycle.parameters.layout.extra
     extra = {n: float((extra or {}).get(n, 0.0)) for n in joints}
     for mode in modes:
-        names, J, E, n = _jacobian(bicycle, mode, lean, steer, speed, steer_torque, pitch, step, levels, extra)
+        names, J, E, n = _jacobian(bicycle, mode, lean, steer, speed, steer_torque, pitch, step, levels, extra,
+                                   tuple((joint_torques or {}).items()))
         if mode == CONSTANT_ENERGY:
             _, family, residual, others = _family(names, J, joints)
             others = _sorted(others)
