@@ -309,10 +309,13 @@ def test_family_bad_input(bike):
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_every_shipped_model(path):
     bike = Bicycle.from_file(path)
-    if not bike.parameters.is_whipple:  # a leaning rider: tests/test_turn_joints.py (families refused by name)
-        for call in (lambda: bifurcations(bike), lambda: turn_family(bike, [0.1, 0.2], speed=5.0)):
-            with pytest.raises(SteadyTurnError, match=r"extra coordinates \(upper_body\).*single-lean search"):
-                call()
+    if not bike.parameters.is_whipple:  # a leaning rider (its turns: tests/test_turn_joints.py)
+        # hands-free turns bifurcate where a real eigenvalue is zero: the capsize speed (the rider's
+        # own mode never crosses zero); see test_turn_joints for the tolerance
+        from bicycle_mb.linear.numerical_eigen import numerical_eigenvalues
+
+        eig = numerical_eigenvalues(bike, np.linspace(0.0, 10.0, 11))
+        assert [v for v, _ in bifurcations(bike)] == pytest.approx([eig.capsize_speed], abs=1e-8)
         return
     for kw in (dict(lean=0.2, speed=5.0), dict(lean=-0.2, speed=5.0)):
         turn = min(steady_turns(bike, **kw), key=lambda t: abs(t.steer))

@@ -29,8 +29,8 @@ from bicycle_mb.model.dynamics import CONSTANT_ENERGY, Bicycle, Loads
 from bicycle_mb.model.parameters import load_model
 from bicycle_mb.motion.scenario import load_scenario
 from bicycle_mb.motion.simulate import run_scenario
-from bicycle_mb.motion.steady_turn import SteadyTurnError, steady_turns
-from bicycle_mb.motion.turn_family import bifurcations, turn_family
+from bicycle_mb.motion.steady_turn import steady_turns
+from bicycle_mb.motion.turn_family import bifurcations
 
 ROOT = Path(__file__).resolve().parent.parent
 FREE = ROOT / "models" / "moore2012_browser_jason_rider_lean.toml"
@@ -96,15 +96,44 @@ def test_hands_free_turns_of_the_passive_rider():
     assert [t.speed for t in turns] == sorted(t.speed for t in turns)
 
 
-def test_the_command_prints_the_joint_angles_and_families_are_refused(capsys):
+def test_the_command_prints_the_joint_angles(capsys):
     assert main(["steady-turn", str(PASSIVE), "--lean", "0.2", "--speed", "5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     turn = min(out["solutions"], key=lambda t: abs(t["steer"]))
     assert set(turn["extra"]) == {"upper_body"} and abs(turn["extra"]["upper_body"]) < 0.1
+
+
+def test_a_riders_family_of_turns_passes_through_the_single_lean_turns_and_mirrors(capsys):
+    """The continuation (joint angles among its unknowns, their accelerations among its equations) and
+    the single-lean search (joint angles eliminated by an inner Newton solve) are two solvers of the same
+    equations, each converged to ~1e-13: the branch through straight running meets the single-lean turn
+    at each lean to 1e-11, and the branch is mirror symmetric to the same."""
+    assert main(["steady-turns", str(PASSIVE), "--speed", "5", "--lean=-0.2:0.2:2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    through_zero = [t for t in out["turns"] if t["branch"] == 0]
+    assert [round(t["lean"], 12) for t in through_zero] == [-0.2, 0.2]
+    left, right = through_zero
     bike = Bicycle(load_model(PASSIVE))
-    for call in (lambda: bifurcations(bike), lambda: turn_family(bike, [0.1, 0.2], speed=5.0)):
-        with pytest.raises(SteadyTurnError, match=r"extra coordinates \(upper_body\).*single-lean search"):
-            call()
+    single = _small(steady_turns(bike, lean=0.2, speed=5.0, linearize=False))
+    assert right["steer"] == pytest.approx(single.steer, abs=1e-11)
+    assert right["extra"]["upper_body"] == pytest.approx(single.extra["upper_body"], abs=1e-11)
+    assert right["steer_torque"] == pytest.approx(single.steer_torque, abs=1e-9)
+    assert left["steer"] == pytest.approx(-right["steer"], abs=1e-11)
+    assert left["extra"]["upper_body"] == pytest.approx(-right["extra"]["upper_body"], abs=1e-11)
+    assert all(t["residual"] < 1e-10 for t in out["turns"])
+
+
+def test_the_riders_hands_free_turns_bifurcate_at_its_capsize_speed():
+    """Hands-free turns leave straight running where the upright equilibrium's stiffness is singular,
+    det(D0 + v^2 D2) = 0 on lean, steer and the hip: there a real eigenvalue of the lateral motion is
+    zero, the capsize eigenvalue crossing (its speed from numerical_eigen's bisection, 1e-9 m/s, and
+    the matrices' ~1e-12; the bifurcation from Richardson differences good to ~1e-10): 1e-8 m/s."""
+    from bicycle_mb.linear.numerical_eigen import numerical_eigenvalues
+
+    bike = Bicycle(load_model(PASSIVE))
+    speeds = [v for v, _ in bifurcations(bike)]
+    eig = numerical_eigenvalues(bike, np.linspace(0.0, 10.0, 11))
+    assert speeds == pytest.approx([eig.capsize_speed], abs=1e-8)
 
 
 def _held(path, angle, **kw):

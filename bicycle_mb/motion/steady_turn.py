@@ -183,10 +183,8 @@ class TurnEquations:
         extra = bicycle.parameters.layout.extra
         if extra:
             raise SteadyTurnError(
-                f"{bicycle.name}: turn families and bifurcations follow lean, steer and speed only; this model has "
-                f"extra coordinates ({', '.join(extra)}), whose steady angles only the single-lean search "
-                f"(steady_turns, bicycle-mb steady-turn) solves (weld the joint, joint = \"fixed\", for the "
-                f"families of the rigid bicycle)")
+                f"{bicycle.name}: TurnEquations are the Whipple bicycle's lean, steer and speed; this model has "
+                f"extra coordinates ({', '.join(extra)}): use bicycle_mb.motion.turn_joints.JointTurnEquations")
         self.bicycle = bicycle
         self.rR = bicycle.parameters.rR
         self._loads = Loads()

@@ -42,16 +42,18 @@ from scipy.optimize import brentq
 from ..errors import ConfigurationError
 from ..linear.linearize import central_difference
 from ..model.dynamics import MODES, Bicycle
-from .steady_turn import (MAX_SPEED, STEER_LIMIT, SteadyTurnError, TurnEquations, check_lean, check_speed, make_turn,
-                          solve_at_lean)
+from .steady_turn import (ACCEPT_RESIDUAL, MAX_SPEED, STEER_LIMIT, STEER_POINTS, SteadyTurnError, TurnEquations,
+                          check_lean, check_speed, make_turn, solve_at_lean, steer_samples)
+from .turn_joints import JointTurnEquations, solve_joint_turns
 from .turn_linearization import linearize_turn
 
 __all__ = ["TurnFamily", "turn_family", "bifurcations", "P_SCALE", "COARSE_LEANS", "SEED_LEAN"]
 
 #: Scale of the third unknown in the arclength (N m or m/s per unit of lean in rad).
 P_SCALE = 10.0
-#: Leans searched for branches that pass through no starting point.
-COARSE_LEANS = 9
+#: Leans searched for branches that pass through no starting point (on an assembled model, whose
+#: single-lean search costs some 2-4 s a lean, fewer).
+COARSE_LEANS, COARSE_LEANS_JOINTS = 9, 5
 #: Lean (rad) at which a hands-free branch is started from its bifurcation.
 SEED_LEAN = 0.01
 _DS0, _DS_MIN, _DS_MAX = 0.01, 1e-6, 0.05
@@ -108,33 +110,59 @@ class _Continuation:
 
     def __init__(self, bicycle: Bicycle, speed: float | None, lo: float, hi: float):
         self.bicycle = bicycle
-        self.eq = TurnEquations(bicycle)
+        #: An assembled model's joints: their angles are unknowns after steer, their accelerations equations.
+        self.joints = bicycle.parameters.layout.extra
+        self.eq = JointTurnEquations(bicycle) if self.joints else TurnEquations(bicycle)
+        self.n = 3 + len(self.joints)
         self.speed = speed
         self.hands_free = speed is None
         self.lo, self.hi = lo - _PAD, hi + _PAD
 
     def physical(self, x) -> tuple[float, float, float, float]:
         """``(lean, steer, speed, torque)`` of ``x``."""
-        p = float(x[2]) * P_SCALE
+        p = float(x[-1]) * P_SCALE
         return (float(x[0]), float(x[1]), p, 0.0) if self.hands_free else (float(x[0]), float(x[1]), self.speed, p)
 
+    def pack(self, lean, steer, angles, p) -> np.ndarray:
+        """The unknowns ``(lean, steer, joint angles..., p / P_SCALE)``."""
+        return np.array([lean, steer, *angles, p / P_SCALE], dtype=float)
+
+    def extra(self, x) -> dict:
+        """The joints' angles at ``x`` (rad, by name; empty for the Whipple bicycle)."""
+        return {n: float(a) for n, a in zip(self.joints, x[2:-1])}
+
     def F(self, x) -> np.ndarray:
-        return self.eq.accelerations(*self.physical(x))[:2]
+        if not self.joints:
+            return self.eq.accelerations(*self.physical(x))[:2]
+        lean, steer, speed, torque = self.physical(x)
+        return self.eq.lateral(lean, steer, x[2:-1], speed, torque)
 
     def J(self, x) -> np.ndarray:
         h = 1e-6
         cols = []
-        for k in range(3):
-            dx = np.zeros(3)
+        for k in range(self.n):
+            dx = np.zeros(self.n)
             dx[k] = h
             cols.append((self.F(x + dx) - self.F(x - dx)) / (2 * h))
         return np.column_stack(cols)
 
     @staticmethod
     def tangent(J, orient) -> np.ndarray:
-        t = np.cross(J[0], J[1])
+        """The unit null vector of ``J`` (n - 1, n) on the side of ``orient``."""
+        t = np.cross(J[0], J[1]) if J.shape == (2, 3) else np.linalg.svd(J)[2][-1]
         t /= np.linalg.norm(t)
         return t if t @ orient >= 0 else -t
+
+    def turns_at(self, lean: float) -> list:
+        """Every turn the single-lean search finds at ``lean``, as unknowns ``x``."""
+        if self.joints:
+            # (the upright branch of joint angles only: the scans that follow far branches cost twice
+            # as much again, and the branches they find reach other coarse leans too)
+            found = solve_joint_turns(self.eq, lean, self.speed, steer_samples(lean, STEER_POINTS), ACCEPT_RESIDUAL,
+                                      MAX_SPEED, scans=(0,))
+            return [self.pack(lean, s, angles, v if self.hands_free else t) for s, angles, v, t, _ in found]
+        return [self.pack(lean, s, (), v if self.hands_free else t)
+                for s, v, t in solve_at_lean(self.eq, lean, self.speed)]
 
     def correct(self, pred, t):
         """Newton on ``F(x) = 0, t.(x - pred) = 0`` from ``pred``; None if it fails."""
@@ -150,7 +178,7 @@ class _Continuation:
 
     def at_lean(self, lean, guess):
         """Newton on (steer, p) at a fixed lean from ``guess`` (3,); None if it fails."""
-        x = np.array([lean, guess[1], guess[2]])
+        x = np.array([lean, *guess[1:]], dtype=float)
         best, best_r = None, math.inf
         for _ in range(12):
             try:
@@ -177,6 +205,8 @@ class _Continuation:
             return "steer reached 90 degrees"
         if self.hands_free and not 0 < speed <= MAX_SPEED:
             return "speed left 0 < v <= 30 m/s"
+        if any(not abs(a) < math.pi / 2 for a in x[2:-1]):
+            return "a joint reached 90 degrees"
         return None
 
 
@@ -187,7 +217,16 @@ def bifurcations(bicycle: Bicycle, max_speed: float = MAX_SPEED) -> list[tuple[f
     The Jacobian ``D(v)`` of the lean and steer accelerations with respect to lean and steer at the
     upright state is ``-M^-1 (g K0 + v^2 K2)``, exactly quadratic in ``v`` (``D(v) = D0 + v^2 D2``), so
     with ``D0`` and ``D2`` from central differences of the nonlinear model its determinant is a
-    quadratic in ``v^2`` whose positive roots are the bifurcation speeds."""
+    quadratic in ``v^2`` whose positive roots are the bifurcation speeds.  On an assembled model ``D`` is
+    on every lateral coordinate (lean, steer, the joints), still ``D0 + v^2 D2``, and the speeds are
+    the generalized eigenvalues ``v^2`` of ``(D0, -D2)`` (:func:`_bifurcation_vectors`)."""
+    return [(v, float(null[1])) for v, null in _bifurcation_vectors(bicycle, max_speed)]
+
+
+def _bifurcation_vectors(bicycle: Bicycle, max_speed: float) -> list[tuple[float, np.ndarray]]:
+    """:func:`bifurcations` with the whole null vector there (lean, steer, joint angles; lean 1)."""
+    if bicycle.parameters.layout.extra:
+        return _joint_bifurcations(bicycle, max_speed)
     eq = TurnEquations(bicycle)
 
     def jac(speed):
@@ -210,8 +249,37 @@ def bifurcations(bicycle: Bicycle, max_speed: float = MAX_SPEED) -> list[tuple[f
             continue
         D = D0 + w.real * D2
         ratio = -D[0, 0] / D[0, 1] if abs(D[0, 1]) >= abs(D[1, 1]) else -D[1, 0] / D[1, 1]
-        out.append((math.sqrt(w.real), float(ratio)))
-    return sorted(out)
+        out.append((math.sqrt(w.real), np.array([1.0, float(ratio)])))
+    return sorted(out, key=lambda b: b[0])
+
+
+def _joint_bifurcations(bicycle: Bicycle, max_speed: float) -> list[tuple[float, np.ndarray]]:
+    from scipy.linalg import eigvals
+
+    eq = JointTurnEquations(bicycle)
+    k = 2 + len(eq.extra)
+
+    def jac(speed):  # the lateral accelerations on lean, steer and the joint angles, at upright
+        cols = []
+        for j in range(k):
+            def f(h, j=j):
+                x = np.zeros(k)
+                x[j] = h
+                return eq.lateral(x[0], x[1], x[2:], speed)
+            cols.append(central_difference(f, 0.05, 4)[0])
+        return np.column_stack(cols)
+
+    D0 = jac(0.0)
+    D2 = jac(1.0) - D0
+    out = []
+    for w in eigvals(D0, -D2):
+        if not np.isfinite(w) or abs(w.imag) > 1e-12 * abs(w) or not 0 < w.real <= max_speed**2:
+            continue
+        null = np.linalg.svd(D0 + w.real * D2)[2][-1]
+        if abs(null[0]) < 1e-9 * np.max(np.abs(null)):
+            continue  # the joints alone buckle there: no branch of leaning turns starts from it
+        out.append((math.sqrt(w.real), null / null[0]))
+    return sorted(out, key=lambda b: b[0])
 
 
 def _parse(leans) -> np.ndarray:
@@ -252,27 +320,27 @@ def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_fr
     cont = _Continuation(bicycle, None if hands_free else float(speed), lo, hi)
     family = TurnFamily(speed=None if hands_free else float(speed), leans=leans)
     tracer = _Tracer(cont, leans, family)
-    coarse = np.linspace(lo, hi, COARSE_LEANS) if hi > lo else np.array([lo])
+    count = COARSE_LEANS_JOINTS if bicycle.parameters.layout.extra else COARSE_LEANS
+    coarse = np.linspace(lo, hi, count) if hi > lo else np.array([lo])
     tracer.extra = [c for c in coarse if not (hands_free and abs(c) < 2 * SEED_LEAN)]
 
     if hands_free:
-        for v_b, ratio in bifurcations(bicycle):
+        for v_b, null in _bifurcation_vectors(bicycle, MAX_SPEED):
             branch = tracer.new_branch()
-            x_b = np.array([0.0, 0.0, v_b / P_SCALE])
+            x_b = cont.pack(0.0, 0.0, np.zeros(cont.n - 3), v_b)
             if 0.0 in leans:
                 tracer.hit(branch, 0.0, x_b, requested=True)
             for sign in (1.0, -1.0):
                 lean0 = sign * SEED_LEAN
                 if not cont.lo <= lean0 <= cont.hi:
                     continue
-                x0 = cont.at_lean(lean0, np.array([lean0, ratio * lean0, v_b / P_SCALE]))
+                x0 = cont.at_lean(lean0, cont.pack(lean0, null[1] * lean0, null[2:] * lean0, v_b))
                 if x0 is not None:
                     tracer.trace_both(branch, x0, sign * float(np.linalg.norm(x0 - x_b)), stop_at_zero=True)
     elif lo <= 0.0 <= hi or cont.lo <= 0.0 <= cont.hi:
-        tracer.trace_both(tracer.new_branch(), np.zeros(3), 0.0)
+        tracer.trace_both(tracer.new_branch(), np.zeros(cont.n), 0.0)
     for lean in tracer.extra:
-        for steer, v, torque in solve_at_lean(cont.eq, float(lean), cont.speed):
-            x0 = np.array([lean, steer, (v if hands_free else torque) / P_SCALE])
+        for x0 in cont.turns_at(float(lean)):
             if not tracer.known(x0):
                 tracer.trace_both(tracer.new_branch(), x0, 0.0)
     tracer.finish(linearize)
@@ -312,7 +380,7 @@ class _Tracer:
     def trace_both(self, branch, x0, s0, stop_at_zero=False):
         cont = self.cont
         J0 = cont.J(x0)
-        t0 = cont.tangent(J0, np.array([1.0, 1e-6, 0.0]))
+        t0 = cont.tangent(J0, np.array([1.0, 1e-6] + [0.0] * (cont.n - 2)))
         for lean in list(self.leans) + self.extra:
             if lean == x0[0]:
                 self.hit(branch, s0, x0, lean in self.leans)
@@ -366,7 +434,7 @@ class _Tracer:
             if step > 0:
                 # relative to the torque's size: where it grows without bound (towards 90 degrees of
                 # steer) the branch is followed in a number of steps that grows with its logarithm
-                ds = min(ds * 1.5, _DS_MAX * max(1.0, abs(x[2])))
+                ds = min(ds * 1.5, _DS_MAX * max(1.0, abs(x[-1])))
         self.family.ends.append(f"branch {branch}: step limit")
         return False
 
@@ -397,7 +465,7 @@ class _Tracer:
         for branch, s, x, _ in requested:
             lean, steer, speed, torque = cont.physical(x)
             fam.turns.append(make_turn(cont.bicycle, lean, steer, speed, torque, hands_free=cont.hands_free,
-                                       linearize=linearize))
+                                       linearize=linearize, extra=cont.extra(x)))
             fam.branches.append(branch)
             fam.arclength.append(s)
         fam.folds.sort(key=lambda f: (f["branch"], f["arclength"]))
@@ -421,7 +489,7 @@ class _Tracer:
                     y = self._point(base[1], base[2], base[0], 1.0, s)
                     lean, steer, speed, torque = cont.physical(y)
                     return linearize_turn(cont.bicycle, lean=lean, steer=steer, speed=speed, steer_torque=torque,
-                                          modes=(mode,))[mode].leading_real_part
+                                          modes=(mode,), extra=cont.extra(y))[mode].leading_real_part
 
                 try:
                     s = brentq(lead, s_a, s_b, xtol=1e-9)

@@ -102,26 +102,35 @@ class JointTurnEquations:
         and the joints' ``joint_torques``."""
         return self._evaluate(lean, steer, angles, speed, self.loads(torque, joint_torques))[self._rows]
 
-    def holding(self, lean, steer, angles, speed) -> np.ndarray:
-        """``f = -W^-1 a0``: the lean, steer and joint torques (N m) that hold the state steady."""
+    def _response(self, lean, steer, angles, speed) -> tuple[np.ndarray, np.ndarray]:
+        """``(a0, W)`` at the state: the lateral accelerations without torques and their response to a
+        unit torque on each lateral coordinate."""
         a0 = self._evaluate(lean, steer, angles, speed, Loads())[self._rows]
         W = np.column_stack([self._evaluate(lean, steer, angles, speed, unit)[self._rows] - a0
                              for unit in self._unit])
+        return a0, W
+
+    def holding(self, lean, steer, angles, speed) -> np.ndarray:
+        """``f = -W^-1 a0``: the lean, steer and joint torques (N m) that hold the state steady."""
+        a0, W = self._response(lean, steer, angles, speed)
         return -np.linalg.solve(W, a0)
 
     def holding_affine(self, lean, steer, angles) -> tuple[np.ndarray, np.ndarray]:
-        """``(f0, f1)`` with ``f = f0 + v^2 f1`` (exact: ``a0`` is affine in ``v^2``, ``W`` independent of it)."""
-        f0 = self.holding(lean, steer, angles, 0.0)
-        return f0, self.holding(lean, steer, angles, 1.0) - f0
+        """``(f0, f1)`` with ``f = f0 + v^2 f1`` (exact: ``a0`` is affine in ``v^2``, ``W`` independent of
+        it, so it is formed once, at v = 0)."""
+        a00, W = self._response(lean, steer, angles, 0.0)
+        a01 = self._evaluate(lean, steer, angles, 1.0, Loads())[self._rows]
+        return -np.linalg.solve(W, a00), -np.linalg.solve(W, a01 - a00)
 
 
 def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray, speed: float | None,
-           held: np.ndarray | None = None):
+           held: np.ndarray | None = None, grids: dict | None = None):
     """Joint angles (and ``v^2`` hands-free) holding ``steer`` at ``lean``: ``(angles, p, f)`` with the
     holding torques ``f`` there (``p`` the speed squared), or None where none is found.  The joints
     ``held`` (a mask) keep their angles of ``start``; the others are solved by Newton's method with
     backtracking from ``start``; for one joint, failing that, the root nearest ``start`` among the sign
-    changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2``."""
+    changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2`` (those values kept in
+    ``grids``, if given, by the state: they do not depend on ``start``)."""
     k = len(eq.extra)
     free = np.flatnonzero(~held) if held is not None else np.arange(k)
     n_free = len(free)
@@ -176,7 +185,12 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
         return None
     j = int(free[0])
     grid = np.linspace(-math.pi / 2, math.pi / 2, SCAN_POINTS)[1:-1]
-    values = [solve(with_free(angles, [a]))[1][2 + j] for a in grid]
+    key = (lean, steer, speed, tuple(angles[held]) if held is not None else ())
+    values = grids.get(key) if grids is not None else None
+    if values is None:
+        values = [solve(with_free(angles, [a]))[1][2 + j] for a in grid]
+        if grids is not None:
+            grids[key] = values
     brackets = [(grid[i], grid[i + 1]) for i in range(len(grid) - 1) if values[i] * values[i + 1] < 0]
     if not brackets:
         return None
@@ -187,9 +201,9 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
     return angles, p, f
 
 
-def _safe_inner(eq, lean, steer, start, speed, held=None):
+def _safe_inner(eq, lean, steer, start, speed, held=None, grids=None):
     try:
-        return _inner(eq, lean, steer, start, speed, held)
+        return _inner(eq, lean, steer, start, speed, held, grids)
     except (ConfigurationError, np.linalg.LinAlgError, ValueError, RuntimeError):  # (brentq meeting a nan)
         return None
 
@@ -231,39 +245,60 @@ def _polish(eq: JointTurnEquations, lean, steer, angles, speed, torque, hands_fr
 
 
 def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, steers: np.ndarray,
-                      accept: float, max_speed: float, hold: dict | None = None) -> list[tuple]:
+                      accept: float, max_speed: float, hold: dict | None = None,
+                      scans: tuple = (0, 1, -1)) -> list[tuple]:
     """Every steady turn at ``lean`` found from the steer samples ``steers``: ``(steer, angles, speed,
     torque, joint_torques)``; ``speed`` None for the hands-free problem (``0 < v <= max_speed``).  The
     joints named in ``hold`` are held at those angles (rad) by their torques in ``joint_torques`` (N m;
-    zero for the others, which take their steady angles)."""
+    zero for the others, which take their steady angles).  ``scans``: which of the scans below to run
+    (0 the upright branch, 1 and -1 following the samples up and down)."""
     hands_free = speed is None
     k = len(eq.extra)
     hold = dict(hold or {})
     held = np.array([n in hold for n in eq.extra], dtype=bool)
     base = np.array([float(hold.get(n, 0.0)) for n in eq.extra])
-    values, starts = np.full(len(steers), math.nan), [base] * len(steers)
-    previous = base
-    for i, s in enumerate(steers):
-        found = (_safe_inner(eq, lean, float(s), previous, speed, held)
-                 or _safe_inner(eq, lean, float(s), base, speed, held))
-        if found is not None:
-            previous = found[0]
-            values[i], starts[i] = found[2][0], found[0]
+    grids: dict = {}  # the fallback scans' values by state, shared by the starts and scans
+
+    def scan(follow: int):
+        """The lean component at each steer sample, with the joint angles solved from upright (the
+        upright branch of joint angles; ``follow`` 0) or from the last sample's solution, the samples
+        taken in increasing (``follow`` 1) or decreasing steer (-1): the branch the samples lead to, a
+        body hanging far over.  Each start falls back on the other.  The three together are mirror
+        symmetric, as the turns are (the samples are); one alone misses turns (a scan that follows a
+        body hanging far over passes a turn of the upright branch by)."""
+        values, starts = np.full(len(steers), math.nan), [base] * len(steers)
+        previous = base
+        for i in (range(len(steers) - 1, -1, -1) if follow < 0 else range(len(steers))):
+            s = float(steers[i])
+            first, second = (previous, base) if follow else (base, previous)
+            found = (_safe_inner(eq, lean, s, first, speed, held, grids)
+                     or _safe_inner(eq, lean, s, second, speed, held, grids))
+            if found is not None:
+                previous = found[0]
+                values[i], starts[i] = found[2][0], found[0]
+        return values, starts
 
     def g(s, start):
-        got = _safe_inner(eq, lean, s, start, speed, held)
+        got = _safe_inner(eq, lean, s, start, speed, held, grids)
         if got is None:
             raise ValueError("no joint angles")
         return got[2][0]
 
     turns = []
-    for i in range(len(steers) - 1):
-        if not values[i] * values[i + 1] < 0:  # (false for a nan on either side)
-            continue
+    brackets = []
+    for follow in scans:
+        values, starts = scan(follow)
+        for i in range(len(steers) - 1):
+            if not values[i] * values[i + 1] < 0:  # (false for a nan on either side)
+                continue
+            start = starts[i + 1] if follow < 0 else starts[i]  # its end on the side the scan came from
+            if not any(j == i and np.max(np.abs(start - other), initial=0.0) < 1e-6 for j, other in brackets):
+                brackets.append((i, start))
+    for i, start in brackets:
         try:
-            s = float(brentq(g, steers[i], steers[i + 1], args=(starts[i],), xtol=1e-15,
+            s = float(brentq(g, steers[i], steers[i + 1], args=(start,), xtol=1e-15,
                              rtol=4 * np.finfo(float).eps, maxiter=200))
-            angles, p, f = _inner(eq, lean, s, starts[i], speed, held)
+            angles, p, f = _inner(eq, lean, s, start, speed, held)
             if hands_free and not 0 < p <= max_speed**2:
                 continue
             v = math.sqrt(p) if hands_free else speed
@@ -275,7 +310,7 @@ def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, 
             continue
         if hands_free and not 0 < sol[2] <= max_speed:
             continue
-        if any(abs(sol[0] - t[0]) < 1e-9 for t in turns):
+        if any(abs(sol[0] - t[0]) < 1e-8 for t in turns):  # (found again, polished to ~1e-13)
             continue
         turns.append(sol)
     turns.sort(key=(lambda t: t[2]) if hands_free else (lambda t: abs(t[0])))
