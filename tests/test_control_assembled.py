@@ -211,3 +211,90 @@ def test_the_hip_laws_torque_is_in_its_own_columns(free):
     assert np.array_equal(run["upper_body_torque"], run["control_upper_body_torque"])
     assert np.max(np.abs(law)) > 1.0  # the law does act
     assert not np.any(run["steer_torque"]) and not np.any(run["control_steer_torque"])
+
+
+#: The steer law of STEER and the hip law of HIP as rows of one gain matrix, in a scenario's [control].
+MATRIX_FILE = """model = "{model}"
+mode = "constant-energy"
+duration = 2.0
+speed = 5.5
+[initial]
+lean_rate = 0.2
+upper_body = 0.02
+[integrator]
+rtol = 1e-10
+atol = 1e-10
+[control]
+kind = "pd"
+{top}[control.gains]
+lean = 20.0
+lean_rate = 5.0
+steer = -3.0
+steer_rate = -1.0
+upper_body = 15.0
+upper_body_rate = 2.0
+{rows}"""
+HIP_ROW = f"""[control.joint_gains.upper_body]
+lean = 0.0
+lean_rate = 0.0
+steer = 0.0
+steer_rate = 0.0
+upper_body = {-K9!r}
+upper_body_rate = {-C9!r}
+"""
+
+
+def test_a_gain_matrix_drives_steer_and_hip_at_once(tmp_path, capsys):
+    """Two rows, the steer law STEER and the hip law HIP, on the free rider: the hip row is the passive
+    hip's spring and damper, so the free rider under both is the passive rider under the steer row alone:
+    the same closed-loop state matrix (A + B [P D], P and D with both rows filled: the eigenvalues to
+    1e-9 as above) and the same nonlinear motion (rtol 1e-10: 1e-9 of its scale), each row's torque in
+    its own column."""
+    from bicycle_mb.model.control import PDLaws
+    from bicycle_mb.motion.simulate import run_scenario
+
+    matrix = tmp_path / "matrix.toml"
+    matrix.write_text(MATRIX_FILE.format(model=FREE.as_posix(), top="", rows=HIP_ROW))
+    steer_only = tmp_path / "steer_only.toml"
+    steer_only.write_text(MATRIX_FILE.format(model=PASSIVE.as_posix(), top="", rows=""))
+    both = load_scenario(matrix)
+    assert isinstance(both.control, PDLaws) and both.control.laws == (STEER, HIP)
+    P, D, _ = both.control.feedback_matrices(("lean", "steer", "upper_body"))
+    assert P.tolist() == [[0.0, 0.0, 0.0], [20.0, -3.0, 15.0], [0.0, 0.0, -K9]]
+    assert D.tolist() == [[0.0, 0.0, 0.0], [5.0, -1.0, 2.0], [0.0, 0.0, -C9]]
+    assert both.as_dict()["control"]["joint_laws"]["upper_body"]["extra_gains"] == {
+        "upper_body": {"angle": -K9, "rate": -C9}}
+    for path in (matrix, steer_only):
+        assert main(["eig", "--control", str(path), "--speeds", "3:7:5", "--json"]) == 0
+    closed, reference = (json.loads(part) for part in capsys.readouterr().out.strip().split("\n"))
+    assert closed["control"]["joint_laws"]["upper_body"]["upper_body"] == -K9
+    for row, expected in zip(closed["eigenvalues"], reference["eigenvalues"]):
+        got, want = (np.array([complex(a, b) for a, b in r]) for r in (row, expected))
+        assert np.max(np.min(np.abs(got[:, None] - want[None, :]), axis=0)) < 1e-9
+    a, b = run_scenario(both), run_scenario(load_scenario(steer_only))
+    assert a.status == b.status == "completed"
+    for name in ("lean", "steer", "upper_body", "lean_rate", "steer_rate", "upper_body_rate"):
+        assert np.max(np.abs(a[name] - b[name])) <= 1e-9 * max(1.0, float(np.max(np.abs(b[name])))), name
+    assert np.max(np.abs(a["control_steer_torque"] - b["control_steer_torque"])) <= 1e-8
+    hip = -K9 * a["upper_body"] - C9 * a["upper_body_rate"]  # each row's law on the row's state, to ulps
+    scale = K9 * np.abs(a["upper_body"]) + C9 * np.abs(a["upper_body_rate"])
+    assert np.all(np.abs(a["control_upper_body_torque"] - hip) <= 4 * np.finfo(float).eps * scale)
+    assert not np.any(b["control_upper_body_torque"])
+
+
+@pytest.mark.parametrize("top, rows, key, problem", [
+    ("", "[control.joint_gains.elbow]\nlean = 0.0\n", "control.joint_gains.elbow", "unknown joint"),
+    ("", HIP_ROW.replace(f"upper_body_rate = {-C9!r}\n", ""), "control.joint_gains.upper_body.upper_body_rate",
+     "missing"),
+    ("", HIP_ROW.replace("lean = 0.0", 'lean = "none"', 1), "control.joint_gains.upper_body.lean = 'none'",
+     "a finite number"),
+    ("joint_gains = 3\n", "", "control.joint_gains = 3", "must be a table"),
+    ('actuator = "upper_body"\n', HIP_ROW, "control.joint_gains.upper_body", "control.actuator already"),
+])
+def test_bad_gain_rows_are_refused_naming_file_key_and_value(tmp_path, top, rows, key, problem):
+    path = tmp_path / "bad.toml"
+    path.write_text(MATRIX_FILE.format(model=FREE.as_posix(), top=top, rows=rows))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert str(path) in message and key in message and problem in message, message

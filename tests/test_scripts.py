@@ -18,7 +18,8 @@ def run_script(name, *args):
                           text=True, timeout=600)
 
 
-@pytest.mark.parametrize("script", ["eigenvalues_vs_speed.py", "nonlinear_transient.py", "rider_lean_eigenvalues.py"])
+@pytest.mark.parametrize("script", ["eigenvalues_vs_speed.py", "nonlinear_transient.py", "rider_lean_eigenvalues.py",
+                                    "rider_lean_scenarios.py"])
 def test_figure_scripts_write_their_png(script, tmp_path):
     out = tmp_path / "figure.png"
     proc = run_script(script, "--out", str(out))

@@ -15,6 +15,7 @@ import sys
 
 from ..errors import ScenarioError
 from ..linear.analytic import benchmark_coefficients
+from ..model.control import PDLaws
 from ..motion.scenario_loads import load_control_file
 from .registry import PROG, check_speeds, format_complex, model_path, print_json, read_model
 
@@ -23,7 +24,8 @@ __all__ = ["CONTROL_HELP", "run_closed_loop_eig", "run_closed_loop_linearize"]
 CONTROL_HELP = ("TOML file with a [control] table (a scenario file will do): use the closed loop of the "
                 "linearized equations with its torque law T = k_lean (lean - reference_lean) + "
                 "k_lean_rate lean_rate + k_steer steer + k_steer_rate steer_rate (N m), plus gains on an "
-                "assembled model's extra coordinates, on the steer or the joint named by control.actuator")
+                "assembled model's extra coordinates, on the steer or the joint named by control.actuator; "
+                "each [control.joint_gains.<joint>] table one more such law, on that joint's torque")
 
 
 def _law_and_model(args):
@@ -43,7 +45,12 @@ def _law_and_model(args):
 
 
 def _gains(law) -> dict:
-    """The law's settings for the output; ``saturation`` None where there is none (JSON has no inf)."""
+    """The law's settings for the output; ``saturation`` None where there is none (JSON has no inf).  Of
+    several laws (:class:`~bicycle_mb.model.control.PDLaws`), the first's, the others under
+    ``joint_laws`` by the joint they drive."""
+    if isinstance(law, PDLaws):
+        first, *rest = law.laws
+        return {**_gains(first), "joint_laws": {other.actuator: _gains(other) for other in rest}}
     gains = {k: getattr(law, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean")}
     gains["saturation"] = law.saturation if math.isfinite(law.saturation) else None
     if not law.is_steer_law:
@@ -54,16 +61,19 @@ def _gains(law) -> dict:
 
 
 def _checked(law, control_file, parameters):
-    """The law, checked against the model it closes: its extra gains and actuator must be the model's
+    """The law, checked against the model it closes: its extra gains and actuators must be the model's
     lateral coordinates (ScenarioError naming the control file, key and value otherwise)."""
     lateral = parameters.lateral_coordinates
-    for name, angle_gain, _ in law.extra:
-        if name not in lateral:
-            raise ScenarioError(f"{control_file}: control.gains.{name} = {angle_gain!r}: {parameters.name} has no "
-                                f"lateral coordinate {name!r} (its lateral coordinates: {', '.join(lateral)})")
-    if law.actuator != "steer" and law.actuator not in lateral:
-        raise ScenarioError(f"{control_file}: control.actuator = {law.actuator!r}: {parameters.name} has no lateral "
-                            f"joint {law.actuator!r} (its lateral coordinates: {', '.join(lateral)})")
+    for k, one in enumerate(law.laws if isinstance(law, PDLaws) else (law,)):
+        table = "control.gains" if k == 0 else f"control.joint_gains.{one.actuator}"
+        for name, angle_gain, _ in one.extra:
+            if name not in lateral:
+                raise ScenarioError(f"{control_file}: {table}.{name} = {angle_gain!r}: {parameters.name} has no "
+                                    f"lateral coordinate {name!r} (its lateral coordinates: {', '.join(lateral)})")
+        if one.actuator != "steer" and one.actuator not in lateral:
+            key = "control.actuator" if k == 0 else table
+            raise ScenarioError(f"{control_file}: {key} = {one.actuator!r}: {parameters.name} has no lateral "
+                                f"joint {one.actuator!r} (its lateral coordinates: {', '.join(lateral)})")
     return law
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import BicycleError
 from .conventions import INDEX, WHIPPLE_LAYOUT, Layout, describe_configuration
 
-__all__ = ["StateView", "PDController", "ControllerError", "CONTROL_OUTPUTS", "controller_torques", "STEER"]
+__all__ = ["StateView", "PDController", "PDLaws", "ControllerError", "CONTROL_OUTPUTS", "controller_torques", "STEER"]
 
 #: The torques a controller may return (and ``<joint>_torque`` on an assembled model).
 CONTROL_OUTPUTS = ("lean_torque", "steer_torque")
@@ -147,6 +147,49 @@ class PDController:
             D[row, index[name]] += rate_gain
         f0[row] = -self.lean * self.reference_lean
         return P, D, f0
+
+
+@dataclass(frozen=True)
+class PDLaws:
+    """Several :class:`PDController` laws, each driving its own actuator (the steer torque, a joint's
+    torque): the rows of a gain matrix from lean, steer, the extra coordinates and their rates to the
+    torques, ``f = P q + D q' + f0``, each row saturated on its own.  A rider balancing with steer and
+    hip at once: one law on ``"steer"``, one on ``"upper_body"``."""
+
+    laws: tuple
+
+    def __post_init__(self):
+        laws = tuple(self.laws)
+        if len(laws) < 2 or not all(isinstance(law, PDController) for law in laws):
+            raise ValueError(f"laws: {laws!r} must be two or more PDController laws (one alone is a PDController)")
+        actuators = [law.actuator for law in laws]
+        if len(set(actuators)) != len(actuators):
+            raise ValueError(f"laws: the actuators {actuators!r} must differ (one law per torque)")
+        object.__setattr__(self, "laws", laws)
+
+    @property
+    def is_steer_law(self) -> bool:
+        """False: more than one torque."""
+        return False
+
+    @property
+    def actuators(self) -> tuple[str, ...]:
+        return tuple(law.actuator for law in self.laws)
+
+    def coordinates(self) -> tuple[str, ...]:
+        """The coordinates the laws read beyond lean and steer, and the joints they drive."""
+        return tuple(dict.fromkeys(n for law in self.laws for n in law.coordinates()))
+
+    def __call__(self, t: float, state: Mapping) -> dict:
+        out: dict = {}
+        for law in self.laws:
+            out.update(law(t, state))
+        return out
+
+    def feedback_matrices(self, coordinates: tuple = ("lean", "steer")) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sum of the laws' :meth:`PDController.feedback_matrices` (each fills its actuator's row)."""
+        parts = [law.feedback_matrices(coordinates) for law in self.laws]
+        return tuple(sum(p[i] for p in parts) for i in range(3))
 
 
 _I_LEAN, _I_STEER = INDEX["lean"], INDEX["steer"]

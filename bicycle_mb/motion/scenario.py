@@ -75,7 +75,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, ScenarioError
-from ..model.control import PDController
+from ..model.control import PDController, PDLaws
 from ..textfile import parse_toml, read_text
 from ..model.parameters import BicycleParameters, load_model
 from ..model.shipped import model_in_file
@@ -126,6 +126,24 @@ KEYS: dict[str, tuple[str, ...]] = {
 _REQUIRED = ("model", "mode", "duration", "speed")
 
 
+
+def _law_dict(law: PDController) -> dict:
+    out = {k: getattr(law, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean", "saturation")}
+    if not law.is_steer_law:
+        out["actuator"] = law.actuator
+        out["extra_gains"] = {n: {"angle": a, "rate": r} for n, a, r in law.extra}
+    return out
+
+
+def control_dict(control: PDController | PDLaws) -> dict:
+    """The ``control`` entry of a summary: the law's gains (its actuator and extra gains where it is not
+    the Whipple steer law); for :class:`~bicycle_mb.model.control.PDLaws` the first law's, with the
+    others under ``joint_laws`` by the joint they drive."""
+    if isinstance(control, PDLaws):
+        first, *rest = control.laws
+        return {"kind": "pd", **_law_dict(first), "joint_laws": {law.actuator: _law_dict(law) for law in rest}}
+    return {"kind": "pd", **_law_dict(control)}
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario.  ``path`` is the scenario file, ``model`` the resolved parameter file.
@@ -161,7 +179,7 @@ class Scenario:
     #: ``((joint, magnitude N m, start s, duration s), ...)`` (their series are in ``series``).
     joint_torques: tuple = ()
     joint_pulses: tuple = ()
-    control: PDController | None = None
+    control: PDController | PDLaws | None = None
     warnings: tuple[str, ...] = ()
     _bicycle: Any = field(default=None, init=False, repr=False, compare=False)
     #: ``[initial.steady_turn]``: None, or ``{"lean": rad, "hands_free": bool, "steer_torque_given": bool}``.
@@ -221,11 +239,7 @@ class Scenario:
                       **({"joint_torques": dict(self.joint_torques)} if self.joint_torques else {}),
                       **{f"{j}_torque_pulse": dict(zip(("magnitude", "start", "duration"), rest))
                          for j, *rest in self.joint_pulses}},
-            "control": None if self.control is None else {"kind": "pd", **{
-                k: getattr(self.control, k) for k in ("lean", "lean_rate", "steer", "steer_rate", "reference_lean",
-                                                      "saturation")}, **({} if self.control.is_steer_law else {
-                "actuator": self.control.actuator,
-                "extra_gains": {n: {"angle": a, "rate": r} for n, a, r in self.control.extra}})},
+            "control": None if self.control is None else control_dict(self.control),
             "integrator": {"method": self.method, "rtol": self.rtol, "atol": self.atol, "max_step": self.max_step},
             "output": {"sample_interval": self.sample_interval, "plots": self.plots},
         }

@@ -39,6 +39,9 @@ Format (SI units; an unknown key is an error naming file, key and value)::
     steer_rate = -2.0
     # upper_body = 0.0              # an assembled model's extra coordinate and its rate, both or
     # upper_body_rate = 0.0         # neither: + upper_body angle + upper_body_rate angle'
+    # [control.joint_gains.upper_body]  # optional: one more law, the torque at this joint, from the
+    # lean = 0.0 ...                    # same keys (reference_lean, saturation shared; each torque
+                                        # saturated on its own): a gain matrix to several torques
 
 The forces and torques are added to the constant ``[loads]``; their power goes into the energy
 balance (the work is integrated with the motion).
@@ -53,7 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ScenarioError
-from ..model.control import STEER, PDController
+from ..model.control import STEER, PDController, PDLaws
 from ..model.conventions import Layout
 from ..textfile import parse_toml, read_text
 
@@ -64,7 +67,7 @@ __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS
 BODIES = ("rear_frame", "front_frame", "rear_wheel", "front_wheel")
 FORCE_KEYS = ("body", "point", "direction", "magnitude", "start", "duration", "shape")
 SERIES_KEYS = ("file",)
-CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation", "actuator")
+CONTROL_KEYS = ("kind", "gains", "reference_lean", "saturation", "actuator", "joint_gains")
 GAIN_KEYS = ("lean", "lean_rate", "steer", "steer_rate")
 _SHAPES = ("rectangle", "half-sine")
 #: The keys of a torque pulse table.
@@ -257,42 +260,49 @@ def parse_joint_loads(path: Path, t_loads: dict, layout: Layout) -> tuple[tuple,
     return constants, tuple(pulses), series
 
 
-def parse_control(path: Path, table, layout: Layout | None = None) -> PDController:
-    """The ``[control]`` table as a :class:`~bicycle_mb.model.control.PDController`.  With the model's
-    ``layout``, gains on its extra coordinates and an actuator at one of its joints are accepted (and
-    checked to be the model's); without it (a control file read before its model), any such name is
-    taken and checked when the law is used on a model."""
+def _parse_gains(path: Path, key: str, gains, extra_names) -> tuple[dict, tuple]:
+    """One row of gains (the table at ``key``): the four Whipple gains by name and the extra
+    coordinates' ``(name, angle gain, rate gain)``."""
+    if gains is None:
+        raise _fail(path, key, None, f"missing (required): [{key}] lean, lean_rate, steer, steer_rate")
+    if not isinstance(gains, dict):
+        raise _fail(path, key, gains, "must be a table of gains")
+    extra_keys = [k for k in gains if k not in GAIN_KEYS]
+    for k in extra_keys:
+        name = k[:-5] if k.endswith("_rate") else k
+        if extra_names is not None and name not in extra_names:
+            known = ", ".join(GAIN_KEYS + tuple(n + s for n in extra_names for s in ("", "_rate")))
+            raise _fail(path, f"{key}.{k}", gains[k], f"unknown key; the gains of this model are {known}")
+        if extra_names is None and not (isinstance(name, str) and name.isidentifier()):
+            raise _fail(path, f"{key}.{k}", gains[k], "unknown key")
+    missing = [k for k in GAIN_KEYS if k not in gains]
+    for k in extra_keys:  # an extra coordinate's pair: both or neither
+        name = k[:-5] if k.endswith("_rate") else k
+        missing += [m for m in (name, f"{name}_rate") if m not in gains and m not in missing]
+    if missing:  # no silent zero gain: a forgotten gain is a mistake more often than a choice
+        raise _fail(path, f"{key}.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)}, and "
+                                                       f"an extra coordinate's angle and rate gains together "
+                                                       f"(0 for a term the law does not use)")
+    values = {k: _number(path, f"{key}.{k}", gains[k],
+                         what="a finite number (a gain in N m/rad or N m s/rad)") for k in gains}
+    extra = tuple((n, values[n], values[f"{n}_rate"]) for n in dict.fromkeys(
+        k[:-5] if k.endswith("_rate") else k for k in extra_keys))
+    return {k: values[k] for k in GAIN_KEYS}, extra
+
+
+def parse_control(path: Path, table, layout: Layout | None = None) -> PDController | PDLaws:
+    """The ``[control]`` table as a :class:`~bicycle_mb.model.control.PDController`, or with
+    ``[control.joint_gains.<joint>]`` rows a :class:`~bicycle_mb.model.control.PDLaws` (one more law per
+    row, driving that joint; ``reference_lean`` and ``saturation`` shared, each torque saturated on its
+    own).  With the model's ``layout``, gains on its extra coordinates and actuators at its joints are
+    accepted (and checked to be the model's); without it (a control file read before its model), any such
+    name is taken and checked when the law is used on a model."""
     _keys(path, table, "control", CONTROL_KEYS)
     kind = table.get("kind")
     if kind != "pd":
         raise _fail(path, "control.kind", kind, 'missing or unknown; the one kind is "pd"')
-    gains = table.get("gains")
-    if gains is None:
-        raise _fail(path, "control.gains", None, "missing (required): [control.gains] lean, lean_rate, steer, "
-                                                 "steer_rate")
-    if not isinstance(gains, dict):
-        raise _fail(path, "control.gains", gains, "must be a table of gains")
     extra_names = None if layout is None else layout.extra
-    extra_keys = [k for k in gains if k not in GAIN_KEYS]
-    for key in extra_keys:
-        name = key[:-5] if key.endswith("_rate") else key
-        if extra_names is not None and name not in extra_names:
-            known = ", ".join(GAIN_KEYS + tuple(n + s for n in extra_names for s in ("", "_rate")))
-            raise _fail(path, f"control.gains.{key}", gains[key], f"unknown key; the gains of this model are {known}")
-        if extra_names is None and not (isinstance(name, str) and name.isidentifier()):
-            raise _fail(path, f"control.gains.{key}", gains[key], "unknown key")
-    missing = [k for k in GAIN_KEYS if k not in gains]
-    for key in extra_keys:  # an extra coordinate's pair: both or neither
-        name = key[:-5] if key.endswith("_rate") else key
-        missing += [k for k in (name, f"{name}_rate") if k not in gains and k not in missing]
-    if missing:  # no silent zero gain: a forgotten gain is a mistake more often than a choice
-        raise _fail(path, f"control.gains.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)}, and "
-                                                              f"an extra coordinate's angle and rate gains together "
-                                                              f"(0 for a term the law does not use)")
-    values = {k: _number(path, f"control.gains.{k}", gains[k],
-                         what="a finite number (a gain in N m/rad or N m s/rad)") for k in gains}
-    extra = tuple((n, values[n], values[f"{n}_rate"]) for n in dict.fromkeys(
-        k[:-5] if k.endswith("_rate") else k for k in extra_keys))
+    gains, extra = _parse_gains(path, "control.gains", table.get("gains"), extra_names)
     reference = _number(path, "control.reference_lean", table.get("reference_lean", 0.0),
                         check=lambda v: abs(v) < math.pi / 2, what="a lean angle in rad, |reference_lean| < pi/2")
     saturation = math.inf
@@ -305,16 +315,33 @@ def parse_control(path: Path, table, layout: Layout | None = None) -> PDControll
         raise _fail(path, "control.actuator", actuator,
                     f"must be {' or '.join(repr(c) for c in choices)}" if choices is not None
                     else "must be 'steer' or a revolute body's name")
-    return PDController(**{k: values[k] for k in GAIN_KEYS}, reference_lean=reference, saturation=saturation,
-                        actuator=actuator, extra=extra)
+    law = PDController(**gains, reference_lean=reference, saturation=saturation, actuator=actuator, extra=extra)
+    rows = table.get("joint_gains")
+    if rows is None:
+        return law
+    if not isinstance(rows, dict) or not rows:
+        raise _fail(path, "control.joint_gains", rows, "must be a table of gain tables, one per joint it drives "
+                                                       "([control.joint_gains.<joint>])")
+    laws = [law]
+    for name, row in rows.items():
+        key = f"control.joint_gains.{name}"
+        if name == actuator:
+            raise _fail(path, key, row, f"the joint {name!r} is control.actuator already: one law per torque")
+        if (extra_names is not None and name not in extra_names) or not name.isidentifier():
+            what = f"one of the model's joints {', '.join(extra_names)}" if extra_names else "a revolute body's name"
+            raise _fail(path, key, row, f"unknown joint; must be {what}")
+        row_gains, row_extra = _parse_gains(path, key, row, extra_names)
+        laws.append(PDController(**row_gains, reference_lean=reference, saturation=saturation, actuator=name,
+                                 extra=row_extra))
+    return PDLaws(tuple(laws))
 
 
-def load_control(path) -> PDController:
+def load_control(path) -> PDController | PDLaws:
     """The ``[control]`` table of any TOML file (a scenario or a file holding only that table)."""
     return load_control_file(path)[0]
 
 
-def load_control_file(path) -> tuple[PDController, Path | None]:
+def load_control_file(path) -> tuple[PDController | PDLaws, Path | None]:
     """The ``[control]`` table of any TOML file and the model the file names (its ``model`` key,
     resolved against the file's folder as a scenario's is), or None if it names none."""
 
