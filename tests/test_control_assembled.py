@@ -298,3 +298,19 @@ def test_bad_gain_rows_are_refused_naming_file_key_and_value(tmp_path, top, rows
         load_scenario(path)
     message = str(info.value)
     assert str(path) in message and key in message and problem in message, message
+
+
+@pytest.mark.parametrize("top, rows, key", [
+    ("", HIP_ROW.replace("[control.joint_gains.upper_body]", "[control.joint_gains.lean]"), "control.joint_gains.lean"),
+    ('actuator = "lean"\n', "", "control.actuator"),
+])
+def test_a_closed_loop_on_a_coordinate_that_is_not_a_joint_is_refused(tmp_path, capsys, top, rows, key):
+    """A control file read without its model takes any name; closed on a model, a law must drive the
+    steer or one of its lateral joints (the lean is no joint: no torque acts on it by itself)."""
+    path = tmp_path / "not_a_joint.toml"
+    path.write_text(MATRIX_FILE.format(model=FREE.as_posix(), top=top, rows=rows))
+    assert main(["eig", str(FREE), "--control", str(path), "--speeds", "3:7:5"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and key in err, err
+    with pytest.raises(ScenarioError, match=key):  # as simulate does, reading it with its model
+        load_scenario(path)

@@ -155,3 +155,14 @@ def test_eig_json_of_the_passive_rider_names_its_branches(capsys):
     assert out["branches"] == list(range(6)) and len(out["modes"]) == 11 and len(out["modes"][0]) == 6
     assert out["stable_range"] == [[out["weave_speed"], out["capsize_speed"]]]
     assert 0.5 < out["double_root_speed"] < 1.0 and out["naming_speed"] in (10.0, 20.0)
+
+
+def test_negative_speeds_are_refused_on_an_assembled_model(capsys):
+    """Its eigenvalues come from the linearization about forward running (v >= 0); Appendix A takes any
+    sign, so the Whipple bicycle keeps negative speeds."""
+    for argv in (["eig", str(PASSIVE), "--speeds=-1:5:3"], ["eig", str(FREE), "--speeds=-1:5:3", "--control",
+                                                              str(ROOT / "scenarios" / "pd_control_2p0_push.toml")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "--speeds: -1.0 m/s" in err and "v >= 0" in err and "Traceback" not in err, err
+    assert main(["eig", "--speeds=-1:1:3", "--json"]) == 0

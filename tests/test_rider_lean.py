@@ -95,6 +95,24 @@ def test_the_bicycle_without_the_upper_body_is_bicycleparameters_own_benchmark_s
         assert abs(value - legs[symbol]) <= 8 * np.spacing(2.0), (symbol, value, legs[symbol])
 
 
+def test_the_folded_rider_is_bicycleparameters_benchmark_set_of_the_same_rider():
+    """BicycleParameters' ``meijaard2007_browser_jason`` (the benchmark parameters of this bicycle with
+    the whole rider on the rear frame, rounded in BicycleParameters' own derivation): B's ten numbers
+    agree to 5e-5 relative (4.5e-5 measured, IBxz; the set's rounding), every other symbol but the
+    wheels' Ixx to 1e-9.  The wheels' IRxx and IFxx are swapped between that set and the rider-lean set
+    (each holds the other's value exactly): ours follow the rider-lean set, which the state-matrix
+    comparison with Moore's model above checks."""
+    from bicycleparameters.parameter_dicts import meijaard2007_browser_jason as whole
+
+    ours = load_model(FREE).frozen.as_dict()
+    for symbol, value in ours.items():
+        if symbol in ("IRxx", "IFxx"):
+            continue
+        tolerance = 5e-5 if symbol.endswith("B") or "IB" in symbol else 1e-9
+        assert abs(value - whole[symbol]) <= tolerance * abs(whole[symbol]), (symbol, value, whole[symbol])
+    assert (ours["IRxx"], ours["IFxx"]) == (whole["IFxx"], whole["IRxx"]) and ours["IRxx"] != ours["IFxx"]
+
+
 def test_the_passive_model_is_the_free_one_with_moores_hip():
     free, passive = load_model(FREE), load_model(PASSIVE)
     assert free.whipple == passive.whipple

@@ -202,3 +202,38 @@ def test_the_command_holds_a_joint_and_refuses_bad_holds(capsys):
                           (["--hold", "upper_body"], "is not JOINT=RAD")):
         assert main(["steady-turn", str(FREE), "--lean", "0.2", "--speed", "5", *argv]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_a_run_starts_on_a_turn_with_the_rider_held_at_its_initial_angle(tmp_path):
+    """``[initial] upper_body`` beside ``[initial.steady_turn]``: the hip is held there by the torque
+    steady-turn --hold reports, applied for the whole run (its column), and the run keeps the turn (the
+    held turn of the passive rider at 5 m/s is stable; 1e-9 as the runs above)."""
+    path = tmp_path / "held_start.toml"
+    path.write_text(f'model = "{PASSIVE.as_posix()}"\nmode = "constant-speed"\nduration = 2.0\nspeed = 5.0\n'
+                    '[initial]\nupper_body = 0.1\n[initial.steady_turn]\nlean = 0.2\n')
+    _, turn = _held(PASSIVE, 0.1, linearize=False)
+    run = run_scenario(load_scenario(path))
+    assert run.status == "completed"
+    assert np.all(run["upper_body_torque"] == turn.joint_torques["upper_body"])
+    for name, value in (("lean", 0.2), ("steer", turn.steer), ("upper_body", 0.1)):
+        assert np.max(np.abs(run[name] - value)) <= 1e-9, name
+
+
+def test_a_joint_torque_beside_a_turn_start_is_refused(tmp_path):
+    from bicycle_mb.errors import ScenarioError
+
+    path = tmp_path / "torque_start.toml"
+    path.write_text(f'model = "{PASSIVE.as_posix()}"\nmode = "constant-speed"\nduration = 1.0\nspeed = 5.0\n'
+                    '[initial.steady_turn]\nlean = 0.2\n[loads.joint_torques]\nupper_body = 2.0\n')
+    with pytest.raises(ScenarioError, match=r"loads.joint_torques.upper_body = 2.0: conflicts with "
+                                            r"\[initial.steady_turn\]") as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_the_family_table_shows_the_joint_angles(capsys):
+    assert main(["steady-turns", str(PASSIVE), "--speed", "5", "--lean=0.2:0.2:1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "upper_body (rad)" in lines[1]
+    single = _small(steady_turns(Bicycle(load_model(PASSIVE)), lean=0.2, speed=5.0, linearize=False))
+    assert f"{single.extra['upper_body']:.9g}" in lines[2]

@@ -64,16 +64,18 @@ def _checked(law, control_file, parameters):
     """The law, checked against the model it closes: its extra gains and actuators must be the model's
     lateral coordinates (ScenarioError naming the control file, key and value otherwise)."""
     lateral = parameters.lateral_coordinates
+    joints = tuple(n for n in lateral if n in parameters.layout.extra)  # the torques a law may drive
     for k, one in enumerate(law.laws if isinstance(law, PDLaws) else (law,)):
         table = "control.gains" if k == 0 else f"control.joint_gains.{one.actuator}"
         for name, angle_gain, _ in one.extra:
             if name not in lateral:
                 raise ScenarioError(f"{control_file}: {table}.{name} = {angle_gain!r}: {parameters.name} has no "
                                     f"lateral coordinate {name!r} (its lateral coordinates: {', '.join(lateral)})")
-        if one.actuator != "steer" and one.actuator not in lateral:
-            key = "control.actuator" if k == 0 else table
-            raise ScenarioError(f"{control_file}: {key} = {one.actuator!r}: {parameters.name} has no lateral "
-                                f"joint {one.actuator!r} (its lateral coordinates: {', '.join(lateral)})")
+        if one.actuator not in joints and (k > 0 or one.actuator != "steer"):
+            key, value = ("control.actuator", one.actuator) if k == 0 else (table, "[...]")
+            allowed = ("'steer' or " if k == 0 else "") + (", ".join(repr(j) for j in joints) or "no joint")
+            raise ScenarioError(f"{control_file}: {key} = {value}: {one.actuator!r} is not a lateral joint of "
+                                f"{parameters.name} (a law drives {allowed})")
     return law
 
 

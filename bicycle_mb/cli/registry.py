@@ -112,8 +112,17 @@ def parse_speeds(text: str) -> np.ndarray:
 
 
 def check_speeds(speeds, parameters) -> None:
-    """Refuse (BicycleError, exit 2) sweep speeds past :func:`bicycle_mb.motion.limits.max_speed`."""
+    """Refuse (BicycleError, exit 2) sweep speeds past :func:`bicycle_mb.motion.limits.max_speed`, and
+    negative ones on a model Appendix A does not describe (its numerical linearization is about forward
+    running)."""
     from ..motion.limits import RATE_MAX, max_speed
+
+    low = float(np.min(speeds))
+    if low < 0 and not parameters.is_whipple:
+        raise BicycleError(f"--speeds: {low!r} m/s: {parameters.name} has extra coordinates "
+                           f"({', '.join(parameters.layout.extra)}), whose eigenvalues come from the numerical "
+                           f"linearization about forward running, v >= 0 (Appendix A, for a plain Whipple "
+                           f"bicycle, takes either sign)")
 
     top = float(np.max(np.abs(speeds)))
     if top > max_speed(parameters):

@@ -204,12 +204,15 @@ def run_family(args) -> int:
         return 0
     other = "speed (m/s)" if args.hands_free else "steer torque (N m)"
     print(f"{bike.name}: {len(family.turns)} steady turns on {len(set(family.branches))} branch(es)")
+    joints = bike.parameters.layout.extra  # an assembled model's joint angles, a column each
     print(f"{'branch':>6} {'lean (rad)':>12} {'steer (rad)':>14} {other:>20} {'radius (m)':>12}  "
-          f"constant speed / energy")
+          + "".join(f"{n + ' (rad)':>18} " for n in joints) + "constant speed / energy")
     for turn, branch in zip(family.turns, family.branches):
         value = turn.speed if args.hands_free else turn.steer_torque
         verdicts = " / ".join("stable" if turn.linearization[m].stable else "unstable" for m in _MODES)
-        print(f"{branch:>6} {turn.lean:>12.6g} {turn.steer:>14.9g} {value:>20.9g} {turn.radius:>12.6g}  {verdicts}")
+        angles = "".join(f"{turn.extra[n]:>18.9g} " for n in joints)
+        print(f"{branch:>6} {turn.lean:>12.6g} {turn.steer:>14.9g} {value:>20.9g} {turn.radius:>12.6g}  {angles}"
+              f"{verdicts}")
     for fold in family.folds:
         print(f"fold on branch {fold['branch']}: lean {fold['lean']:.9g} rad, steer {fold['steer']:.9g} rad, "
               f"speed {fold['speed']:.9g} m/s, steer torque {fold['steer_torque']:.9g} N m")

@@ -52,7 +52,12 @@ initial lean, steer and speed are the turn's, and its steer torque acts for the 
 ``[loads]`` gives ``steer_torque``.  ``[initial]`` may then not give ``lean`` or ``steer``; its ``yaw``,
 ``lean_rate`` and ``steer_rate`` are added to the turn's (zero) values.  With ``hands_free = true``
 ``speed`` is optional: given, it picks the hands-free turn nearest to it (and the run starts at the
-turn's own speed); without it there must be exactly one hands-free turn at that lean.
+turn's own speed); without it there must be exactly one hands-free turn at that lean.  On an assembled
+model the joints start at their steady angles; a joint whose angle ``[initial]`` gives (``upper_body =
+0.1``) is held there by its own torque instead (:func:`bicycle_mb.motion.steady_turn.steady_turns`'
+``hold``), which then acts for the whole run, as the steer torque does.  A constant torque at a joint
+(``[loads.joint_torques]``) is refused beside a turn start: the turn is solved with the joints' torques
+zero or holding.
 
 Every error is a :class:`~bicycle_mb.errors.ScenarioError` whose message names the scenario file, the
 key and the value.  Every value has a valid range, derived from what the integrator and floating point
@@ -392,6 +397,13 @@ def scenario_from_dict(data: dict, *, source: str | Path, parameters: BicyclePar
             if k in t_initial:
                 raise r.error(f"initial.{k}", t_initial[k], "conflicts with [initial.steady_turn], which sets it")
         steady["steer_torque_given"] = "steer_torque" in data.get("loads", {})
+        # a joint's initial angle: held there on the turn by its own torque
+        steady["hold"] = {n: initial[n] for n in parameters.layout.extra if n in t_initial}
+        given = data.get("loads", {}).get("joint_torques", {})
+        for n, value in (given.items() if isinstance(given, dict) else ()):
+            raise r.error(f"loads.joint_torques.{n}", value, "conflicts with [initial.steady_turn]: the turn is solved "
+                                                             "with the joints' torques zero, or holding the angles "
+                                                             "[initial] gives; remove it (or the turn start)")
 
     t_loads = r.table(data, "loads", joint_load_keys(parameters.layout))
     lean_torque = r.number(t_loads, "loads", "lean_torque", DEFAULTS["lean_torque"], check=_finite,

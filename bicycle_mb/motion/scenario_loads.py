@@ -57,7 +57,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..model.control import STEER, PDController, PDLaws
-from ..model.conventions import Layout
+from ..model.conventions import COORDINATE_NAMES, Layout
 from ..textfile import parse_toml, read_text
 
 __all__ = ["ForceSpec", "SeriesSpec", "FORCE_KEYS", "SERIES_KEYS", "CONTROL_KEYS", "GAIN_KEYS", "BODIES",
@@ -280,9 +280,12 @@ def _parse_gains(path: Path, key: str, gains, extra_names) -> tuple[dict, tuple]
         name = k[:-5] if k.endswith("_rate") else k
         missing += [m for m in (name, f"{name}_rate") if m not in gains and m not in missing]
     if missing:  # no silent zero gain: a forgotten gain is a mistake more often than a choice
+        name = missing[0][:-5] if missing[0].endswith("_rate") else missing[0]
+        hint = ("" if missing[0] in GAIN_KEYS or extra_names is not None else
+                f"; or, if {name!r} is not an extra coordinate of the model, remove it (an unknown key)")
         raise _fail(path, f"{key}.{missing[0]}", None, f"missing: give all of {', '.join(GAIN_KEYS)}, and "
                                                        f"an extra coordinate's angle and rate gains together "
-                                                       f"(0 for a term the law does not use)")
+                                                       f"(0 for a term the law does not use){hint}")
     values = {k: _number(path, f"{key}.{k}", gains[k],
                          what="a finite number (a gain in N m/rad or N m s/rad)") for k in gains}
     extra = tuple((n, values[n], values[f"{n}_rate"]) for n in dict.fromkeys(
@@ -327,7 +330,8 @@ def parse_control(path: Path, table, layout: Layout | None = None) -> PDControll
         key = f"control.joint_gains.{name}"
         if name == actuator:
             raise _fail(path, key, row, f"the joint {name!r} is control.actuator already: one law per torque")
-        if (extra_names is not None and name not in extra_names) or not name.isidentifier():
+        if ((extra_names is not None and name not in extra_names) or not name.isidentifier()
+                or name in COORDINATE_NAMES):
             what = f"one of the model's joints {', '.join(extra_names)}" if extra_names else "a revolute body's name"
             raise _fail(path, key, row, f"unknown joint; must be {what}")
         row_gains, row_extra = _parse_gains(path, key, row, extra_names)

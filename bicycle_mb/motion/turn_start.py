@@ -30,14 +30,14 @@ def choose_turn(turns: list[SteadyTurn], *, hands_free: bool, speed: float) -> S
 
 def start_on_turn(scenario) -> tuple[float, dict, object, SteadyTurn]:
     """``(speed, initial, loads, turn)`` for a scenario with ``[initial.steady_turn]``: the turn's lean,
-    steer, speed and (an assembled model's) joint angles, the scenario's yaw and rates added, and the
-    turn's steer torque unless ``[loads]`` gives one.  Raises ScenarioError naming the key when there is
-    no such turn."""
+    steer, speed and (an assembled model's) joint angles, the scenario's yaw and rates added, the turn's
+    steer torque unless ``[loads]`` gives one, and the torques holding the joints held at the angles
+    ``[initial]`` gives.  Raises ScenarioError naming the key when there is no such turn."""
     spec = scenario.steady_turn
     hands_free = spec["hands_free"]
     try:
         turns = steady_turns(scenario.bicycle(), lean=spec["lean"], speed=None if hands_free else scenario.speed,
-                             hands_free=hands_free, linearize=False)
+                             hands_free=hands_free, linearize=False, hold=spec.get("hold"))
         turn = choose_turn(turns, hands_free=hands_free, speed=scenario.speed)
     except SteadyTurnError as exc:
         raise ScenarioError(f"initial.steady_turn.lean = {spec['lean']!r}: {exc}") from None
@@ -45,6 +45,13 @@ def start_on_turn(scenario) -> tuple[float, dict, object, SteadyTurn]:
     initial["lean"], initial["steer"] = turn.lean, turn.steer
     initial.update(turn.extra)
     loads = scenario.loads()
+    if turn.joint_torques:  # the held joints' torques, constant, as the steer torque's
+        held = tuple(turn.joint_torques.items())
+        if isinstance(loads, LoadSchedule):
+            loads = replace(loads, base=replace(loads.base, joint_torques=loads.base.joint_torques + held))
+        else:
+            base = loads if isinstance(loads, Loads) else Loads()
+            loads = replace(base, joint_torques=base.joint_torques + held)
     if not spec.get("steer_torque_given", False):
         if isinstance(loads, LoadSchedule):
             loads = replace(loads, base=replace(loads.base, steer_torque=turn.steer_torque))
