@@ -30,11 +30,13 @@ from bicycle_mb.model.parameters import load_model
 from bicycle_mb.motion.scenario import load_scenario
 from bicycle_mb.motion.simulate import run_scenario
 from bicycle_mb.motion.steady_turn import steady_turns
-from bicycle_mb.motion.turn_family import bifurcations
+from bicycle_mb.motion.turn_family import bifurcations, turn_family
 
 ROOT = Path(__file__).resolve().parent.parent
 FREE = ROOT / "models" / "moore2012_browser_jason_rider_lean.toml"
 PASSIVE = ROOT / "models" / "moore2012_browser_jason_rider_lean_passive.toml"
+#: The passive hip's stiffness (N m/rad, rest angle 0; scripts/rider_lean_models.py, Moore's k9).
+K9_PASSIVE = 128.0
 
 
 def _small(turns):
@@ -237,3 +239,38 @@ def test_the_family_table_shows_the_joint_angles(capsys):
     assert "upper_body (rad)" in lines[1]
     single = _small(steady_turns(Bicycle(load_model(PASSIVE)), lean=0.2, speed=5.0, linearize=False))
     assert f"{single.extra['upper_body']:.9g}" in lines[2]
+
+
+@pytest.mark.parametrize("hands_free", [False, True], ids=["given speed", "hands-free"])
+def test_a_family_with_the_hip_held_upright_is_the_welded_riders(hands_free):
+    """Held at 0 by its own torque, the upper body is welded: the family (continuation on lean, steer, the
+    hip torque and p) is the frozen rider's (the Whipple path: TurnEquations, the quartic's
+    bifurcations), two solvers of the same turns, each converged to ~1e-13; 1e-10 on steer and speed.
+    Hands-free, the branch starts at the bifurcation of D(v) with the hip's torque column: the welded
+    rider's capsize speed."""
+    base = load_model(FREE)
+    welded, held = Bicycle(base.frozen), Bicycle(base)
+    kw = dict(hands_free=True) if hands_free else dict(speed=5.0)
+    leans = [0.1, 0.2]
+    reference = turn_family(welded, leans, linearize=False, **kw)
+    family = turn_family(held, leans, linearize=False, hold={"upper_body": 0.0}, **kw)
+    ours = {(round(t.lean, 12), b) for t, b in zip(family.turns, family.branches)}
+    assert len(ours) == len(family.turns)
+    for turn in reference.turns:
+        match = min(family.turns, key=lambda t: abs(t.lean - turn.lean) + abs(t.steer - turn.steer))
+        assert match.lean == turn.lean and match.steer == pytest.approx(turn.steer, abs=1e-10)
+        assert match.speed == pytest.approx(turn.speed, abs=1e-10)
+        assert match.extra == {"upper_body": 0.0} and set(match.joint_torques) == {"upper_body"}
+    assert len(family.turns) >= len(reference.turns)
+
+
+def test_held_families_of_the_free_and_passive_rider_differ_by_the_springs_torque():
+    angle = -0.1
+    free = turn_family(Bicycle(load_model(FREE)), [0.1, 0.2], speed=5.0, linearize=False, hold={"upper_body": angle})
+    passive = turn_family(Bicycle(load_model(PASSIVE)), [0.1, 0.2], speed=5.0, linearize=False,
+                          hold={"upper_body": angle})
+    assert len(free.turns) == len(passive.turns) >= 2
+    for a, b in zip(free.turns, passive.turns):
+        assert b.steer == pytest.approx(a.steer, abs=1e-11)
+        assert b.joint_torques["upper_body"] == pytest.approx(a.joint_torques["upper_body"] + K9_PASSIVE * angle,
+                                                              abs=1e-8 * max(1.0, abs(a.joint_torques["upper_body"])))

@@ -120,6 +120,9 @@ def add_family_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true",
                    help="print {model, speed, hands_free, turns: [...], folds, stability_changes}, each turn with a "
                         "branch number and " + _JSON_HELP)
+    p.add_argument("--hold", action="append", type=parse_hold, metavar="JOINT=RAD", default=[],
+                   help="as for steady-turn: an assembled model's joint held at this angle by its own torque, "
+                        "reported for each turn; repeat for more joints")
     p.add_argument("--plot", metavar="FILE",
                    help="also write a figure: steer angle and steer torque (hands-free: speed) against lean, "
                         "stable parts solid, unstable dashed; format from the extension")
@@ -166,15 +169,19 @@ def _print_turn(turn, label: str = "") -> None:
         print(f"    {mode}: {verdict}; eigenvalues (1/s) {_eigen_text(lin)}")
 
 
+def _hold(args) -> dict:
+    names = [n for n, _ in args.hold]
+    if len(set(names)) != len(names):
+        raise BicycleError(f"--hold: a joint is held twice ({', '.join(names)})")
+    return dict(args.hold)
+
+
 def run_turn(args) -> int:
     from ..motion.steady_turn import steady_turns
 
     _check_speed(args)
     bike = _bicycle(args.model)
-    names = [n for n, _ in args.hold]
-    if len(set(names)) != len(names):
-        raise BicycleError(f"--hold: a joint is held twice ({', '.join(names)})")
-    turns = steady_turns(bike, lean=args.lean, speed=args.speed, hands_free=args.hands_free, hold=dict(args.hold))
+    turns = steady_turns(bike, lean=args.lean, speed=args.speed, hands_free=args.hands_free, hold=_hold(args))
     if args.json:
         print_json({"model": bike.name, "solutions": [t.as_dict() for t in turns]})
         return 0
@@ -192,7 +199,8 @@ def run_family(args) -> int:
 
     _check_speed(args)
     bike = _bicycle(args.model)
-    family = turn_family(bike, args.lean, speed=args.speed, hands_free=args.hands_free)
+    hold = _hold(args)
+    family = turn_family(bike, args.lean, speed=args.speed, hands_free=args.hands_free, hold=hold)
     mode = args.stability or ("constant-energy" if args.hands_free else "constant-speed")
     if args.plot:
         from ..figures.steady_turns import plot_turn_family
@@ -204,13 +212,14 @@ def run_family(args) -> int:
         return 0
     other = "speed (m/s)" if args.hands_free else "steer torque (N m)"
     print(f"{bike.name}: {len(family.turns)} steady turns on {len(set(family.branches))} branch(es)")
-    joints = bike.parameters.layout.extra  # an assembled model's joint angles, a column each
+    joints = bike.parameters.layout.extra  # an assembled model's joint angles (held: torques), a column each
     print(f"{'branch':>6} {'lean (rad)':>12} {'steer (rad)':>14} {other:>20} {'radius (m)':>12}  "
-          + "".join(f"{n + ' (rad)':>18} " for n in joints) + "constant speed / energy")
+          + "".join(f"{n + (' torque (N m)' if n in hold else ' (rad)'):>24} " for n in joints)
+          + "constant speed / energy")
     for turn, branch in zip(family.turns, family.branches):
         value = turn.speed if args.hands_free else turn.steer_torque
         verdicts = " / ".join("stable" if turn.linearization[m].stable else "unstable" for m in _MODES)
-        angles = "".join(f"{turn.extra[n]:>18.9g} " for n in joints)
+        angles = "".join(f"{turn.joint_torques[n] if n in hold else turn.extra[n]:>24.9g} " for n in joints)
         print(f"{branch:>6} {turn.lean:>12.6g} {turn.steer:>14.9g} {value:>20.9g} {turn.radius:>12.6g}  {angles}"
               f"{verdicts}")
     for fold in family.folds:

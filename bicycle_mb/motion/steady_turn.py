@@ -318,7 +318,7 @@ def _turn_centre(rear, front):
     return pr + t * ar
 
 
-def _check_hold(bicycle: Bicycle, hold: dict | None) -> dict:
+def check_hold(bicycle: Bicycle, hold: dict | None) -> dict:
     """The held joints' angles, checked: extra coordinates of the model, finite, within pi/2."""
     extra = bicycle.parameters.layout.extra
     out = {}
@@ -445,7 +445,7 @@ def steady_turns(bicycle: Bicycle, *, lean: float, speed: float | None = None, h
         Bad lean, speed or held joint, or no turn in the search range.
     """
     lean = check_lean(lean)
-    hold = _check_hold(bicycle, hold)
+    hold = check_hold(bicycle, hold)
     if hands_free == (speed is not None):
         raise SteadyTurnError("give either a speed or hands_free=True")
     if hands_free and lean == 0.0:

@@ -43,7 +43,7 @@ from ..errors import ConfigurationError
 from ..linear.linearize import central_difference
 from ..model.dynamics import MODES, Bicycle
 from .steady_turn import (ACCEPT_RESIDUAL, MAX_SPEED, STEER_LIMIT, STEER_POINTS, SteadyTurnError, TurnEquations,
-                          check_lean, check_speed, make_turn, solve_at_lean, steer_samples)
+                          check_hold, check_lean, check_speed, make_turn, solve_at_lean, steer_samples)
 from .turn_joints import JointTurnEquations, solve_joint_turns
 from .turn_linearization import linearize_turn
 
@@ -108,10 +108,14 @@ class TurnFamily:
 class _Continuation:
     """The equations in scaled unknowns and the predictor-corrector."""
 
-    def __init__(self, bicycle: Bicycle, speed: float | None, lo: float, hi: float):
+    def __init__(self, bicycle: Bicycle, speed: float | None, lo: float, hi: float, hold: dict | None = None):
         self.bicycle = bicycle
-        #: An assembled model's joints: their angles are unknowns after steer, their accelerations equations.
+        #: An assembled model's joints: their angles are unknowns after steer, their accelerations equations;
+        #: a joint held at a given angle has its torque (/ P_SCALE) as the unknown instead.
         self.joints = bicycle.parameters.layout.extra
+        self.hold = dict(hold or {})
+        self.held = np.array([n in self.hold for n in self.joints], dtype=bool)
+        self._held_angles = np.array([self.hold.get(n, 0.0) for n in self.joints], dtype=float)
         self.eq = JointTurnEquations(bicycle) if self.joints else TurnEquations(bicycle)
         self.n = 3 + len(self.joints)
         self.speed = speed
@@ -123,19 +127,31 @@ class _Continuation:
         p = float(x[-1]) * P_SCALE
         return (float(x[0]), float(x[1]), p, 0.0) if self.hands_free else (float(x[0]), float(x[1]), self.speed, p)
 
-    def pack(self, lean, steer, angles, p) -> np.ndarray:
-        """The unknowns ``(lean, steer, joint angles..., p / P_SCALE)``."""
-        return np.array([lean, steer, *angles, p / P_SCALE], dtype=float)
+    def pack(self, lean, steer, angles, p, joint_torques=()) -> np.ndarray:
+        """The unknowns ``(lean, steer, per joint its angle or, held, its torque / P_SCALE, p / P_SCALE)``."""
+        torques = np.zeros(len(self.joints)) if not len(joint_torques) else np.asarray(joint_torques, dtype=float)
+        joints = np.where(self.held, torques / P_SCALE, np.asarray(angles, dtype=float)) if self.joints else ()
+        return np.array([lean, steer, *joints, p / P_SCALE], dtype=float)
+
+    def _joints(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """The joints' angles (rad) and torques (N m) at ``x``."""
+        z = np.asarray(x[2:-1], dtype=float)
+        return np.where(self.held, self._held_angles, z), np.where(self.held, z * P_SCALE, 0.0)
 
     def extra(self, x) -> dict:
         """The joints' angles at ``x`` (rad, by name; empty for the Whipple bicycle)."""
-        return {n: float(a) for n, a in zip(self.joints, x[2:-1])}
+        return {n: float(a) for n, a in zip(self.joints, self._joints(x)[0])}
+
+    def joint_torques(self, x) -> dict:
+        """The held joints' torques at ``x`` (N m, by name)."""
+        return {n: float(t) for n, t, h in zip(self.joints, self._joints(x)[1], self.held) if h}
 
     def F(self, x) -> np.ndarray:
         if not self.joints:
             return self.eq.accelerations(*self.physical(x))[:2]
         lean, steer, speed, torque = self.physical(x)
-        return self.eq.lateral(lean, steer, x[2:-1], speed, torque)
+        angles, torques = self._joints(x)
+        return self.eq.lateral(lean, steer, angles, speed, torque, torques)
 
     def J(self, x) -> np.ndarray:
         h = 1e-6
@@ -159,8 +175,8 @@ class _Continuation:
             # (the upright branch of joint angles only: the scans that follow far branches cost twice
             # as much again, and the branches they find reach other coarse leans too)
             found = solve_joint_turns(self.eq, lean, self.speed, steer_samples(lean, STEER_POINTS), ACCEPT_RESIDUAL,
-                                      MAX_SPEED, scans=(0,))
-            return [self.pack(lean, s, angles, v if self.hands_free else t) for s, angles, v, t, _ in found]
+                                      MAX_SPEED, hold=self.hold, scans=(0,))
+            return [self.pack(lean, s, angles, v if self.hands_free else t, tau) for s, angles, v, t, tau in found]
         return [self.pack(lean, s, (), v if self.hands_free else t)
                 for s, v, t in solve_at_lean(self.eq, lean, self.speed)]
 
@@ -205,7 +221,7 @@ class _Continuation:
             return "steer reached 90 degrees"
         if self.hands_free and not 0 < speed <= MAX_SPEED:
             return "speed left 0 < v <= 30 m/s"
-        if any(not abs(a) < math.pi / 2 for a in x[2:-1]):
+        if any(not abs(a) < math.pi / 2 for a in self._joints(x)[0]):
             return "a joint reached 90 degrees"
         return None
 
@@ -223,10 +239,11 @@ def bifurcations(bicycle: Bicycle, max_speed: float = MAX_SPEED) -> list[tuple[f
     return [(v, float(null[1])) for v, null in _bifurcation_vectors(bicycle, max_speed)]
 
 
-def _bifurcation_vectors(bicycle: Bicycle, max_speed: float) -> list[tuple[float, np.ndarray]]:
-    """:func:`bifurcations` with the whole null vector there (lean, steer, joint angles; lean 1)."""
+def _bifurcation_vectors(bicycle: Bicycle, max_speed: float, held=None) -> list[tuple[float, np.ndarray]]:
+    """:func:`bifurcations` with the whole null vector there (lean, steer, per joint its angle or, for
+    the joints ``held`` (a mask) upright, its torque in N m; lean 1)."""
     if bicycle.parameters.layout.extra:
-        return _joint_bifurcations(bicycle, max_speed)
+        return _joint_bifurcations(bicycle, max_speed, held)
     eq = TurnEquations(bicycle)
 
     def jac(speed):
@@ -253,19 +270,21 @@ def _bifurcation_vectors(bicycle: Bicycle, max_speed: float) -> list[tuple[float
     return sorted(out, key=lambda b: b[0])
 
 
-def _joint_bifurcations(bicycle: Bicycle, max_speed: float) -> list[tuple[float, np.ndarray]]:
+def _joint_bifurcations(bicycle: Bicycle, max_speed: float, held=None) -> list[tuple[float, np.ndarray]]:
     from scipy.linalg import eigvals
 
     eq = JointTurnEquations(bicycle)
     k = 2 + len(eq.extra)
+    held = np.zeros(k - 2, dtype=bool) if held is None else np.asarray(held, dtype=bool)
 
-    def jac(speed):  # the lateral accelerations on lean, steer and the joint angles, at upright
+    def jac(speed):  # the lateral accelerations on lean, steer and the joint angles (held: torques), at upright
         cols = []
         for j in range(k):
             def f(h, j=j):
                 x = np.zeros(k)
                 x[j] = h
-                return eq.lateral(x[0], x[1], x[2:], speed)
+                z = x[2:]
+                return eq.lateral(x[0], x[1], np.where(held, 0.0, z), speed, 0.0, np.where(held, z, 0.0))
             cols.append(central_difference(f, 0.05, 4)[0])
         return np.column_stack(cols)
 
@@ -292,7 +311,7 @@ def _parse(leans) -> np.ndarray:
 
 
 def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_free: bool = False,
-                linearize: bool = True) -> TurnFamily:
+                linearize: bool = True, hold: dict | None = None) -> TurnFamily:
     """The steady turns at ``leans`` on every branch found, by continuation along lean.
 
     Parameters
@@ -306,6 +325,11 @@ def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_fr
         Steer torque zero: branches of the speed.
     linearize : bool
         Linearize each turn in both modes and locate stability changes.
+    hold : dict, optional
+        An assembled model's joints held at given angles (rad, by name) by torques of their own, which
+        the turns report (as :func:`bicycle_mb.motion.steady_turn.steady_turns`' ``hold``).  With a joint
+        held away from upright straight running is no turn, and the branches start from the coarse
+        single-lean searches alone.
 
     Returns
     -------
@@ -317,15 +341,18 @@ def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_fr
     if speed is not None:
         speed = check_speed(speed, bicycle)
     lo, hi = float(leans[0]), float(leans[-1])
-    cont = _Continuation(bicycle, None if hands_free else float(speed), lo, hi)
+    hold = check_hold(bicycle, hold)
+    cont = _Continuation(bicycle, None if hands_free else float(speed), lo, hi, hold)
+    # Straight running is a turn (of every speed, hands-free) only with the held joints held upright.
+    straight = not any(hold.values())
     family = TurnFamily(speed=None if hands_free else float(speed), leans=leans)
     tracer = _Tracer(cont, leans, family)
     count = COARSE_LEANS_JOINTS if bicycle.parameters.layout.extra else COARSE_LEANS
     coarse = np.linspace(lo, hi, count) if hi > lo else np.array([lo])
     tracer.extra = [c for c in coarse if not (hands_free and abs(c) < 2 * SEED_LEAN)]
 
-    if hands_free:
-        for v_b, null in _bifurcation_vectors(bicycle, MAX_SPEED):
+    if hands_free and straight:
+        for v_b, null in _bifurcation_vectors(bicycle, MAX_SPEED, cont.held):
             branch = tracer.new_branch()
             x_b = cont.pack(0.0, 0.0, np.zeros(cont.n - 3), v_b)
             if 0.0 in leans:
@@ -334,10 +361,10 @@ def turn_family(bicycle: Bicycle, leans, *, speed: float | None = None, hands_fr
                 lean0 = sign * SEED_LEAN
                 if not cont.lo <= lean0 <= cont.hi:
                     continue
-                x0 = cont.at_lean(lean0, cont.pack(lean0, null[1] * lean0, null[2:] * lean0, v_b))
+                x0 = cont.at_lean(lean0, cont.pack(lean0, null[1] * lean0, null[2:] * lean0, v_b, null[2:] * lean0))
                 if x0 is not None:
                     tracer.trace_both(branch, x0, sign * float(np.linalg.norm(x0 - x_b)), stop_at_zero=True)
-    elif lo <= 0.0 <= hi or cont.lo <= 0.0 <= cont.hi:
+    elif not hands_free and straight and (lo <= 0.0 <= hi or cont.lo <= 0.0 <= cont.hi):
         tracer.trace_both(tracer.new_branch(), np.zeros(cont.n), 0.0)
     for lean in tracer.extra:
         for x0 in cont.turns_at(float(lean)):
@@ -465,7 +492,8 @@ class _Tracer:
         for branch, s, x, _ in requested:
             lean, steer, speed, torque = cont.physical(x)
             fam.turns.append(make_turn(cont.bicycle, lean, steer, speed, torque, hands_free=cont.hands_free,
-                                       linearize=linearize, extra=cont.extra(x)))
+                                       linearize=linearize, extra=cont.extra(x),
+                                       joint_torques=cont.joint_torques(x)))
             fam.branches.append(branch)
             fam.arclength.append(s)
         fam.folds.sort(key=lambda f: (f["branch"], f["arclength"]))
@@ -489,7 +517,8 @@ class _Tracer:
                     y = self._point(base[1], base[2], base[0], 1.0, s)
                     lean, steer, speed, torque = cont.physical(y)
                     return linearize_turn(cont.bicycle, lean=lean, steer=steer, speed=speed, steer_torque=torque,
-                                          modes=(mode,), extra=cont.extra(y))[mode].leading_real_part
+                                          modes=(mode,), extra=cont.extra(y),
+                                          joint_torques=cont.joint_torques(y))[mode].leading_real_part
 
                 try:
                     s = brentq(lead, s_a, s_b, xtol=1e-9)
