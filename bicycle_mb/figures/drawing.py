@@ -250,8 +250,11 @@ def _table(ax, pose) -> None:
             values[1:3] = ["massless", "-"]
         symbol, name, _ = styles[body]
         rows.append([f"{symbol}: {name}", *values])
+    # The body column as wide as its longest label (about 0.0085 of the width a character at 8 pt),
+    # the seven numbers sharing the rest.
+    first = min(0.44, max(0.26, 0.0085 * max(len(row[0]) for row in rows)))
     table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center",
-                     colWidths=[0.26] + [0.105] * 7)
+                     colWidths=[first] + [(0.995 - first) / 7] * 7)
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     table.scale(1.0, 1.3)
