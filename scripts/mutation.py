@@ -17,6 +17,7 @@ mutants the suite misses (to inspect: equivalent, or a gap in the tests).
 
     python scripts/mutation.py [--n 40] [--seed 2007] [--jobs 2] [--no-suite] [--json FILE]
     python scripts/mutation.py --list            # the candidate sites, no runs
+    python scripts/mutation.py --only model/reduced_ode.py --n 6    # a change's own files
 
 Why our own runner: mutmut (3.x) rewrites every function into a trampoline that dispatches on an
 environment variable, which numba's ``@njit`` kernels cannot compile, and drives only pytest;
@@ -290,12 +291,20 @@ def main(argv=None) -> int:
     ap.add_argument("--no-suite", action="store_true", help="run only verify on each mutant")
     ap.add_argument("--list", action="store_true", help="print the candidate sites and stop")
     ap.add_argument("--json", metavar="FILE", help="also write every outcome and the scores to FILE")
+    ap.add_argument("--only", action="append", metavar="FILE", default=[],
+                    help="draw only from these model files (paths as --list prints them, e.g. model/reduced_ode.py; "
+                         "repeatable): a change's own files")
     args = ap.parse_args(argv)
+    files = TARGETS
+    if args.only:
+        files = [f for f in TARGETS if any(str(f).endswith(only) for only in args.only)]
+        if not files:
+            ap.error(f"--only {', '.join(args.only)}: none of the mutated files (--list shows them)")
     if args.list:
         for s in candidates():
             print(s.label())
         return 0
-    sites = sample(args.n, args.seed)
+    sites = sample(args.n, args.seed, files)
     suite = not args.no_suite
     with tempfile.TemporaryDirectory(prefix="bicycle-mb-mutants-") as tmp:
         def one(k_site):

@@ -132,15 +132,19 @@ def _sorted(ev: np.ndarray) -> np.ndarray:
 
 
 class _Spectrum:
-    """The eigenvalues (and eigenvectors' coordinate parts) of the state matrix at a speed, memoized."""
+    """The state matrix and its eigenvalues at a speed, memoized (each differentiated once)."""
 
     def __init__(self, bicycle: Bicycle, mode: str):
         self.bicycle, self.mode = bicycle, mode
         self.coordinates = bicycle.parameters.lateral_coordinates
+        self._matrices: dict[float, np.ndarray] = {}
         self._values: dict[float, np.ndarray] = {}
 
     def matrix(self, v: float) -> np.ndarray:
-        return lateral_state_matrix(self.bicycle, speed=float(v), mode=self.mode).A
+        v = float(v)
+        if v not in self._matrices:
+            self._matrices[v] = lateral_state_matrix(self.bicycle, speed=v, mode=self.mode).A
+        return self._matrices[v]
 
     def values(self, v: float) -> np.ndarray:
         v = float(v)

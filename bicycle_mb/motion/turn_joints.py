@@ -124,13 +124,12 @@ class JointTurnEquations:
 
 
 def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray, speed: float | None,
-           held: np.ndarray | None = None, grids: dict | None = None):
+           held: np.ndarray | None = None):
     """Joint angles (and ``v^2`` hands-free) holding ``steer`` at ``lean``: ``(angles, p, f)`` with the
     holding torques ``f`` there (``p`` the speed squared), or None where none is found.  The joints
     ``held`` (a mask) keep their angles of ``start``; the others are solved by Newton's method with
     backtracking from ``start``; for one joint, failing that, the root nearest ``start`` among the sign
-    changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2`` (those values kept in
-    ``grids``, if given, by the state: they do not depend on ``start``)."""
+    changes of its holding torque on :data:`SCAN_POINTS` angles within ``pi/2``."""
     k = len(eq.extra)
     free = np.flatnonzero(~held) if held is not None else np.arange(k)
     n_free = len(free)
@@ -185,12 +184,7 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
         return None
     j = int(free[0])
     grid = np.linspace(-math.pi / 2, math.pi / 2, SCAN_POINTS)[1:-1]
-    key = (lean, steer, speed, tuple(angles[held]) if held is not None else ())
-    values = grids.get(key) if grids is not None else None
-    if values is None:
-        values = [solve(with_free(angles, [a]))[1][2 + j] for a in grid]
-        if grids is not None:
-            grids[key] = values
+    values = [solve(with_free(angles, [a]))[1][2 + j] for a in grid]
     brackets = [(grid[i], grid[i + 1]) for i in range(len(grid) - 1) if values[i] * values[i + 1] < 0]
     if not brackets:
         return None
@@ -201,9 +195,9 @@ def _inner(eq: JointTurnEquations, lean: float, steer: float, start: np.ndarray,
     return angles, p, f
 
 
-def _safe_inner(eq, lean, steer, start, speed, held=None, grids=None):
+def _safe_inner(eq, lean, steer, start, speed, held=None):
     try:
-        return _inner(eq, lean, steer, start, speed, held, grids)
+        return _inner(eq, lean, steer, start, speed, held)
     except (ConfigurationError, np.linalg.LinAlgError, ValueError, RuntimeError):  # (brentq meeting a nan)
         return None
 
@@ -257,7 +251,6 @@ def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, 
     hold = dict(hold or {})
     held = np.array([n in hold for n in eq.extra], dtype=bool)
     base = np.array([float(hold.get(n, 0.0)) for n in eq.extra])
-    grids: dict = {}  # the fallback scans' values by state, shared by the starts and scans
 
     def scan(follow: int):
         """The lean component at each steer sample, with the joint angles solved from upright (the
@@ -271,15 +264,14 @@ def solve_joint_turns(eq: JointTurnEquations, lean: float, speed: float | None, 
         for i in (range(len(steers) - 1, -1, -1) if follow < 0 else range(len(steers))):
             s = float(steers[i])
             first, second = (previous, base) if follow else (base, previous)
-            found = (_safe_inner(eq, lean, s, first, speed, held, grids)
-                     or _safe_inner(eq, lean, s, second, speed, held, grids))
+            found = _safe_inner(eq, lean, s, first, speed, held) or _safe_inner(eq, lean, s, second, speed, held)
             if found is not None:
                 previous = found[0]
                 values[i], starts[i] = found[2][0], found[0]
         return values, starts
 
     def g(s, start):
-        got = _safe_inner(eq, lean, s, start, speed, held, grids)
+        got = _safe_inner(eq, lean, s, start, speed, held)
         if got is None:
             raise ValueError("no joint angles")
         return got[2][0]
